@@ -1,0 +1,1 @@
+"""bayes_casnsc: context-aware pedestrian motion prediction (ASNSC / CASNSC)."""

@@ -1,0 +1,247 @@
+"""The ``bayes-casnsc`` command line.
+
+``reproduce``  Table I: cross-validated comparison, ``table1.json`` / ``table1.md`` / figures.
+``fit``        fit one model on a data spec and save it.
+``predict``    load a model and predict one track's future at a given time.
+``simulate``   write the synthetic intersection to ``tracks.csv`` + ``scene.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["main", "standard_methods"]
+
+
+def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool = True,
+                     progress: bool = False) -> tuple[dict, list[str]]:
+    """Factories of the Table I methods and the list of rows skipped (with why)."""
+    from .baselines import ConstantVelocity
+    from .features import get_feature_set
+    from .predictor import CASNSC
+
+    kw = dict(seed=seed, progress=progress)
+    if quick:
+        kw.update(gp_iters=30, max_points_per_gp=150, dict_max_iter=60, n_atoms=12)
+    methods = {"CVM": ConstantVelocity}
+    skipped = []
+    for fs_name, row in (("asnsc", "ASNSC"), ("casnsc1", "CASNSC-1"), ("casnsc2", "CASNSC-2"),
+                         ("casnsc3", "CASNSC-3")):
+        try:
+            fs = get_feature_set(fs_name)
+        except ValueError:
+            continue  # feature set not available in this version
+        if fs.needs_scene and not scene_available:
+            skipped.append(f"{row}: feature set {fs_name!r} needs a scene (map and signals)")
+            continue
+        methods[row] = (lambda name=fs_name: CASNSC(feature_set=name, **kw))
+    return methods, skipped
+
+
+def _figures(res, scene, out: Path) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .plotting import plot_atoms, plot_comparison
+
+    written = []
+    models = {k: v for k, v in res.first_fold.items() if not k.startswith("_")}
+    train = res.first_fold.get("_train")
+    cases = res.first_fold.get("_cases", [])
+    atom_model = models.get("ASNSC")
+    if atom_model is not None:
+        fig, ax = plt.subplots(figsize=(7, 7))
+        plot_atoms(atom_model.atoms_, atom_model.grid_, scene, ax=ax)
+        fig.savefig(out / "atoms.png", dpi=120, bbox_inches="tight")
+        plt.close(fig)
+        written.append("atoms.png")
+    if cases:
+        # three cases: prefer ones where the future turns, spread over the fold
+        turning = [c for c in cases if c.stratum == "turning"] or cases
+        pick = [turning[i] for i in np.linspace(0, len(turning) - 1, min(3, len(turning))).astype(int)]
+        rows = []
+        for c in pick:
+            preds = {name: m.predict(c.window.observed, scene, c.window.t_now)
+                     for name, m in models.items()}
+            rows.append((c.window.observed.xy, c.window.future.xy, preds))
+        fig = plot_comparison(rows, scene, train)
+        fig.savefig(out / "predictions.png", dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        written.append("predictions.png")
+    return written
+
+
+def cmd_reproduce(args) -> int:
+    from .data.spec import load_data_spec
+    from .evaluation import cross_validate, table_markdown
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    data = load_data_spec(args.data, args.scene, quick=args.quick)
+    protocol = args.protocol
+    skipped = []
+    if data.scene is None and protocol == "decision":
+        skipped.append("decision protocol: needs a scene with corner zones; ran the sliding "
+                       "protocol instead")
+        protocol = "sliding"
+    methods, skipped_methods = standard_methods(args.quick, args.seed, data.scene is not None,
+                                                progress=not args.no_progress)
+    skipped += skipped_methods
+    if args.methods:
+        wanted = [m.strip() for m in args.methods.split(",")]
+        unknown = [m for m in wanted if m not in methods]
+        if unknown:
+            raise ValueError(f"unknown or unavailable method(s) {unknown}; available: {list(methods)}")
+        methods = {m: methods[m] for m in wanted}
+    for s in skipped:
+        print(f"skipped: {s}", file=sys.stderr)
+    t0 = time.perf_counter()
+    res = cross_validate(methods, data.tracks, data.scene, protocol=protocol, folds=args.folds,
+                         seed=args.seed, dataset=data.name, progress=not args.no_progress,
+                         max_cases_per_fold=args.max_cases_per_fold)
+    res.skipped = skipped
+    table = res.table()
+    table["wall_time_s"] = time.perf_counter() - t0
+    (out / "table1.json").write_text(json.dumps(table, indent=1))
+    md = table_markdown(table)
+    if not args.no_figures:
+        figs = _figures(res, data.scene, out)
+        md += "\nFigures: " + ", ".join(figs) + "\n"
+    (out / "table1.md").write_text(md)
+    print(md)
+    print(f"wrote {out / 'table1.json'} ({table['wall_time_s']:.1f} s)")
+    return 0
+
+
+def cmd_fit(args) -> int:
+    from .data.spec import load_data_spec
+    from .predictor import CASNSC
+
+    data = load_data_spec(args.data, args.scene, quick=False)
+    model = CASNSC(feature_set=args.feature_set, n_atoms=args.n_atoms, seed=args.seed,
+                   progress=not args.no_progress).fit(data.tracks, data.scene)
+    path = model.save(args.model_out)
+    print(f"fitted {model.method} on {len(data.tracks)} tracks in {model.fit_time_s_:.1f} s: "
+          f"{model.atoms_.shape[0]} atoms, {len(model.gps_)} GP patterns -> {path}")
+    return 0
+
+
+def cmd_predict(args) -> int:
+    from .data.spec import load_data_spec
+    from .predictor import CASNSC
+
+    model = CASNSC.load(args.model)
+    data = load_data_spec(args.data, args.scene, quick=False)
+    try:
+        tr = data.tracks.by_id(args.track_id)
+    except KeyError:
+        raise ValueError(f"track id {args.track_id!r} not found in {data.name}") from None
+    tr = tr if tr.is_uniform(model.dt) else tr.resample(model.dt)
+    t_now = float(tr.t[0] + model.obs_s) if args.t_now is None else float(args.t_now)
+    obs = tr.slice_time(t_now - model.obs_s, t_now)
+    pred = model.predict(obs, data.scene, t_now)
+    d = pred.to_dict()
+    d["track_id"] = args.track_id
+    text = json.dumps(d)
+    if args.out:
+        Path(args.out).write_text(text)
+        print(f"wrote {args.out}")
+    summary = ", ".join(f"atom {a}: w={w:.3f}" for a, w in zip(pred.atoms, pred.weights))
+    print(f"{pred.method} at t={t_now:.1f} s, source atom {pred.source_atom}; {summary}")
+    if args.figure:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from .plotting import plot_prediction
+
+        fut = tr.xy[(tr.t > t_now) & (tr.t <= t_now + model.horizon_s + 1e-9)]
+        ax = plot_prediction(pred, obs.xy, fut, data.scene, data.tracks)
+        ax.figure.savefig(args.figure, dpi=120, bbox_inches="tight")
+        plt.close(ax.figure)
+        print(f"wrote {args.figure}")
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    from .data.io import write_scene_json, write_tracks_csv
+    from .data.synthetic import make_dataset
+
+    ds = make_dataset(seed=args.seed, n_train=args.n_train, n_test=args.n_test)
+    out = Path(args.out)
+    write_tracks_csv(ds.train.concat(ds.test), out / "tracks.csv")
+    write_scene_json(ds.scene, out / "scene.json")
+    print(f"wrote {len(ds.train) + len(ds.test)} tracks to {out / 'tracks.csv'} and the scene "
+          f"to {out / 'scene.json'}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="bayes-casnsc", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def data_args(sp):
+        sp.add_argument("--data", default="synthetic",
+                        help="synthetic | synthetic:seed=N | csv:FILE (default: synthetic)")
+        sp.add_argument("--scene", default=None, help="scene JSON for csv: data")
+        sp.add_argument("--seed", type=int, default=0)
+        sp.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+    r = sub.add_parser("reproduce", help="Table I on a data set")
+    data_args(r)
+    r.add_argument("--protocol", choices=["decision", "sliding"], default="decision")
+    r.add_argument("--out", default="out")
+    r.add_argument("--quick", action="store_true", help="small data and fits (< 2 min)")
+    r.add_argument("--folds", type=int, default=5)
+    r.add_argument("--methods", default=None, help="comma-separated subset of rows")
+    r.add_argument("--max-cases-per-fold", type=int, default=None)
+    r.add_argument("--no-figures", action="store_true")
+    r.set_defaults(func=cmd_reproduce)
+
+    f = sub.add_parser("fit", help="fit one model and save it")
+    data_args(f)
+    f.add_argument("--feature-set", default="asnsc")
+    f.add_argument("--n-atoms", type=int, default=16)
+    f.add_argument("--model-out", required=True)
+    f.set_defaults(func=cmd_fit)
+
+    q = sub.add_parser("predict", help="predict one track with a saved model")
+    data_args(q)
+    q.add_argument("--model", required=True)
+    q.add_argument("--track-id", required=True)
+    q.add_argument("--t-now", type=float, default=None,
+                   help="prediction time (default: obs_s after the track's start)")
+    q.add_argument("--out", default=None, help="write the prediction set as JSON")
+    q.add_argument("--figure", default=None, help="write a PNG of the prediction")
+    q.set_defaults(func=cmd_predict)
+
+    s = sub.add_parser("simulate", help="write the synthetic intersection as CSV + JSON")
+    s.add_argument("--out", required=True)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--n-train", type=int, default=218)
+    s.add_argument("--n-test", type=int, default=55)
+    s.set_defaults(func=cmd_simulate)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ValueError, TypeError, FileNotFoundError) as exc:
+        print(f"bayes-casnsc: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

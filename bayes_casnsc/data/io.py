@@ -1,0 +1,137 @@
+"""Reading and writing tracks (CSV) and scenes (JSON).
+
+Track CSV format
+----------------
+A header row, then one row per sample::
+
+    track_id,t,x,y[,extra columns...]
+
+``track_id`` is a string (kept as written), ``t`` seconds, ``x``/``y`` metres in the scene
+frame. Rows of one track need not be contiguous; within a track they are sorted by ``t``
+(times must then be strictly increasing: duplicates are an error). Optional columns:
+``scene_id`` (string, one value per track), ``label`` (integer ground-truth segment id per
+sample). Other extra columns are ignored on read.
+
+Scene JSON format (``"format": "bayes_casnsc.scene/1"``)
+-------------------------------------------------------
+::
+
+    {"format": "bayes_casnsc.scene/1", "scene_id": str,
+     "map": {"scene_id": str, "roi": [xmin, ymin, xmax, ymax], "orientation_deg": float,
+             "curbs": [{"id": str, "points": [[x, y], ...]}],
+             "crosswalks": [{"id": str, "polygon": [[x, y], ...], "signal": str | null}],
+             "corners": [{"id": str, "point": [x, y], "curb_l": str, "curb_r": str,
+                          "zone": [[x, y], ...] | null, "crosswalks": [str, str]}]},
+     "signals": {"t_end": float | null,
+                 "signals": {id: {"t": [t0, t1, ...], "state": ["red"|"green"|"yellow"|"unknown", ...]}}},
+     "info": {...}}
+
+Corner frames (``e_l``, ``e_r``) are not stored: they are derived from the curbs on load.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from ..scene.scene import Scene
+from .tracks import Track, TrackSet, as_trackset
+
+__all__ = ["read_tracks_csv", "write_tracks_csv", "read_scene_json", "write_scene_json"]
+
+REQUIRED_COLUMNS = ("track_id", "t", "x", "y")
+
+
+def read_tracks_csv(path: str | os.PathLike) -> TrackSet:
+    """Read tracks from a CSV file (format in the module docstring).
+
+    Raises
+    ------
+    FileNotFoundError
+        When the file is missing.
+    ValueError
+        On a missing column, a non-numeric value (with its line number) or invalid tracks.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"track CSV not found: {path}")
+    with path.open(newline="") as fh:
+        reader = csv.DictReader(fh)
+        cols = reader.fieldnames or []
+        missing = [c for c in REQUIRED_COLUMNS if c not in cols]
+        if missing:
+            raise ValueError(f"{path}: missing column(s) {missing}; found {cols}")
+        rows: dict[str, list] = defaultdict(list)
+        scene_ids: dict[str, str] = {}
+        has_label = "label" in cols
+        for line_no, row in enumerate(reader, start=2):
+            tid = row["track_id"]
+            try:
+                t, x, y = float(row["t"]), float(row["x"]), float(row["y"])
+                lab = int(row["label"]) if has_label else 0
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"{path}:{line_no}: non-numeric value in row {dict(row)}"
+                ) from None
+            rows[tid].append((t, x, y, lab))
+            if "scene_id" in cols and row.get("scene_id"):
+                scene_ids.setdefault(tid, row["scene_id"])
+    if not rows:
+        raise ValueError(f"{path}: no data rows")
+    tracks = []
+    for tid, samples in rows.items():
+        arr = np.array(samples, dtype=np.float64)
+        arr = arr[np.argsort(arr[:, 0], kind="stable")]
+        tracks.append(
+            Track(
+                track_id=tid, t=arr[:, 0], xy=arr[:, 1:3], scene_id=scene_ids.get(tid, ""),
+                labels=arr[:, 3].astype(np.int64) if has_label else None,
+            )
+        )
+    return TrackSet(tracks)
+
+
+def write_tracks_csv(tracks, path: str | os.PathLike) -> Path:
+    """Write tracks to CSV (``track_id,t,x,y,scene_id`` and ``label`` when every track has labels)."""
+    tracks = as_trackset(tracks)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with_labels = len(tracks) > 0 and all(tr.labels is not None for tr in tracks)
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["track_id", "t", "x", "y", "scene_id"] + (["label"] if with_labels else []))
+        for tr in tracks:
+            for k in range(len(tr)):
+                row = [tr.track_id, repr(float(tr.t[k])), repr(float(tr.xy[k, 0])),
+                       repr(float(tr.xy[k, 1])), tr.scene_id]
+                if with_labels:
+                    row.append(int(tr.labels[k]))
+                w.writerow(row)
+    return path
+
+
+def read_scene_json(path: str | os.PathLike) -> Scene:
+    """Read a scene JSON file (schema in the module docstring)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"scene JSON not found: {path}")
+    try:
+        d = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not valid JSON ({exc})") from None
+    return Scene.from_dict(d)
+
+
+def write_scene_json(scene: Scene, path: str | os.PathLike) -> Path:
+    """Write a scene to JSON."""
+    if not isinstance(scene, Scene):
+        raise TypeError(f"scene must be a Scene, got {type(scene).__name__}")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(scene.to_dict(), indent=1))
+    return path

@@ -1,0 +1,77 @@
+"""Data specs of the command line: ``synthetic``, ``synthetic:seed=N``, ``csv:FILE``.
+
+For the synthetic intersection the evaluation pool is the simulator's training set (218
+tracks, as in the paper) plus its test set (55 tracks): with 5-fold track-level CV every fold
+trains on about 218 tracks and tests on about 55.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..scene.scene import Scene
+from .io import read_scene_json, read_tracks_csv
+from .tracks import TrackSet
+
+__all__ = ["LoadedData", "load_data_spec"]
+
+
+@dataclass(frozen=True)
+class LoadedData:
+    """Tracks, the scene (or None) and a display name."""
+
+    tracks: TrackSet
+    scene: Scene | None
+    name: str
+
+
+def _parse_options(text: str, spec: str) -> dict[str, str]:
+    out = {}
+    for part in filter(None, text.split(",")):
+        if "=" not in part:
+            raise ValueError(f"data spec {spec!r}: expected key=value, got {part!r}")
+        k, v = part.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+def load_data_spec(spec: str, scene_path: str | None = None, quick: bool = False) -> LoadedData:
+    """Load a data spec.
+
+    Parameters
+    ----------
+    spec : ``synthetic`` | ``synthetic:seed=N[,n_train=N,n_test=N]`` | ``csv:FILE``
+    scene_path : optional scene JSON for ``csv:`` data
+    quick : smaller synthetic pool (90 + 30 tracks) for quick runs
+    """
+    if not isinstance(spec, str) or not spec:
+        raise ValueError(f"data spec must be a non-empty string, got {spec!r}")
+    kind, _, rest = spec.partition(":")
+    if kind == "synthetic":
+        from .synthetic import make_dataset
+
+        opts = _parse_options(rest, spec)
+        unknown = set(opts) - {"seed", "n_train", "n_test"}
+        if unknown:
+            raise ValueError(f"data spec {spec!r}: unknown option(s) {sorted(unknown)}")
+        try:
+            seed = int(opts.get("seed", 0))
+            n_train = int(opts.get("n_train", 90 if quick else 218))
+            n_test = int(opts.get("n_test", 30 if quick else 55))
+        except ValueError:
+            raise ValueError(f"data spec {spec!r}: seed, n_train and n_test must be integers") from None
+        ds = make_dataset(seed=seed, n_train=n_train, n_test=n_test)
+        name = f"synthetic:seed={seed}" + (",quick" if quick else "")
+        return LoadedData(ds.train.concat(ds.test), ds.scene, name)
+    if kind == "csv":
+        if not rest:
+            raise ValueError("data spec 'csv:' needs a file: csv:PATH")
+        tracks = read_tracks_csv(rest)
+        scene = read_scene_json(scene_path) if scene_path else None
+        return LoadedData(tracks, scene, f"csv:{Path(rest).name}")
+    if kind == "sind":
+        raise ValueError("data spec 'sind:PATH' is not supported yet (SinD loader pending)")
+    raise ValueError(
+        f"unknown data spec {spec!r}; expected synthetic, synthetic:seed=N or csv:FILE"
+    )

@@ -1,0 +1,225 @@
+"""Augmented semi-nonnegative sparse coding (ASNSC) dictionary learning in torch.
+
+Solves (Chen, Liu & How, "Augmented dictionary learning for motion prediction", ICRA 2016,
+eq. 1; Habibi et al., eq. 1)
+
+.. math::
+
+    \\min_{D, S} \\; \\lVert Z - S D \\rVert_F^2 + \\lambda \\sum_i \\lVert s_i \\rVert_1
+    \\quad \\text{s.t. } S \\ge 0, \\; d_k \\in Q,
+
+with trajectories as rows ``Z : (n, p)``, codes ``S : (n, K)`` and atoms ``D : (K, p)``. The
+feasible set ``Q`` keeps the activeness block of each atom nonnegative and bounds the atom's
+norm, ``|d_k| <= 1``; the velocity blocks may be negative ("semi-nonnegative").
+
+The solver alternates
+1. an ``S``-step: nonnegative lasso by FISTA (Beck & Teboulle 2009), step ``1 / L`` with
+   ``L = 2 sigma_max(D D^T)``, prox ``max(0, s - lambda / L)``;
+2. a ``D``-step: projected FISTA on ``D`` with step ``1 / (2 sigma_max(S^T S))`` and the
+   projection onto ``Q`` (clamp the activeness block at 0, then scale to norm <= 1;
+   this composition is the exact Euclidean projection because the clamp preserves the
+   direction constraints' cone and the ball is centred at 0);
+and stops when the relative change of the objective falls below ``tol``.
+
+Initialisation is deterministic given ``seed``: k-means++ seeding over the (normalised)
+training vectors picks ``K`` rows of ``Z``; each chosen row, scaled to unit norm, is an atom.
+
+Choosing ``K``: :func:`choose_n_atoms` fits a range of ``K`` and returns the objective per
+``K``; pick the elbow (the library default, 16 atoms at 2 m cells, is the elbow on the
+synthetic intersection; see the README).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+__all__ = ["DictionaryConfig", "SparseDictionary", "choose_n_atoms", "nonnegative_lasso"]
+
+
+@dataclass(frozen=True)
+class DictionaryConfig:
+    """Hyper-parameters of ASNSC dictionary learning.
+
+    Attributes
+    ----------
+    n_atoms : int, K
+    lam : float, the L1 weight lambda
+    max_iter : int, outer alternations
+    tol : float, relative objective change that stops the alternation
+    inner_iter_s, inner_iter_d : int, FISTA iterations per S- and D-step
+    seed : int, for the k-means++ initialisation
+    """
+
+    n_atoms: int = 16
+    lam: float = 1.0
+    max_iter: int = 150
+    tol: float = 1e-5
+    inner_iter_s: int = 60
+    inner_iter_d: int = 20
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.n_atoms, (int, np.integer)) or self.n_atoms < 1:
+            raise ValueError(f"n_atoms must be a positive integer, got {self.n_atoms!r}")
+        if not (np.isfinite(self.lam) and self.lam >= 0):
+            raise ValueError(f"lam must be a nonnegative number, got {self.lam!r}")
+        if self.max_iter < 1 or self.inner_iter_s < 1 or self.inner_iter_d < 1:
+            raise ValueError("iteration counts must be positive")
+
+
+def _spectral_norm_sq(A: torch.Tensor) -> torch.Tensor:
+    """Largest eigenvalue of the PSD matrix ``A`` (K, K)."""
+    return torch.linalg.eigvalsh(A)[-1].clamp_min(1e-12)
+
+
+def nonnegative_lasso(
+    Z: torch.Tensor, D: torch.Tensor, lam: float, n_iter: int = 100,
+    S0: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """Nonnegative lasso codes ``S : (n, K)`` for ``Z : (n, p)`` and atoms ``D : (K, p)``.
+
+    ``min_S |Z - S D|_F^2 + lam * sum(S)`` s.t. ``S >= 0``, by FISTA, batched over rows.
+    """
+    G = D @ D.T  # (K, K)
+    ZD = Z @ D.T  # (n, K)
+    L = 2.0 * _spectral_norm_sq(G)
+    S = torch.zeros_like(ZD) if S0 is None else S0.clone()
+    Y, t = S.clone(), 1.0
+    for _ in range(n_iter):
+        grad = 2.0 * (Y @ G - ZD)
+        S_new = torch.clamp(Y - (grad + lam) / L, min=0.0)
+        t_new = 0.5 * (1.0 + (1.0 + 4.0 * t * t) ** 0.5)
+        Y = S_new + ((t - 1.0) / t_new) * (S_new - S)
+        S, t = S_new, t_new
+    return S
+
+
+def _project_atoms(D: torch.Tensor, act_slice: slice) -> torch.Tensor:
+    D = D.clone()
+    D[:, act_slice] = D[:, act_slice].clamp_min(0.0)
+    norms = D.norm(dim=1, keepdim=True).clamp_min(1.0)
+    return D / norms
+
+
+class SparseDictionary:
+    """ASNSC dictionary learner (estimator API).
+
+    Parameters
+    ----------
+    config : DictionaryConfig
+    activeness_slice : slice, optional
+        Columns of the activeness block (default: the last third of the columns).
+
+    Attributes (after :meth:`fit`)
+    ------------------------------
+    atoms_ : (K, p) tensor
+    codes_ : (n, K) tensor
+    objective_ : list of float, per outer iteration
+    n_iter_ : int
+    converged_ : bool
+    """
+
+    def __init__(self, config: DictionaryConfig = DictionaryConfig(), activeness_slice=None):
+        self.config = config
+        self.activeness_slice = activeness_slice
+
+    # ------------------------------------------------------------------
+    def _act_slice(self, p: int) -> slice:
+        if self.activeness_slice is not None:
+            return self.activeness_slice
+        if p % 3 != 0:
+            raise ValueError(f"cannot infer the activeness block: p={p} is not a multiple of 3")
+        return slice(2 * p // 3, p)
+
+    def _init_atoms(self, Z: torch.Tensor) -> torch.Tensor:
+        K = self.config.n_atoms
+        n = Z.shape[0]
+        rng = np.random.default_rng(self.config.seed)
+        Zn = Z / Z.norm(dim=1, keepdim=True).clamp_min(1e-12)  # (n, p)
+        Zn_np = Zn.numpy()
+        first = int(rng.integers(n))
+        chosen = [first]
+        d2 = ((Zn_np - Zn_np[first]) ** 2).sum(1)
+        while len(chosen) < K:
+            if d2.sum() <= 1e-12:  # fewer distinct rows than K: reuse with a seeded jitter
+                chosen.append(int(rng.integers(n)))
+                continue
+            nxt = int(rng.choice(n, p=d2 / d2.sum()))
+            chosen.append(nxt)
+            d2 = np.minimum(d2, ((Zn_np - Zn_np[nxt]) ** 2).sum(1))
+        D = Zn[chosen].clone()
+        # break exact duplicates deterministically
+        gen = torch.Generator().manual_seed(self.config.seed)
+        D = D + 1e-3 * torch.randn(D.shape, generator=gen, dtype=D.dtype)
+        return _project_atoms(D, self._act_slice(Z.shape[1]))
+
+    def objective(self, Z: torch.Tensor, D: torch.Tensor, S: torch.Tensor) -> float:
+        """``|Z - S D|_F^2 + lambda * |S|_1``."""
+        return float(((Z - S @ D) ** 2).sum() + self.config.lam * S.sum())
+
+    def fit(self, Z: torch.Tensor) -> SparseDictionary:
+        """Learn atoms and codes for ``Z : (n, p)`` (float64 recommended)."""
+        if not isinstance(Z, torch.Tensor):
+            raise TypeError(f"Z must be a torch.Tensor, got {type(Z).__name__}")
+        if Z.ndim != 2 or Z.shape[0] == 0:
+            raise ValueError(f"Z must be a non-empty (n, p) matrix, got shape {tuple(Z.shape)}")
+        if not torch.isfinite(Z).all():
+            raise ValueError("Z contains NaN or inf")
+        cfg = self.config
+        if Z.shape[0] < cfg.n_atoms:
+            raise ValueError(
+                f"n_atoms={cfg.n_atoms} exceeds the number of training trajectories {Z.shape[0]}"
+            )
+        Z = Z.double()
+        act = self._act_slice(Z.shape[1])
+        D = self._init_atoms(Z)
+        S = nonnegative_lasso(Z, D, cfg.lam, cfg.inner_iter_s)
+        obj = [self.objective(Z, D, S)]
+        converged = False
+        it = 0
+        for it in range(1, cfg.max_iter + 1):  # noqa: B007 (it is reported after the loop)
+            # D-step: projected FISTA
+            SS = S.T @ S  # (K, K)
+            SZ = S.T @ Z  # (K, p)
+            L = 2.0 * _spectral_norm_sq(SS)
+            Y, Dk, t = D.clone(), D, 1.0
+            for _ in range(cfg.inner_iter_d):
+                grad = 2.0 * (SS @ Y - SZ)
+                D_new = _project_atoms(Y - grad / L, act)
+                t_new = 0.5 * (1.0 + (1.0 + 4.0 * t * t) ** 0.5)
+                Y = D_new + ((t - 1.0) / t_new) * (D_new - Dk)
+                Dk, t = D_new, t_new
+            D = Dk
+            # S-step (warm start)
+            S = nonnegative_lasso(Z, D, cfg.lam, cfg.inner_iter_s, S0=S)
+            obj.append(self.objective(Z, D, S))
+            if abs(obj[-2] - obj[-1]) <= cfg.tol * max(abs(obj[-2]), 1e-12):
+                converged = True
+                break
+        self.atoms_ = D
+        self.codes_ = S
+        self.objective_ = obj
+        self.n_iter_ = it
+        self.converged_ = converged
+        return self
+
+    def transform(self, Z: torch.Tensor) -> torch.Tensor:
+        """Codes ``(n, K)`` of new rows ``Z : (n, p)`` under the learned atoms."""
+        if not hasattr(self, "atoms_"):
+            raise RuntimeError("SparseDictionary is not fitted; call fit(Z) first")
+        return nonnegative_lasso(Z.double(), self.atoms_, self.config.lam, 4 * self.config.inner_iter_s)
+
+
+def choose_n_atoms(
+    Z: torch.Tensor, candidates: Sequence[int], config: DictionaryConfig = DictionaryConfig()
+) -> dict[int, float]:
+    """Final objective for each candidate ``K`` (same lambda and seed): look for the elbow."""
+    out = {}
+    for K in candidates:
+        cfg = DictionaryConfig(**{**config.__dict__, "n_atoms": int(K)})
+        out[int(K)] = SparseDictionary(cfg).fit(Z).objective_[-1]
+    return out

@@ -1,0 +1,253 @@
+"""GP motion patterns: pairs of GPs from transition features to unit velocity.
+
+For a transition (or unitary) pattern, two independent GPs ``GP_x: X -> v_x`` and
+``GP_y: X -> v_y`` (Habibi et al., eq. 2) with ARD squared-exponential kernels
+
+.. math:: k(X, X') = \\sigma_f^2 \\exp\\Big(-\\sum_i \\frac{(x_i - x'_i)^2}{2 l_i^2}\\Big)
+
+and Gaussian noise are fitted by maximising the exact marginal likelihood in gpytorch. The
+pair is one gpytorch ``ExactGP`` with ``batch_shape = (2,)`` (the two outputs keep separate
+hyper-parameters; a batch is the stock gpytorch way to fit them together).
+
+Points per GP
+-------------
+A GP is trained on at most ``max_points`` samples: when more are available, every
+``ceil(n / max_points)``-th sample is kept (in track order, which spreads the points over the
+pattern), then a seeded random subset trims the rest. Fit and prediction cost are therefore
+bounded by ``O(max_points^3)`` per GP however much data there is.
+
+Cholesky failures
+-----------------
+Training runs under gpytorch's jitter schedule; if a step still raises ``NotPSDError`` the
+noise floor is raised tenfold (``1e-4 -> 1e-3 -> 1e-2``) and fitting restarts. The cached
+posterior factorises ``K + (sigma_n^2 + j) I`` with ``j`` escalating through
+``0, 1e-8, 1e-6, 1e-4, 1e-2`` until ``torch.linalg.cholesky_ex`` succeeds; the jitter used
+is stored in ``GPPosterior.jitter``.
+
+After fitting, :class:`GPPosterior` caches ``L`` and ``alpha = K^{-1} y`` so predictions
+are plain tensor algebra.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import gpytorch
+import numpy as np
+import torch
+from linear_operator.utils.errors import NotPSDError
+
+__all__ = ["GPConfig", "VelocityGP", "GPPosterior", "fit_motion_gp", "subsample_indices"]
+
+_JITTERS = (0.0, 1e-8, 1e-6, 1e-4, 1e-2)
+
+
+@dataclass(frozen=True)
+class GPConfig:
+    """Fitting options for GP motion patterns.
+
+    Attributes
+    ----------
+    max_points : int, cap on training points per GP (see the module docstring)
+    n_iter : int, Adam steps on the negative marginal log likelihood
+    lr : float, Adam learning rate
+    noise_floor : float, lower bound of the noise variance
+    min_lengthscale : float, lower bound used when initialising length scales
+    seed : int, for subsampling
+    """
+
+    max_points: int = 300
+    n_iter: int = 60
+    lr: float = 0.1
+    noise_floor: float = 1e-4
+    min_lengthscale: float = 0.3
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.max_points < 2:
+            raise ValueError(f"max_points must be >= 2, got {self.max_points}")
+        if self.n_iter < 0:
+            raise ValueError(f"n_iter must be >= 0, got {self.n_iter}")
+
+
+def subsample_indices(n: int, max_points: int, seed: int = 0) -> np.ndarray:
+    """Indices of at most ``max_points`` of ``n`` ordered samples (stride, then seeded trim)."""
+    if n <= max_points:
+        return np.arange(n)
+    stride = math.ceil(n / max_points)
+    idx = np.arange(0, n, stride)
+    if idx.size > max_points:
+        rng = np.random.default_rng(seed)
+        idx = np.sort(rng.choice(idx, size=max_points, replace=False))
+    return idx
+
+
+class VelocityGP(gpytorch.models.ExactGP):
+    """The GP pair ``(GP_x, GP_y)`` as one batched ``ExactGP``.
+
+    Parameters
+    ----------
+    train_x : (2, n, d) tensor, the same features twice
+    train_y : (2, n) tensor, ``v_x`` and ``v_y``
+    likelihood : gpytorch.likelihoods.GaussianLikelihood with ``batch_shape = (2,)``
+    """
+
+    def __init__(self, train_x: torch.Tensor, train_y: torch.Tensor, likelihood):
+        super().__init__(train_x, train_y, likelihood)
+        d = train_x.shape[-1]
+        batch = torch.Size([2])
+        self.mean_module = gpytorch.means.ZeroMean(batch_shape=batch)
+        self.covar_module = gpytorch.kernels.ScaleKernel(
+            gpytorch.kernels.RBFKernel(ard_num_dims=d, batch_shape=batch), batch_shape=batch
+        )
+
+    def forward(self, x: torch.Tensor) -> gpytorch.distributions.MultivariateNormal:
+        return gpytorch.distributions.MultivariateNormal(self.mean_module(x), self.covar_module(x))
+
+
+def _make_model(X: torch.Tensor, Y: torch.Tensor, noise_floor: float):
+    lik = gpytorch.likelihoods.GaussianLikelihood(
+        batch_shape=torch.Size([2]), noise_constraint=gpytorch.constraints.GreaterThan(noise_floor)
+    ).double()
+    model = VelocityGP(X.expand(2, *X.shape), Y, lik).double()
+    return model, lik
+
+
+@dataclass(frozen=True, eq=False)
+class GPPosterior:
+    """Cached prediction state of a fitted GP pair.
+
+    Attributes
+    ----------
+    X : (n, d) training features
+    Y : (2, n) training targets (``v_x``, ``v_y``)
+    lengthscale : (2, d)
+    outputscale : (2,)
+    noise : (2,) observation-noise variances
+    L : (2, n, n) Cholesky factors of ``K + (noise + jitter) I``
+    alpha : (2, n) ``(K + noise I)^{-1} y``
+    jitter : float added to the diagonal for the factorisation
+    """
+
+    X: torch.Tensor
+    Y: torch.Tensor
+    lengthscale: torch.Tensor
+    outputscale: torch.Tensor
+    noise: torch.Tensor
+    L: torch.Tensor
+    alpha: torch.Tensor
+    jitter: float = 0.0
+
+    @property
+    def n(self) -> int:
+        return int(self.X.shape[0])
+
+    @property
+    def dim(self) -> int:
+        return int(self.X.shape[1])
+
+    @classmethod
+    def build(cls, X, Y, lengthscale, outputscale, noise) -> GPPosterior:
+        """Factorise ``K + noise I`` with jitter escalation and cache ``L``, ``alpha``."""
+        K = _kernel(X, X, lengthscale, outputscale)  # (2, n, n)
+        eye = torch.eye(X.shape[0], dtype=X.dtype)
+        for jit in _JITTERS:
+            A = K + (noise[:, None, None] + jit) * eye
+            L, info = torch.linalg.cholesky_ex(A)
+            if int(info.max()) == 0:
+                alpha = torch.cholesky_solve(Y.unsqueeze(-1), L).squeeze(-1)
+                return cls(X, Y, lengthscale, outputscale, noise, L, alpha, float(jit))
+        raise NotPSDError(
+            f"GP kernel matrix is not positive definite even with jitter {_JITTERS[-1]}"
+        )
+
+    def predict(self, Xs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Latent mean and variance at ``Xs : (m, d)``: each ``(m, 2)`` (columns x, y)."""
+        Ks = _kernel(Xs, self.X, self.lengthscale, self.outputscale)  # (2, m, n)
+        mean = (Ks @ self.alpha.unsqueeze(-1)).squeeze(-1)  # (2, m)
+        v = torch.linalg.solve_triangular(self.L, Ks.transpose(-1, -2), upper=False)  # (2, n, m)
+        var = (self.outputscale[:, None] - (v * v).sum(-2)).clamp_min(1e-12)  # (2, m)
+        return mean.T, var.T
+
+    def log_likelihood(self, Xs: torch.Tensor, U: torch.Tensor) -> torch.Tensor:
+        """``sum_s log N(u_x; mu_x, s_x^2 + noise_x) + log N(u_y; mu_y, s_y^2 + noise_y)``.
+
+        ``Xs : (m, d)``, ``U : (m, 2)``; returns a scalar tensor (Habibi et al., eq. 3).
+        """
+        mean, var = self.predict(Xs)
+        var = var + self.noise[None, :]
+        return (-0.5 * ((U - mean) ** 2 / var + torch.log(2 * math.pi * var))).sum()
+
+    def to_state(self) -> dict:
+        return {k: getattr(self, k) for k in ("X", "Y", "lengthscale", "outputscale", "noise")}
+
+    @classmethod
+    def from_state(cls, state: dict) -> GPPosterior:
+        return cls.build(state["X"], state["Y"], state["lengthscale"], state["outputscale"],
+                         state["noise"])
+
+    def gpytorch_model(self):
+        """The stock gpytorch model with these hyper-parameters, in eval mode (reference)."""
+        model, lik = _make_model(self.X, self.Y, noise_floor=1e-12)
+        model.covar_module.base_kernel.lengthscale = self.lengthscale.unsqueeze(1)
+        model.covar_module.outputscale = self.outputscale
+        lik.noise = self.noise.unsqueeze(-1)
+        model.eval()
+        lik.eval()
+        return model, lik
+
+
+def _kernel(A: torch.Tensor, B: torch.Tensor, lengthscale: torch.Tensor,
+            outputscale: torch.Tensor) -> torch.Tensor:
+    """ARD-RBF kernel ``(2, m, n)`` between ``A : (m, d)`` and ``B : (n, d)``."""
+    a = A.unsqueeze(0) / lengthscale[:, None, :]  # (2, m, d)
+    b = B.unsqueeze(0) / lengthscale[:, None, :]  # (2, n, d)
+    d2 = (a * a).sum(-1)[:, :, None] + (b * b).sum(-1)[:, None, :] - 2.0 * a @ b.transpose(-1, -2)
+    return outputscale[:, None, None] * torch.exp(-0.5 * d2.clamp_min(0.0))
+
+
+def fit_motion_gp(X: np.ndarray, U: np.ndarray, config: GPConfig = GPConfig()) -> GPPosterior:
+    """Fit a GP pair on features ``X : (n, d)`` and unit velocities ``U : (n, 2)``.
+
+    Subsamples to ``config.max_points``, maximises the marginal likelihood with Adam, and
+    returns the cached posterior.
+    """
+    X = np.asarray(X, dtype=np.float64)
+    U = np.asarray(U, dtype=np.float64)
+    if X.ndim != 2 or U.shape != (X.shape[0], 2):
+        raise ValueError(f"need X (n, d) and U (n, 2); got {X.shape} and {U.shape}")
+    if X.shape[0] < 2:
+        raise ValueError(f"a GP motion pattern needs at least 2 training points, got {X.shape[0]}")
+    if not (np.all(np.isfinite(X)) and np.all(np.isfinite(U))):
+        raise ValueError("GP training data contain NaN or inf")
+    idx = subsample_indices(X.shape[0], config.max_points, config.seed)
+    Xt = torch.from_numpy(X[idx])  # (n, d)
+    Yt = torch.from_numpy(U[idx].T.copy())  # (2, n)
+    init_ls = torch.from_numpy(np.maximum(X[idx].std(axis=0), config.min_lengthscale))
+    noise_floor = config.noise_floor
+    for _attempt in range(3):
+        model, lik = _make_model(Xt, Yt, noise_floor)
+        model.covar_module.base_kernel.lengthscale = init_ls.expand(2, 1, -1)
+        model.covar_module.outputscale = torch.full((2,), 0.5, dtype=torch.float64)
+        lik.noise = torch.full((2, 1), 0.05, dtype=torch.float64)
+        model.train()
+        lik.train()
+        opt = torch.optim.Adam(model.parameters(), lr=config.lr)
+        mll = gpytorch.mlls.ExactMarginalLogLikelihood(lik, model)
+        try:
+            for _ in range(config.n_iter):
+                opt.zero_grad()
+                loss = -mll(model(*model.train_inputs), model.train_targets).sum()
+                loss.backward()
+                opt.step()
+            break
+        except NotPSDError:
+            noise_floor *= 10.0
+    else:  # pragma: no cover - three escalations all failed
+        raise NotPSDError(f"GP fitting failed even with noise floor {noise_floor}")
+    with torch.no_grad():
+        ls = model.covar_module.base_kernel.lengthscale.detach().reshape(2, -1).clone()
+        os_ = model.covar_module.outputscale.detach().reshape(2).clone()
+        noise = lik.noise.detach().reshape(2).clone()
+    return GPPosterior.build(Xt, Yt, ls, os_, noise)

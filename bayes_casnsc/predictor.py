@@ -1,0 +1,437 @@
+"""The CASNSC estimator: dictionary, transition counts, GP motion patterns, prediction.
+
+Habibi, Jaipuria & How, "Context-Aware Pedestrian Motion Prediction In Urban
+Intersections" (Algorithm 1), extending Chen, Liu & How, "Augmented dictionary learning for
+motion prediction" (ICRA 2016). ``feature_set="asnsc"`` is ASNSC; the context feature sets
+give CASNSC-1/2/3. Only the GP transition models see the feature set.
+
+Prediction (Algorithm 1, lines 11-13)
+-------------------------------------
+1. features ``X'`` and unit velocities ``v'`` of the observed track (moving samples);
+2. ``log P(t' | GP^uni_k)`` for every unitary pattern (eq. 3); ``k_hat`` is the argmax and
+   ``softmax_k log P`` is kept as ``source_posterior``;
+3. candidates ``j`` with ``T[k_hat, j] > 0`` (``j != k_hat``), plus "stay on ``k_hat``" when
+   some training track ended on ``k_hat`` (or when there is no other candidate);
+4. each candidate rolls out ``horizon_s`` from the last observed position at the observed mean
+   speed: ``p_{t+1} = p_t + speed dt mu(X_t) / |mu(X_t)|`` with features recomputed at each new
+   position (signals at the prediction time), and positional variance growing by
+   ``(speed dt)^2 * mean(sigma_x^2, sigma_y^2)`` per step (as DPGP's ``sparseGP_trajPredict``);
+5. weights ``w_j ∝ pi_j P(t' | GP_{k_hat j})`` with ``pi_j`` the transition-count prior
+   (``T[k_hat, j]``, or ``ends[k_hat]`` for staying), normalised to sum to 1.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from .data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, DEFAULT_OBS_S, Track, TrackSet, as_trackset
+from .dictionary import DictionaryConfig, SparseDictionary
+from .features import get_feature_set
+from .grid import GridSpec, encode_tracks
+from .kinematics import unit_velocity
+from .motion_gp import GPConfig, GPPosterior, fit_motion_gp
+from .prediction import PredictionSet
+from .scene.scene import Scene
+from .segmentation import Segmentation, runs, segment_tracks
+
+__all__ = ["CASNSC", "NotFittedError"]
+
+MODEL_FORMAT = "bayes_casnsc.model/1"
+
+_METHOD_NAMES = {"asnsc": "ASNSC", "casnsc1": "CASNSC-1", "casnsc2": "CASNSC-2",
+                 "casnsc3": "CASNSC-3"}
+
+
+class NotFittedError(RuntimeError):
+    """Raised when an estimator is used before ``fit``."""
+
+
+def _check_number(name: str, value: Any, lo: float = 0.0, integer: bool = False,
+                  strict: bool = True) -> None:
+    ok_type = (isinstance(value, (int, np.integer)) if integer
+               else isinstance(value, (int, float, np.integer, np.floating)))
+    if isinstance(value, bool) or not ok_type:
+        kind = "an integer" if integer else "a number"
+        raise TypeError(f"{name} must be {kind}, got {value!r}")
+    if not np.isfinite(value) or (value <= lo if strict else value < lo):
+        raise ValueError(f"{name} must be {'>' if strict else '>='} {lo}, got {value!r}")
+
+
+class CASNSC:
+    """ASNSC / CASNSC motion predictor (scikit-learn style estimator).
+
+    Parameters
+    ----------
+    feature_set : str, transition features: ``"asnsc"`` or a registered name
+    n_atoms : int, dictionary size K
+    lam : float, L1 weight of the sparse coding
+    cell_size : float, grid cell width w in metres
+    activeness : float, activeness value alpha of a visited cell
+    min_segment : int, shortest atom run kept by the segmentation (samples)
+    max_points_per_gp : int, cap on training points per GP
+    gp_iters : int, Adam steps per GP fit
+    dt, obs_s, horizon_s : float, sampling step, observation and prediction horizons (s)
+    min_speed : float, samples slower than this carry no heading (m/s)
+    count_prior : bool, multiply the GP likelihood by the transition-count prior
+    dict_max_iter : int, outer iterations of dictionary learning
+    seed : int
+    progress : bool, show tqdm progress bars while fitting
+
+    Attributes (after :meth:`fit`)
+    ------------------------------
+    grid_ : GridSpec
+    atoms_ : (K, 3G) tensor
+    codes_ : (n, K) tensor
+    labels_ : list of (T_i,) int arrays, atom label per training sample
+    transitions_ : (K, K) int array, T
+    ends_ : (K,) int array
+    gps_ : dict ``(i, j) -> GPPosterior`` (``(k, k)`` are the unitary patterns)
+    fit_time_s_ : float
+    """
+
+    def __init__(
+        self,
+        feature_set: str = "asnsc",
+        n_atoms: int = 16,
+        lam: float = 1.0,
+        cell_size: float = 2.0,
+        activeness: float = 1.0,
+        min_segment: int = 10,
+        max_points_per_gp: int = 300,
+        gp_iters: int = 60,
+        dt: float = DEFAULT_DT,
+        obs_s: float = DEFAULT_OBS_S,
+        horizon_s: float = DEFAULT_FUTURE_S,
+        min_speed: float = 0.2,
+        count_prior: bool = True,
+        dict_max_iter: int = 150,
+        seed: int = 0,
+        progress: bool = False,
+    ):
+        self.feature_set = feature_set
+        self.n_atoms = n_atoms
+        self.lam = lam
+        self.cell_size = cell_size
+        self.activeness = activeness
+        self.min_segment = min_segment
+        self.max_points_per_gp = max_points_per_gp
+        self.gp_iters = gp_iters
+        self.dt = dt
+        self.obs_s = obs_s
+        self.horizon_s = horizon_s
+        self.min_speed = min_speed
+        self.count_prior = count_prior
+        self.dict_max_iter = dict_max_iter
+        self.seed = seed
+        self.progress = progress
+
+    # ------------------------------------------------------------------ params
+    _PARAMS = ("feature_set", "n_atoms", "lam", "cell_size", "activeness", "min_segment",
+               "max_points_per_gp", "gp_iters", "dt", "obs_s", "horizon_s", "min_speed",
+               "count_prior", "dict_max_iter", "seed", "progress")
+
+    def get_params(self) -> dict:
+        return {k: getattr(self, k) for k in self._PARAMS}
+
+    def __repr__(self) -> str:
+        return f"CASNSC(feature_set={self.feature_set!r}, n_atoms={self.n_atoms})"
+
+    @property
+    def method(self) -> str:
+        """Row name in result tables (``ASNSC``, ``CASNSC-1``, ...)."""
+        return _METHOD_NAMES.get(self.feature_set, str(self.feature_set))
+
+    def _validate_params(self) -> None:
+        get_feature_set(self.feature_set)
+        _check_number("n_atoms", self.n_atoms, 0, integer=True)
+        _check_number("lam", self.lam, 0, strict=False)
+        for name in ("cell_size", "activeness", "dt", "obs_s", "horizon_s"):
+            _check_number(name, getattr(self, name))
+        _check_number("min_segment", self.min_segment, 0, integer=True)
+        _check_number("max_points_per_gp", self.max_points_per_gp, 1, integer=True)
+        _check_number("gp_iters", self.gp_iters, 0, integer=True, strict=False)
+        _check_number("dict_max_iter", self.dict_max_iter, 0, integer=True)
+        _check_number("min_speed", self.min_speed, 0, strict=False)
+
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "gps_"):
+            raise NotFittedError(f"{self!r} is not fitted yet; call fit(tracks, scene) first")
+
+    # ------------------------------------------------------------------ fit
+    def _prepare(self, tracks: Any) -> TrackSet:
+        tracks = as_trackset(tracks)
+        if len(tracks) == 0:
+            raise ValueError("cannot fit on an empty set of tracks")
+        out = []
+        for tr in tracks:
+            if not tr.is_uniform(self.dt):
+                tr = tr.resample(self.dt)
+            if len(tr) < 2 * self.min_segment:
+                raise ValueError(
+                    f"track {tr.track_id!r} has {len(tr)} samples at dt={self.dt}; "
+                    f"training tracks need at least {2 * self.min_segment}"
+                )
+            out.append(tr)
+        return TrackSet(out)
+
+    def fit(self, tracks: Any, scene: Scene | None = None) -> CASNSC:
+        """Learn the dictionary, the transition counts and the GP motion patterns.
+
+        Parameters
+        ----------
+        tracks : TrackSet or list of Track (resampled to ``dt`` if needed)
+        scene : Scene, needed by context feature sets; its map's ``roi`` bounds the grid
+            (without a scene the grid covers the tracks' bounding box plus one cell)
+
+        Returns
+        -------
+        self
+        """
+        import time
+
+        t0 = time.perf_counter()
+        self._validate_params()
+        fs = get_feature_set(self.feature_set)
+        if scene is not None and not isinstance(scene, Scene):
+            raise TypeError(f"scene must be a Scene or None, got {type(scene).__name__}")
+        if fs.needs_scene and scene is None:
+            raise ValueError(f"feature set {fs.name!r} needs a scene; pass fit(tracks, scene)")
+        tracks = self._prepare(tracks)
+        if self.n_atoms > len(tracks):
+            raise ValueError(
+                f"n_atoms={self.n_atoms} exceeds the number of training tracks ({len(tracks)})"
+            )
+        if scene is not None:
+            bounds = scene.map.roi
+        else:
+            xmin, ymin, xmax, ymax = tracks.bounds()
+            c = self.cell_size
+            bounds = (xmin - c, ymin - c, xmax + c, ymax + c)
+        grid = GridSpec.from_bounds(bounds, self.cell_size)
+        Z = encode_tracks(tracks, grid, self.dt, self.activeness, self.min_speed)
+        dic = SparseDictionary(DictionaryConfig(
+            n_atoms=int(self.n_atoms), lam=float(self.lam), max_iter=int(self.dict_max_iter),
+            seed=int(self.seed))).fit(Z)
+        seg = segment_tracks(tracks, dic.atoms_, dic.codes_, grid, self.dt,
+                             min_length=int(self.min_segment), min_speed=self.min_speed)
+        self.grid_ = grid
+        self.atoms_ = dic.atoms_
+        self.codes_ = dic.codes_
+        self.dictionary_ = dic
+        self.labels_ = seg.labels
+        self.transitions_ = seg.transitions
+        self.ends_ = seg.ends
+        self.gps_ = self._fit_gps(tracks, scene, seg)
+        self.n_train_tracks_ = len(tracks)
+        self.fit_time_s_ = time.perf_counter() - t0
+        return self
+
+    def _pattern_data(self, tracks: TrackSet, scene: Scene | None, seg: Segmentation):
+        """Training samples ``(X, U)`` per pattern key ``(i, j)``."""
+        fs = get_feature_set(self.feature_set)
+        data: dict[tuple[int, int], list[tuple[np.ndarray, np.ndarray]]] = {}
+        for tr, lab in zip(tracks, seg.labels):
+            u, _, moving = unit_velocity(tr.xy, self.dt, self.min_speed)
+            X = fs(tr.xy, tr.t, scene)  # (T, d)
+            rs = runs(lab)
+            for r, (atom, a, b) in enumerate(rs):
+                m = moving[a:b]
+                data.setdefault((atom, atom), []).append((X[a:b][m], u[a:b][m]))
+                if r + 1 < len(rs):
+                    nxt, _, c = rs[r + 1]
+                    m2 = moving[a:c]
+                    data.setdefault((atom, nxt), []).append((X[a:c][m2], u[a:c][m2]))
+        return {k: (np.concatenate([x for x, _ in v]), np.concatenate([y for _, y in v]))
+                for k, v in data.items()}
+
+    def _fit_gps(self, tracks: TrackSet, scene: Scene | None, seg: Segmentation):
+        data = self._pattern_data(tracks, scene, seg)
+        cfg = GPConfig(max_points=int(self.max_points_per_gp), n_iter=int(self.gp_iters),
+                       seed=int(self.seed))
+        gps: dict[tuple[int, int], GPPosterior] = {}
+        keys = sorted(k for k, (X, _) in data.items() if X.shape[0] >= 2)
+        for key in tqdm(keys, desc=f"GP patterns ({self.feature_set})", disable=not self.progress,
+                        leave=False):
+            X, U = data[key]
+            gps[key] = fit_motion_gp(X, U, cfg)
+        return gps
+
+    # ------------------------------------------------------------------ predict
+    def _observed(self, observed: Any) -> Track:
+        if not isinstance(observed, Track):
+            raise TypeError(f"observed must be a Track, got {type(observed).__name__}")
+        tr = observed if observed.is_uniform(self.dt) else observed.resample(self.dt)
+        n_obs = int(round(self.obs_s / self.dt)) + 1
+        if len(tr) < n_obs:
+            raise ValueError(
+                f"observed track {observed.track_id!r} has {len(tr)} samples at dt={self.dt}; "
+                f"the observation window of {self.obs_s} s needs {n_obs}"
+            )
+        return tr.slice_time(tr.t[-n_obs], tr.t[-1]) if len(tr) > n_obs else tr
+
+    def source_log_likelihoods(self, observed: Track, scene: Scene | None = None) -> np.ndarray:
+        """``log P(t' | GP^uni_k)`` for every atom ``k``: ``(K,)`` (``-inf`` without a pattern)."""
+        self._check_fitted()
+        X, U = self._observed_features(self._observed(observed), scene)
+        ll = np.full(int(self.atoms_.shape[0]), -np.inf)
+        for k in range(ll.size):
+            gp = self.gps_.get((k, k))
+            if gp is not None:
+                ll[k] = float(gp.log_likelihood(X, U))
+        return ll
+
+    def _observed_features(self, tr: Track, scene: Scene | None):
+        fs = get_feature_set(self.feature_set)
+        if fs.needs_scene and scene is None:
+            raise ValueError(f"feature set {fs.name!r} needs a scene to predict; got None")
+        u, _, moving = unit_velocity(tr.xy, self.dt, self.min_speed)
+        if moving.sum() < 2:  # (nearly) standing still: no heading information, use all samples
+            moving = np.ones(len(tr), dtype=bool)
+        X = fs(tr.xy[moving], tr.t[moving], scene)
+        return torch.from_numpy(X), torch.from_numpy(u[moving])
+
+    def candidates(self, k_hat: int) -> list[int]:
+        """Next atoms considered from source atom ``k_hat`` (see the module docstring)."""
+        self._check_fitted()
+        T = self.transitions_
+        out = [j for j in np.flatnonzero(T[k_hat] > 0) if j != k_hat and (k_hat, j) in self.gps_]
+        if self.ends_[k_hat] > 0 or not out:
+            out.append(k_hat)
+        return [int(j) for j in out]
+
+    def rollout(self, gp: GPPosterior, p0: np.ndarray, speed: float, t_now: float,
+                scene: Scene | None, init_dir: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Roll one GP pattern out for ``horizon_s``: path ``(H, 2)`` and std ``(H,)``."""
+        fs = get_feature_set(self.feature_set)
+        H = int(round(self.horizon_s / self.dt))
+        step = speed * self.dt
+        p = np.asarray(p0, dtype=np.float64).copy()
+        direction = np.asarray(init_dir, dtype=np.float64)
+        var = 0.0
+        path = np.empty((H, 2))
+        std = np.empty(H)
+        for h in range(H):
+            X = torch.from_numpy(fs(p[None], np.array([t_now]), scene))
+            mean, v = gp.predict(X)
+            mu = mean[0].numpy()
+            nrm = float(np.linalg.norm(mu))
+            if nrm > 1e-6:
+                direction = mu / nrm
+            p = p + step * direction
+            var += step * step * float(v[0].mean())
+            path[h] = p
+            std[h] = np.sqrt(var)
+        return path, std
+
+    def predict(self, observed: Track, scene: Scene | None = None,
+                t_now: float | None = None) -> PredictionSet:
+        """Predict the set of futures of an observed track (Algorithm 1).
+
+        Parameters
+        ----------
+        observed : Track, at least ``obs_s`` long (the last ``obs_s`` seconds are used)
+        scene : Scene, required by context feature sets
+        t_now : float, prediction time (default: the last observed time); signals are read
+            at this time during the rollout
+
+        Returns
+        -------
+        PredictionSet with ``paths (J, H, 2)``, ``std (J, H)``, ``weights (J,)``, ``atoms (J,)``.
+        """
+        self._check_fitted()
+        tr = self._observed(observed)
+        t_now = float(tr.t[-1]) if t_now is None else float(t_now)
+        X, U = self._observed_features(tr, scene)
+        K = int(self.atoms_.shape[0])
+        ll_src = np.full(K, -np.inf)
+        for k in range(K):
+            gp = self.gps_.get((k, k))
+            if gp is not None:
+                ll_src[k] = float(gp.log_likelihood(X, U))
+        if not np.isfinite(ll_src).any():
+            raise RuntimeError("the fitted model has no unitary GP pattern")
+        k_hat = int(np.argmax(ll_src))
+        post = np.exp(ll_src - ll_src.max())
+        post /= post.sum()
+        cands = self.candidates(k_hat)
+        _, speed, moving = unit_velocity(tr.xy, self.dt, self.min_speed)
+        mean_speed = float(speed[moving].mean()) if moving.any() else float(speed.mean())
+        disp = tr.xy[-1] - tr.xy[-min(len(tr), 6)]
+        init_dir = disp / max(np.linalg.norm(disp), 1e-9)
+        paths, stds, lls, prior = [], [], [], []
+        for j in cands:
+            gp = self.gps_[(k_hat, j)]
+            lls.append(float(gp.log_likelihood(X, U)))
+            path, std = self.rollout(gp, tr.xy[-1], mean_speed, t_now, scene, init_dir)
+            paths.append(path)
+            stds.append(std)
+            prior.append(self.ends_[k_hat] if j == k_hat else self.transitions_[k_hat, j])
+        lls_arr = np.array(lls)
+        logw = lls_arr.copy()
+        if self.count_prior:
+            logw = logw + np.log(np.maximum(np.array(prior, dtype=np.float64), 0.5))
+        w = np.exp(logw - logw.max())
+        w /= w.sum()
+        H = int(round(self.horizon_s / self.dt))
+        return PredictionSet(
+            paths=np.stack(paths), std=np.stack(stds), weights=w, atoms=np.array(cands),
+            t=self.dt * np.arange(1, H + 1), t_now=t_now, p0=tr.xy[-1], method=self.method,
+            source_atom=k_hat, source_posterior=post, log_likelihoods=lls_arr,
+        )
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the fitted model to ``path`` (a torch file of tensors and plain values)."""
+        self._check_fitted()
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        state = {
+            "format": MODEL_FORMAT,
+            "params": self.get_params(),
+            "grid": self.grid_.to_dict(),
+            "atoms": self.atoms_,
+            "codes": self.codes_,
+            "labels": [torch.from_numpy(np.asarray(x)) for x in self.labels_],
+            "transitions": torch.from_numpy(self.transitions_),
+            "ends": torch.from_numpy(self.ends_),
+            "gps": {f"{i},{j}": gp.to_state() for (i, j), gp in self.gps_.items()},
+            "n_train_tracks": self.n_train_tracks_,
+            "fit_time_s": self.fit_time_s_,
+        }
+        torch.save(state, path)
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> CASNSC:
+        """Load a model written by :meth:`save` (custom feature sets must be registered first)."""
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"model file not found: {path}")
+        try:
+            state = torch.load(path, map_location="cpu", weights_only=True)
+        except Exception as exc:  # torch raises several types for a non-model file
+            raise ValueError(f"{path} is not a bayes_casnsc model file ({type(exc).__name__})") from None
+        if not isinstance(state, dict) or state.get("format") != MODEL_FORMAT:
+            raise ValueError(f"{path} is not a bayes_casnsc model file (format {MODEL_FORMAT!r} expected)")
+        model = cls(**state["params"])
+        model._validate_params()
+        model.grid_ = GridSpec(**state["grid"])
+        model.atoms_ = state["atoms"]
+        model.codes_ = state["codes"]
+        model.labels_ = [x.numpy() for x in state["labels"]]
+        model.transitions_ = state["transitions"].numpy()
+        model.ends_ = state["ends"].numpy()
+        model.gps_ = {}
+        for key, st in state["gps"].items():
+            i, j = (int(v) for v in key.split(","))
+            model.gps_[(i, j)] = GPPosterior.from_state(st)
+        model.n_train_tracks_ = state["n_train_tracks"]
+        model.fit_time_s_ = state["fit_time_s"]
+        return model
+
