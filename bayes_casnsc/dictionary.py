@@ -22,7 +22,11 @@ The solver alternates
 and stops when the relative change of the objective falls below ``tol``.
 
 Initialisation is deterministic given ``seed``: k-means++ seeding over the (normalised)
-training vectors picks ``K`` rows of ``Z``; each chosen row, scaled to unit norm, is an atom.
+candidate vectors picks ``K`` of them; each, scaled to unit norm, is an atom. The candidates
+are the rows of ``Z`` by default; the predictor passes encodings of track pieces instead.
+Whole trajectories as seeds lead to whole-route atoms (the L1 term makes one atom per route
+cheaper than two or three parts when ``K`` allows it), which leaves no transitions to learn;
+pieces start the alternation among parts, which it then refines.
 
 Choosing ``K``: :func:`choose_n_atoms` fits a range of ``K`` and returns the objective per
 ``K``; pick the elbow (the library default, 16 atoms at 2 m cells, is the elbow on the
@@ -136,8 +140,11 @@ class SparseDictionary:
         return slice(2 * p // 3, p)
 
     def _init_atoms(self, Z: torch.Tensor) -> torch.Tensor:
+        """k-means++ seeding over the rows of ``Z`` (or of the candidate matrix given to fit)."""
         K = self.config.n_atoms
         n = Z.shape[0]
+        if n < K:
+            raise ValueError(f"need at least n_atoms={K} initial candidates, got {n}")
         rng = np.random.default_rng(self.config.seed)
         Zn = Z / Z.norm(dim=1, keepdim=True).clamp_min(1e-12)  # (n, p)
         Zn_np = Zn.numpy()
@@ -161,8 +168,13 @@ class SparseDictionary:
         """``|Z - S D|_F^2 + lambda * |S|_1``."""
         return float(((Z - S @ D) ** 2).sum() + self.config.lam * S.sum())
 
-    def fit(self, Z: torch.Tensor) -> SparseDictionary:
-        """Learn atoms and codes for ``Z : (n, p)`` (float64 recommended)."""
+    def fit(self, Z: torch.Tensor, init_candidates: torch.Tensor | None = None) -> SparseDictionary:
+        """Learn atoms and codes for ``Z : (n, p)`` (float64 recommended).
+
+        ``init_candidates : (m, p)``, optional: rows to seed the atoms from by k-means++
+        instead of the rows of ``Z`` (the predictor passes encodings of track *pieces*, which
+        starts the alternation in the parts-based regime; see :class:`~bayes_casnsc.CASNSC`).
+        """
         if not isinstance(Z, torch.Tensor):
             raise TypeError(f"Z must be a torch.Tensor, got {type(Z).__name__}")
         if Z.ndim != 2 or Z.shape[0] == 0:
@@ -176,7 +188,7 @@ class SparseDictionary:
             )
         Z = Z.double()
         act = self._act_slice(Z.shape[1])
-        D = self._init_atoms(Z)
+        D = self._init_atoms(Z if init_candidates is None else init_candidates.double())
         S = nonnegative_lasso(Z, D, cfg.lam, cfg.inner_iter_s)
         obj = [self.objective(Z, D, S)]
         converged = False

@@ -10,7 +10,36 @@ prediction time ``t_now`` for every rollout step: the signal state is the one ob
 the prediction is made, while position-dependent features are recomputed at each new
 position.
 
-Built in: ``asnsc`` = ``(x, y)``. Register your own with :func:`register_feature_set`.
+Built in (Habibi et al., Sec. IV-B):
+
+============  ====================  ===============================================
+name          features              meaning
+============  ====================  ===============================================
+``asnsc``     ``(x, y)``            position in the scene frame (ASNSC)
+``casnsc1``   ``(x, y, tr)``        position and pedestrian traffic light
+``casnsc2``   ``(x', y', tr)``      position in the curb-aligned frame (from the centre)
+``casnsc3``   ``(c_l, c_r, tr)``    signed distances to the nearest corner's curbs
+============  ====================  ===============================================
+
+Traffic-light encoding
+----------------------
+``tr`` describes the two crosswalks of the nearest corner, in corner-relative order
+(``l`` first, see :class:`~bayes_casnsc.scene.map.Corner`): with ``g = 0`` red, ``0.5``
+yellow or unknown, ``1`` green, ``tr = 2 g_l + g_r - 1.5``. It is a two-bit code on one axis:
+complementary phases (the paper's case, ``T2 = not T1``) map to ``+-0.5``, as a single
+dimension suffices there; phases that switch together (an exclusive pedestrian phase, as in
+SinD Chongqing) map to ``+-1.5``, so "all green" and "all red" stay apart. A corner with a
+single crosswalk uses ``g_r = g_l``; one with none, or a crosswalk without a signal id, uses
+``0.5`` (unknown). A crosswalk naming a signal that the timeline lacks is an error.
+
+Register your own with :func:`register_feature_set`, e.g.::
+
+    def speed_limit_zone(xy, t, scene):
+        return np.c_[xy, my_zone_value(xy)]
+
+    register_feature_set(FeatureSet("my_set", ("x", "y", "zone"), speed_limit_zone,
+                                    needs_scene=True))
+    CASNSC(feature_set="my_set").fit(tracks, scene)
 """
 
 from __future__ import annotations
@@ -22,7 +51,11 @@ import numpy as np
 
 from .scene.scene import Scene
 
-__all__ = ["FeatureSet", "register_feature_set", "get_feature_set", "available_feature_sets"]
+__all__ = [
+    "FeatureSet", "register_feature_set", "get_feature_set", "available_feature_sets",
+    "corner_signal_levels", "traffic_light_feature", "curb_distance_features",
+    "curbside_orientation_features",
+]
 
 FeatureFn = Callable[[np.ndarray, np.ndarray, "Scene | None"], np.ndarray]
 
@@ -106,3 +139,109 @@ def _position(xy: np.ndarray, t: np.ndarray, scene: Scene | None) -> np.ndarray:
 
 register_feature_set(FeatureSet("asnsc", ("x", "y"), _position, needs_scene=False,
                                 description="position in the scene frame (ASNSC)"))
+
+
+_LEVEL = np.array([0.0, 1.0, 0.5, 0.5])  # indexed by SignalState: red, green, yellow, unknown
+
+
+def _need_corners(scene: Scene | None, name: str) -> Scene:
+    if scene is None:
+        raise ValueError(f"feature set {name!r} needs a scene; got None")
+    if not scene.map.corners:
+        raise ValueError(
+            f"feature set {name!r} needs a scene map with corners; scene "
+            f"{scene.scene_id!r} has none"
+        )
+    return scene
+
+
+def corner_signal_levels(scene: Scene, corner_index: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Green levels ``(n, 2)`` of the two crosswalks of each sample's corner at times ``t``.
+
+    ``corner_index : (n,)`` indexes ``scene.map.corner_list()``; ``t : (n,)`` seconds.
+    """
+    corners = scene.map.corner_list()
+    out = np.full((corner_index.shape[0], 2), 0.5)
+    for ci, corner in enumerate(corners):
+        sel = corner_index == ci
+        if not sel.any():
+            continue
+        sids = []
+        for cw_id in corner.crosswalks[:2]:
+            sid = scene.map.crosswalks[cw_id].signal_id
+            if sid is not None and sid not in scene.signals:
+                raise ValueError(
+                    f"crosswalk {cw_id!r} names signal {sid!r}, which the scene's timeline "
+                    f"lacks (known: {scene.signals.signal_ids})"
+                )
+            sids.append(sid)
+        if len(sids) == 1:
+            sids = sids * 2
+        for k, sid in enumerate(sids):
+            if sid is not None:
+                out[sel, k] = _LEVEL[scene.signals.state(sid, t[sel])]
+    return out
+
+
+def traffic_light_feature(levels: np.ndarray) -> np.ndarray:
+    """``tr = 2 g_l + g_r - 1.5`` from green levels ``(n, 2)``: ``(n,)``."""
+    return 2.0 * levels[:, 0] + levels[:, 1] - 1.5
+
+
+def _tr(xy: np.ndarray, t: np.ndarray, scene: Scene, name: str) -> np.ndarray:
+    scene = _need_corners(scene, name)
+    ci = scene.map.nearest_corner(xy)
+    return traffic_light_feature(corner_signal_levels(scene, ci, t))
+
+
+def _casnsc1(xy, t, scene):
+    return np.c_[xy, _tr(xy, t, scene, "casnsc1")]
+
+
+def _rotated(xy: np.ndarray, theta: float) -> np.ndarray:
+    """Coordinates of ``xy : (n, 2)`` in a frame rotated by ``theta``: ``(n, 2)``."""
+    c, s = np.cos(theta), np.sin(theta)
+    return np.c_[c * xy[:, 0] + s * xy[:, 1], -s * xy[:, 0] + c * xy[:, 1]]
+
+
+def curbside_orientation_features(xy: np.ndarray, scene: Scene) -> np.ndarray:
+    """``(x', y')``: position relative to the intersection centre (the mean of the corner
+    points), in the frame rotated by the scene's curb orientation angle: ``(n, 2)``.
+
+    Measuring from the centre makes ``(x', y')`` invariant to translations of the whole scene;
+    rotations leave it unchanged up to the 90-degree ambiguity of the dominant curb direction
+    (the angle is reduced to ``[-45, 45)`` degrees).
+    """
+    scene = _need_corners(scene, "casnsc2")
+    centre = np.mean([c.point for c in scene.map.corner_list()], axis=0)
+    return _rotated(xy - centre, scene.map.orientation)
+
+
+def _casnsc2(xy, t, scene):
+    return np.c_[curbside_orientation_features(xy, scene), _tr(xy, t, scene, "casnsc2")]
+
+
+def curb_distance_features(xy: np.ndarray, scene: Scene) -> np.ndarray:
+    """``(c_l, c_r)`` of each point relative to its nearest corner: ``(n, 2)``."""
+    scene = _need_corners(scene, "casnsc3")
+    corners = scene.map.corner_list()
+    ci = scene.map.nearest_corner(xy)
+    out = np.empty((xy.shape[0], 2))
+    for k, corner in enumerate(corners):
+        sel = ci == k
+        if sel.any():
+            out[sel] = corner.curb_distances(xy[sel])
+    return out
+
+
+def _casnsc3(xy, t, scene):
+    return np.c_[curb_distance_features(xy, scene), _tr(xy, t, scene, "casnsc3")]
+
+
+register_feature_set(FeatureSet("casnsc1", ("x", "y", "tr"), _casnsc1, needs_scene=True,
+                                description="position and pedestrian traffic light (CASNSC-1)"))
+register_feature_set(FeatureSet("casnsc2", ("x'", "y'", "tr"), _casnsc2, needs_scene=True,
+                                description="curbside orientation and traffic light (CASNSC-2)"))
+register_feature_set(FeatureSet("casnsc3", ("c_l", "c_r", "tr"), _casnsc3, needs_scene=True,
+                                description="relative distance to curbside and traffic light "
+                                            "(CASNSC-3)"))

@@ -11,9 +11,9 @@ hyper-parameters; a batch is the stock gpytorch way to fit them together).
 
 Points per GP
 -------------
-A GP is trained on at most ``max_points`` samples: when more are available, every
-``ceil(n / max_points)``-th sample is kept (in track order, which spreads the points over the
-pattern), then a seeded random subset trims the rest. Fit and prediction cost are therefore
+A GP is trained on at most ``max_points`` samples: when more are available, exactly
+``max_points`` evenly spaced samples (in track order, which spreads them over the pattern)
+are kept: indices ``round(linspace(0, n - 1, max_points))``. Fit and prediction cost are therefore
 bounded by ``O(max_points^3)`` per GP however much data there is.
 
 Cholesky failures
@@ -54,7 +54,6 @@ class GPConfig:
     lr : float, Adam learning rate
     noise_floor : float, lower bound of the noise variance
     min_lengthscale : float, lower bound used when initialising length scales
-    seed : int, for subsampling
     """
 
     max_points: int = 300
@@ -62,7 +61,6 @@ class GPConfig:
     lr: float = 0.1
     noise_floor: float = 1e-4
     min_lengthscale: float = 0.3
-    seed: int = 0
 
     def __post_init__(self) -> None:
         if self.max_points < 2:
@@ -71,16 +69,11 @@ class GPConfig:
             raise ValueError(f"n_iter must be >= 0, got {self.n_iter}")
 
 
-def subsample_indices(n: int, max_points: int, seed: int = 0) -> np.ndarray:
-    """Indices of at most ``max_points`` of ``n`` ordered samples (stride, then seeded trim)."""
+def subsample_indices(n: int, max_points: int) -> np.ndarray:
+    """Indices of ``min(n, max_points)`` evenly spaced samples out of ``n`` (deterministic)."""
     if n <= max_points:
         return np.arange(n)
-    stride = math.ceil(n / max_points)
-    idx = np.arange(0, n, stride)
-    if idx.size > max_points:
-        rng = np.random.default_rng(seed)
-        idx = np.sort(rng.choice(idx, size=max_points, replace=False))
-    return idx
+    return np.unique(np.round(np.linspace(0, n - 1, max_points)).astype(np.int64))
 
 
 class VelocityGP(gpytorch.models.ExactGP):
@@ -221,7 +214,7 @@ def fit_motion_gp(X: np.ndarray, U: np.ndarray, config: GPConfig = GPConfig()) -
         raise ValueError(f"a GP motion pattern needs at least 2 training points, got {X.shape[0]}")
     if not (np.all(np.isfinite(X)) and np.all(np.isfinite(U))):
         raise ValueError("GP training data contain NaN or inf")
-    idx = subsample_indices(X.shape[0], config.max_points, config.seed)
+    idx = subsample_indices(X.shape[0], config.max_points)
     Xt = torch.from_numpy(X[idx])  # (n, d)
     Yt = torch.from_numpy(U[idx].T.copy())  # (2, n)
     init_ls = torch.from_numpy(np.maximum(X[idx].std(axis=0), config.min_lengthscale))

@@ -80,6 +80,8 @@ class CASNSC:
     min_speed : float, samples slower than this carry no heading (m/s)
     count_prior : bool, multiply the GP likelihood by the transition-count prior
     dict_max_iter : int, outer iterations of dictionary learning
+    init_pieces : int, the dictionary is seeded (k-means++) from the encodings of every
+        training track cut into this many equal pieces; ``1`` seeds from whole tracks
     seed : int
     progress : bool, show tqdm progress bars while fitting
 
@@ -111,6 +113,7 @@ class CASNSC:
         min_speed: float = 0.2,
         count_prior: bool = True,
         dict_max_iter: int = 150,
+        init_pieces: int = 3,
         seed: int = 0,
         progress: bool = False,
     ):
@@ -128,13 +131,14 @@ class CASNSC:
         self.min_speed = min_speed
         self.count_prior = count_prior
         self.dict_max_iter = dict_max_iter
+        self.init_pieces = init_pieces
         self.seed = seed
         self.progress = progress
 
     # ------------------------------------------------------------------ params
     _PARAMS = ("feature_set", "n_atoms", "lam", "cell_size", "activeness", "min_segment",
                "max_points_per_gp", "gp_iters", "dt", "obs_s", "horizon_s", "min_speed",
-               "count_prior", "dict_max_iter", "seed", "progress")
+               "count_prior", "dict_max_iter", "init_pieces", "seed", "progress")
 
     def get_params(self) -> dict:
         return {k: getattr(self, k) for k in self._PARAMS}
@@ -157,6 +161,7 @@ class CASNSC:
         _check_number("max_points_per_gp", self.max_points_per_gp, 1, integer=True)
         _check_number("gp_iters", self.gp_iters, 0, integer=True, strict=False)
         _check_number("dict_max_iter", self.dict_max_iter, 0, integer=True)
+        _check_number("init_pieces", self.init_pieces, 0, integer=True)
         _check_number("min_speed", self.min_speed, 0, strict=False)
 
     def _check_fitted(self) -> None:
@@ -215,9 +220,12 @@ class CASNSC:
             bounds = (xmin - c, ymin - c, xmax + c, ymax + c)
         grid = GridSpec.from_bounds(bounds, self.cell_size)
         Z = encode_tracks(tracks, grid, self.dt, self.activeness, self.min_speed)
+        pieces = encode_tracks(self._pieces(tracks), grid, self.dt, self.activeness,
+                               self.min_speed)
+        pieces = pieces[pieces.abs().sum(1) > 0]
         dic = SparseDictionary(DictionaryConfig(
             n_atoms=int(self.n_atoms), lam=float(self.lam), max_iter=int(self.dict_max_iter),
-            seed=int(self.seed))).fit(Z)
+            seed=int(self.seed))).fit(Z, init_candidates=pieces)
         seg = segment_tracks(tracks, dic.atoms_, dic.codes_, grid, self.dt,
                              min_length=int(self.min_segment), min_speed=self.min_speed)
         self.grid_ = grid
@@ -231,6 +239,17 @@ class CASNSC:
         self.n_train_tracks_ = len(tracks)
         self.fit_time_s_ = time.perf_counter() - t0
         return self
+
+    def _pieces(self, tracks: TrackSet) -> list[Track]:
+        """Each track cut into ``init_pieces`` equal consecutive pieces (dictionary seeds)."""
+        out = []
+        n = int(self.init_pieces)
+        for tr in tracks:
+            edges = np.linspace(0, len(tr), n + 1).astype(int)
+            for a, b in zip(edges[:-1], edges[1:]):
+                if b - a >= 2:
+                    out.append(tr.replace(t=tr.t[a:b], xy=tr.xy[a:b], labels=None))
+        return out
 
     def _pattern_data(self, tracks: TrackSet, scene: Scene | None, seg: Segmentation):
         """Training samples ``(X, U)`` per pattern key ``(i, j)``."""
@@ -252,8 +271,7 @@ class CASNSC:
 
     def _fit_gps(self, tracks: TrackSet, scene: Scene | None, seg: Segmentation):
         data = self._pattern_data(tracks, scene, seg)
-        cfg = GPConfig(max_points=int(self.max_points_per_gp), n_iter=int(self.gp_iters),
-                       seed=int(self.seed))
+        cfg = GPConfig(max_points=int(self.max_points_per_gp), n_iter=int(self.gp_iters))
         gps: dict[tuple[int, int], GPPosterior] = {}
         keys = sorted(k for k, (X, _) in data.items() if X.shape[0] >= 2)
         for key in tqdm(keys, desc=f"GP patterns ({self.feature_set})", disable=not self.progress,

@@ -1,0 +1,434 @@
+"""Tests of the synthetic signalized-intersection simulator."""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+
+import numpy as np
+import pytest
+import shapely
+
+from bayes_casnsc.data.io import read_scene_json, write_scene_json
+from bayes_casnsc.data.synthetic import (
+    CORNER_IDS,
+    CROSSWALK_IDS,
+    DEFAULT_GEOMETRY,
+    N_SEGMENTS,
+    ROUTES,
+    TRANSFER_GEOMETRY,
+    Behaviour,
+    IntersectionGeometry,
+    SignalPlan,
+    SyntheticDataset,
+    choice_probabilities,
+    make_dataset,
+    segment_name,
+    simulate_intersection,
+)
+from bayes_casnsc.scene.signals import SignalState
+
+
+@pytest.fixture(scope="module")
+def dataset() -> SyntheticDataset:
+    return make_dataset(seed=0)
+
+
+@pytest.fixture(scope="module")
+def big():
+    return simulate_intersection(1000, seed=11)
+
+
+@pytest.fixture(scope="module")
+def transfer():
+    return simulate_intersection(200, seed=3, geometry=TRANSFER_GEOMETRY)
+
+
+def _all_tracks(ds: SyntheticDataset):
+    return list(ds.train) + list(ds.test)
+
+
+def _walkable_from_scene(scene, geometry: IntersectionGeometry):
+    """Sidewalks + crosswalks, built independently of the simulator from the scene's corner
+    frames (derived by the map from the curbs) and crosswalk polygons."""
+    s, r, L = geometry.sidewalk_width, geometry.corner_radius, geometry.arm_length
+    ang = np.linspace(1.5 * np.pi, np.pi, 32)
+    arc = np.stack([r + r * np.cos(ang), r + r * np.sin(ang)], axis=1)
+    ab = np.vstack([[[L, 0.0]], arc, [[0.0, L], [s, L], [s, s], [L, s]]])  # corner frame
+    parts = []
+    for c in scene.map.corner_list():
+        parts.append(shapely.Polygon(c.point + ab[:, :1] * c.e_l + ab[:, 1:] * c.e_r))
+    parts += [cw.shape for cw in scene.map.crosswalks.values()]
+    return shapely.union_all(parts)
+
+
+# ------------------------------------------------------------------------------ basics
+def test_determinism_and_seed_dependence():
+    a, sa = simulate_intersection(25, seed=7)
+    b, sb = simulate_intersection(25, seed=7)
+    c, _ = simulate_intersection(25, seed=8)
+    assert a.ids == b.ids == [f"syn{i:04d}" for i in range(25)]
+    for ta, tb in zip(a, b):
+        np.testing.assert_array_equal(ta.t, tb.t)
+        np.testing.assert_array_equal(ta.xy, tb.xy)
+        np.testing.assert_array_equal(ta.labels, tb.labels)
+        assert ta.info == tb.info
+        assert ta.scene_id == "synthetic"
+    assert sa.to_dict() == sb.to_dict()
+    assert any(
+        ta.t.shape != tc.t.shape or not np.allclose(ta.xy, tc.xy) for ta, tc in zip(a, c)
+    )
+
+
+def test_split_218_55_disjoint(dataset):
+    assert len(dataset.train) == 218 and len(dataset.test) == 55
+    train, test = set(dataset.train.ids), set(dataset.test.ids)
+    assert not train & test
+    assert len(train | test) == 273
+    assert dataset.geometry == DEFAULT_GEOMETRY
+    again = make_dataset(seed=0)
+    assert again.train.ids == dataset.train.ids
+    assert make_dataset(seed=1).train.ids != dataset.train.ids
+
+
+def test_sampling_and_lengths(dataset):
+    tracks = _all_tracks(dataset)
+    covered = 0
+    for tr in tracks:
+        assert tr.is_uniform(0.1)
+        np.testing.assert_allclose(tr.t / 0.1, np.round(tr.t / 0.1), atol=1e-6)
+        assert np.all(np.isfinite(tr.xy))
+        assert tr.duration >= 7.5
+        assert tr.labels is not None and tr.labels.shape == tr.t.shape
+        td = tr.info["decision_time"]
+        if td - 2.5 >= tr.t[0] - 1e-9 and td + 5.0 <= tr.t[-1] + 1e-9:
+            covered += 1
+            w = tr.window(td)
+            assert len(w.observed) == 26 and len(w.future) == 50
+    assert covered >= 0.95 * len(tracks)
+    # tracks overlap in time
+    spans = sorted((tr.t[0], tr.t[-1]) for tr in tracks)
+    assert sum(b[0] < a[1] for a, b in zip(spans, spans[1:])) > len(tracks) // 2
+
+
+def test_speeds_plausible(dataset):
+    for tr in _all_tracks(dataset):
+        v = tr.info["speed"]
+        assert 0.8 <= v <= 1.9
+        step = np.linalg.norm(np.diff(tr.xy, axis=0), axis=1) / 0.1
+        assert 0.5 < np.median(step) < 2.6
+
+
+def test_tracks_stay_on_sidewalks_and_crosswalks(dataset, transfer):
+    for tracks, scene, geom in (
+        (_all_tracks(dataset), dataset.scene, DEFAULT_GEOMETRY),
+        (list(transfer[0]), transfer[1], TRANSFER_GEOMETRY),
+    ):
+        area = _walkable_from_scene(scene, geom)
+        loose = area.buffer(0.3)
+        xy = np.concatenate([tr.xy for tr in tracks])
+        assert np.all(shapely.contains_xy(loose, xy[:, 0], xy[:, 1]))
+        assert np.mean(shapely.contains_xy(area, xy[:, 0], xy[:, 1])) > 0.995
+
+
+# ------------------------------------------------------------------------------ scene
+@pytest.mark.parametrize("geom", [DEFAULT_GEOMETRY, TRANSFER_GEOMETRY])
+def test_corners_frames_zones_and_crosswalk_order(geom):
+    _, scene = simulate_intersection(2, seed=0, geometry=geom)
+    smap = scene.map
+    assert list(smap.corners) == list(CORNER_IDS)
+    assert sorted(smap.crosswalks) == sorted(CROSSWALK_IDS)
+    for c in smap.corner_list():
+        cross = c.e_l[0] * c.e_r[1] - c.e_l[1] * c.e_r[0]
+        assert cross > 0.999  # right-handed and orthogonal
+        assert c.zone is not None and c.zone_shape.area > geom.sidewalk_width ** 2
+        # the zone lies on the block side of both curbs
+        cd = c.curb_distances(c.zone)
+        assert np.all(cd > -1e-9)
+        # the derived frame runs exactly along the straight curbs
+        for cid, e in ((c.curb_l, c.e_l), (c.curb_r, c.e_r)):
+            pts = smap.curbs[cid].points
+            d = (pts[-1] - pts[0]) / np.linalg.norm(pts[-1] - pts[0])
+            assert abs(abs(d @ e) - 1.0) < 1e-9
+        # first crosswalk crosses the road beside curb l, the second beside curb r
+        xl, xr = (smap.crosswalks[x] for x in c.crosswalks)
+        cl = c.curb_distances(xl.polygon.mean(axis=0)[None])[0]
+        cr = c.curb_distances(xr.polygon.mean(axis=0)[None])[0]
+        assert cl[0] < 0 < cl[1] and cr[1] < 0 < cr[0]
+    signals = {cw.id: cw.signal_id for cw in smap.crosswalks.values()}
+    assert signals == {"N": "P1", "S": "P1", "E": "P2", "W": "P2"}
+    xmin, ymin, xmax, ymax = smap.roi
+    allpts = np.concatenate([c.points for c in smap.curbs.values()])
+    assert np.all(allpts >= [xmin + 1.5, ymin + 1.5]) and np.all(allpts <= [xmax - 1.5, ymax - 1.5])
+
+
+@pytest.mark.parametrize("rotation, expected", [(23.0, 23.0), (-35.0, -35.0), (100.0, 10.0),
+                                                (0.0, 0.0), (-50.0, 40.0)])
+def test_orientation_is_rotation_mod_90(rotation, expected):
+    geom = IntersectionGeometry(rotation_deg=rotation)
+    _, scene = simulate_intersection(1, seed=0, geometry=geom)
+    got = np.degrees(scene.map.orientation)
+    assert abs((got - expected + 45) % 90 - 45) < 1e-6
+
+
+def test_signal_plan_and_timeline(dataset):
+    scene = dataset.scene
+    sig = scene.signals
+    assert set(sig.signal_ids) == {"P1", "P2"}
+    t_end = max(tr.t[-1] for tr in _all_tracks(dataset))
+    assert sig.t_end == pytest.approx(t_end)
+    t = np.arange(0.0, t_end, 0.25)
+    s1, s2 = sig.state("P1", t), sig.state("P2", t)
+    assert not np.any(s1 == SignalState.UNKNOWN) and not np.any(s2 == SignalState.UNKNOWN)
+    # never green together; short all-red intervals; P1 green 22/60 of the time
+    assert not np.any((s1 == SignalState.GREEN) & (s2 == SignalState.GREEN))
+    both_red = np.mean((s1 == SignalState.RED) & (s2 == SignalState.RED))
+    assert 0.12 < both_red < 0.22
+    assert np.mean(s1 == SignalState.GREEN) == pytest.approx(22 / 60, abs=0.02)
+    # the cycle is 60 s
+    ch = sig.change_times("P1")[1:]
+    np.testing.assert_allclose(np.diff(ch[sig.change_states("P1")[1:] == SignalState.GREEN]), 60.0)
+    # the phase comes from the seed
+    other = simulate_intersection(5, seed=1)[1].signals
+    assert not np.array_equal(other.change_times("P1")[1:4], sig.change_times("P1")[1:4])
+    fixed = simulate_intersection(5, seed=0, plan=SignalPlan(phase_s=0.0))[1].signals
+    assert fixed.state("P1", 0.0) == SignalState.GREEN
+    assert fixed.state("P1", 23.0) == SignalState.YELLOW
+    assert fixed.state("P2", 31.0) == SignalState.GREEN
+
+
+def test_scene_json_round_trip(tmp_path, transfer):
+    for scene in (make_dataset(seed=2, n_train=5, n_test=2).scene, transfer[1]):
+        path = write_scene_json(scene, tmp_path / "scene.json")
+        back = read_scene_json(path)
+        assert back.scene_id == scene.scene_id
+        a, b = scene.map, back.map
+        assert list(a.curbs) == list(b.curbs)
+        for cid in a.curbs:
+            np.testing.assert_allclose(a.curbs[cid].points, b.curbs[cid].points)
+        assert list(a.corners) == list(b.corners)
+        for cid, ca in a.corners.items():
+            cb = b.corners[cid]
+            np.testing.assert_allclose(ca.point, cb.point)
+            np.testing.assert_allclose(ca.e_l, cb.e_l)
+            np.testing.assert_allclose(ca.e_r, cb.e_r)
+            np.testing.assert_allclose(ca.zone, cb.zone)
+            assert (ca.curb_l, ca.curb_r, ca.crosswalks) == (cb.curb_l, cb.curb_r, cb.crosswalks)
+        for xid, xa in a.crosswalks.items():
+            np.testing.assert_allclose(xa.polygon, b.crosswalks[xid].polygon)
+            assert xa.signal_id == b.crosswalks[xid].signal_id
+        np.testing.assert_allclose(a.roi, b.roi)
+        assert a.orientation == pytest.approx(b.orientation)
+        t = np.linspace(0, scene.signals.t_end, 500)
+        for sid in ("P1", "P2"):
+            np.testing.assert_array_equal(scene.signals.state(sid, t), back.signals.state(sid, t))
+        assert back.info["seed"] == scene.info["seed"]
+
+
+# ------------------------------------------------------------------------------ decisions
+def test_decision_time_is_first_zone_entry(dataset, transfer):
+    for tracks, scene in ((_all_tracks(dataset), dataset.scene), (list(transfer[0]), transfer[1])):
+        names = list(scene.map.corners)
+        for tr in tracks:
+            zi = scene.map.corner_zone_index(tr.xy)
+            k = int(np.flatnonzero(zi >= 0)[0])
+            assert abs(tr.t[k] - tr.info["decision_time"]) <= 0.2 + 1e-9
+            assert names[zi[k]] == tr.info["start_corner"]
+            pre = tr.t < tr.info["decision_time"] - 1e-9
+            assert np.all(tr.labels[pre] < 8) and np.all(tr.labels[~pre] >= 8)
+
+
+def test_info_consistent_with_scene(dataset):
+    scene = dataset.scene
+    for tr in _all_tracks(dataset):
+        info = tr.info
+        assert info["route"] in ROUTES
+        probs = info["choice_probs"]
+        assert set(probs) == set(ROUTES) and sum(probs.values()) == pytest.approx(1.0)
+        corner = scene.map.corners[info["start_corner"]]
+        arm = info["start_arm"]
+        assert arm in ("l", "r")
+        turn, ahead = corner.crosswalks if arm == "l" else corner.crosswalks[::-1]
+        assert info["crosswalks"] == {"ahead": ahead, "turn": turn}
+        td = info["decision_time"]
+        for key, xid in (("ahead", ahead), ("turn", turn)):
+            sid = scene.map.crosswalks[xid].signal_id
+            st = SignalState(int(scene.signals.state(sid, td))).name.lower()
+            assert info["signal_states"][key] == st
+        expect = choice_probabilities(info["signal_states"]["ahead"],
+                                      info["signal_states"]["turn"])
+        assert probs == pytest.approx(expect)
+        if info["route"] == "walk_on":
+            assert info["crosswalk"] is None and info["end_corner"] == info["start_corner"]
+            assert info["end_arm"] != arm and info["waited_s"] == 0.0
+        else:
+            assert info["crosswalk"] == (ahead if info["route"] == "cross_straight" else turn)
+            assert info["end_corner"] != info["start_corner"]
+
+
+def test_labels_follow_the_route(big):
+    tracks, _ = big
+    seen = set()
+    for tr in tracks:
+        lab = tr.labels
+        seen.update(np.unique(lab).tolist())
+        runs = [int(lab[0])] + [int(x) for x, p in zip(lab[1:], lab[:-1]) if x != p]
+        route = tr.info["route"]
+        ci = CORNER_IDS.index(tr.info["start_corner"])
+        arm = ("l", "r").index(tr.info["start_arm"])
+        assert runs[0] == 2 * ci + arm
+        end = 16 + 2 * CORNER_IDS.index(tr.info["end_corner"]) + ("l", "r").index(tr.info["end_arm"])
+        assert runs[-1] == end
+        if route == "walk_on":
+            assert len(runs) == 2
+        else:
+            assert len(runs) == 3 and 8 <= runs[1] < 16
+            xi = CROSSWALK_IDS.index(tr.info["crosswalk"])
+            assert (runs[1] - 8) // 2 == xi
+            name = segment_name(runs[1])
+            assert name.startswith(f"crossing({tr.info['crosswalk']},{tr.info['start_corner']}->")
+            assert name.endswith(f"->{tr.info['end_corner']})")
+        # the crossing segment ends on the far curb: departure samples are on the far block
+    assert seen == set(range(N_SEGMENTS))
+    names = [segment_name(k) for k in range(N_SEGMENTS)]
+    assert len(set(names)) == N_SEGMENTS
+    assert names[0] == "approach(NE,l)" and names[23] == "departure(SE,r)"
+    assert names[9] == "crossing(E,NE->SE)"
+
+
+def test_choice_frequencies_match_true_probabilities(big):
+    tracks, _ = big
+    routes = [tr.info["route"] for tr in tracks]
+    counts = Counter(routes)
+    for r in ROUTES:
+        mean_p = np.mean([tr.info["choice_probs"][r] for tr in tracks])
+        assert abs(counts[r] / len(tracks) - mean_p) < 0.07
+    # the signal matters strongly
+    def freq(state):
+        sub = [tr for tr in tracks if tr.info["signal_states"]["ahead"] == state]
+        return np.mean([tr.info["route"] == "cross_straight" for tr in sub]), len(sub)
+
+    f_green, n_green = freq("green")
+    f_red, n_red = freq("red")
+    assert n_green > 100 and n_red > 100
+    assert f_green > 0.75 and f_red < 0.35 and f_green > 3 * f_red
+
+
+def test_choice_probability_table():
+    b = Behaviour()
+    p = choice_probabilities("green", "red", b)
+    u = np.array([2.5, -0.3, -0.4])
+    np.testing.assert_allclose([p[r] for r in ROUTES], np.exp(u) / np.exp(u).sum())
+    assert p == choice_probabilities(SignalState.GREEN, 0)
+    q = choice_probabilities("red", "red")
+    assert q["cross_straight"] > q["cross_turn"] > q["walk_on"]
+    assert choice_probabilities("unknown", "red") == pytest.approx(q)
+    y = choice_probabilities("yellow", "red")
+    assert q["cross_straight"] < y["cross_straight"] < p["cross_straight"]
+    for st in [("green", "red"), ("red", "green"), ("yellow", "yellow")]:
+        assert sum(choice_probabilities(*st).values()) == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="purple"):
+        choice_probabilities("purple", "red")
+
+
+def test_waiting_at_red(big):
+    tracks, scene = big
+    red_choosers = [tr for tr in tracks
+                    if tr.info["route"] != "walk_on"
+                    and tr.info["signal_states"]["ahead" if tr.info["route"] == "cross_straight"
+                                                  else "turn"] == "red"]
+    waited = [tr for tr in red_choosers if tr.info["waited_s"] > 0]
+    assert len(red_choosers) > 30
+    assert 0.3 < len(waited) / len(red_choosers) <= 0.75
+    assert all(tr.info["waited_s"] == 0 for tr in tracks if tr not in red_choosers)
+    for tr in waited:
+        step = np.linalg.norm(np.diff(tr.xy, axis=0), axis=1)
+        # standing: displacement over 1 s is tiny for about waited_s seconds
+        disp = np.linalg.norm(tr.xy[10:] - tr.xy[:-10], axis=1)
+        assert np.sum(disp < 0.3) * 0.1 >= tr.info["waited_s"] - 1.5
+        assert not tr.info["crossed_on_red"]
+        assert np.max(step) < 0.5
+        # they wait in the crossing segment, at the curb of their crosswalk
+        if tr.info["waited_s"] > 3.0:
+            still = np.flatnonzero(disp < 0.2)
+            assert still.size and np.all((tr.labels[still] >= 8) & (tr.labels[still] < 16))
+    # some cross on red
+    assert any(tr.info["crossed_on_red"] for tr in red_choosers)
+
+
+def test_transfer_geometry(transfer):
+    tracks, scene = transfer
+    assert len(tracks) == 200
+    assert np.degrees(scene.map.orientation) == pytest.approx(-35.0)
+    assert set(tr.info["route"] for tr in tracks) == set(ROUTES)
+    for tr in tracks:
+        assert tr.duration >= 7.5
+    ds = make_dataset(seed=1, n_train=20, n_test=5, geometry=TRANSFER_GEOMETRY)
+    assert ds.geometry == TRANSFER_GEOMETRY and len(ds.train) == 20
+
+
+def test_speed_of_simulation():
+    t0 = time.perf_counter()
+    tracks, _ = simulate_intersection(273, seed=5)
+    assert time.perf_counter() - t0 < 2.0
+    assert len(tracks) == 273
+
+
+# ------------------------------------------------------------------------------ errors
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(n_tracks=0), "n_tracks"),
+    (dict(n_tracks=-3), "n_tracks"),
+    (dict(n_tracks=2.5), "n_tracks"),
+    (dict(n_tracks=True), "n_tracks"),
+    (dict(n_tracks=3, seed=-1), "seed"),
+    (dict(n_tracks=3, dt=0.0), "dt"),
+    (dict(n_tracks=3, duration_s=-5.0), "duration_s"),
+    (dict(n_tracks=3, geometry="big"), "geometry"),
+    (dict(n_tracks=3, behaviour=Behaviour(start_distance=(2.0, 10.0))), "start_distance"),
+    (dict(n_tracks=3, scene_id=5), "scene_id"),
+])
+def test_simulate_bad_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        simulate_intersection(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(road_half_width=-1.0), "road_half_width.*-1.0"),
+    (dict(sidewalk_width=-4.0), "sidewalk_width.*-4.0"),
+    (dict(sidewalk_width=1.0), "sidewalk_width"),
+    (dict(corner_radius=-0.5), "corner_radius.*-0.5"),
+    (dict(corner_radius=10.0), "corner_radius"),
+    (dict(crosswalk_width=0.0), "crosswalk_width"),
+    (dict(arm_length=5.0), "arm_length"),
+    (dict(rotation_deg=float("nan")), "rotation_deg"),
+    (dict(offset=(1.0,)), "offset"),
+    (dict(road_half_width="wide"), "road_half_width"),
+])
+def test_geometry_bad_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        IntersectionGeometry(**kwargs)
+
+
+@pytest.mark.parametrize("factory, kwargs, match", [
+    (SignalPlan, dict(cycle_s=0.0), "cycle_s"),
+    (SignalPlan, dict(green_s=-2.0), "green_s"),
+    (SignalPlan, dict(green_s=58.0, yellow_s=3.0), "green_s"),
+    (Behaviour, dict(p_wait=1.5), "p_wait"),
+    (Behaviour, dict(speed_range=(1.9, 0.8)), "speed_range"),
+    (Behaviour, dict(speed_std=-0.1), "speed_std"),
+    (Behaviour, dict(measurement_noise=-0.01), "measurement_noise"),
+])
+def test_plan_and_behaviour_bad_arguments(factory, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        factory(**kwargs)
+
+
+def test_make_dataset_bad_arguments():
+    with pytest.raises(ValueError, match="n_train"):
+        make_dataset(n_train=0)
+    with pytest.raises(ValueError, match="n_test"):
+        make_dataset(n_test=-1)
+    with pytest.raises(ValueError, match="bogus"):
+        make_dataset(bogus=1)
+    with pytest.raises(ValueError, match="label"):
+        segment_name(24)
