@@ -15,7 +15,9 @@ Prediction (Algorithm 1, lines 11-13)
 4. each candidate rolls out ``horizon_s`` from the last observed position at the observed mean
    speed: ``p_{t+1} = p_t + speed dt mu(X_t) / |mu(X_t)|`` with features recomputed at each new
    position (signals at the prediction time), and positional variance growing by
-   ``(speed dt)^2 * mean(sigma_x^2, sigma_y^2)`` per step (as DPGP's ``sparseGP_trajPredict``);
+   ``(speed dt)^2 * mean(sigma_x^2 + sigma_n,x^2, sigma_y^2 + sigma_n,y^2)`` per step, the GP's
+   predictive velocity variance including the noise that models heading wander (DPGP's
+   ``sparseGP_trajPredict`` adds ``dt^2 var`` per step);
 5. weights ``w_j ∝ pi_j P(t' | GP_{k_hat j})`` with ``pi_j`` the transition-count prior
    (``T[k_hat, j]``, or ``ends[k_hat]`` for staying), normalised to sum to 1.
 """
@@ -342,7 +344,7 @@ class CASNSC:
             if nrm > 1e-6:
                 direction = mu / nrm
             p = p + step * direction
-            var += step * step * float(v[0].mean())
+            var += step * step * float((v[0] + gp.noise).mean())
             path[h] = p
             std[h] = np.sqrt(var)
         return path, std

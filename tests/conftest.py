@@ -1,0 +1,22 @@
+"""Shared fixtures: a small synthetic intersection and a model fitted on it (once per run)."""
+
+import os
+
+import pytest
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+@pytest.fixture(scope="session")
+def small_dataset():
+    from bayes_casnsc.data.synthetic import make_dataset
+
+    return make_dataset(seed=1, n_train=80, n_test=20)
+
+
+@pytest.fixture(scope="session")
+def fitted_asnsc(small_dataset):
+    from bayes_casnsc import CASNSC
+
+    return CASNSC(feature_set="asnsc", n_atoms=12, gp_iters=20, max_points_per_gp=150,
+                  dict_max_iter=80).fit(small_dataset.train, small_dataset.scene)

@@ -1,0 +1,60 @@
+import json
+
+import numpy as np
+import pytest
+
+from bayes_casnsc.cli import main
+
+SMALL = "synthetic:seed=2,n_train=40,n_test=10"
+
+
+def test_reproduce_writes_the_results_contract(tmp_path, capsys):
+    out = tmp_path / "out"
+    rc = main(["reproduce", "--data", SMALL, "--quick", "--folds", "2", "--out", str(out),
+               "--no-progress", "--methods", "CVM,ASNSC"])
+    assert rc == 0
+    table = json.loads((out / "table1.json").read_text())
+    assert {"dataset", "protocol", "n_cases", "folds", "seed", "rows"} <= set(table)
+    assert table["protocol"] == "decision" and table["folds"] == 2
+    assert [r["method"] for r in table["rows"]] == ["CVM", "ASNSC"]
+    for row in table["rows"]:
+        for key in ("accuracy_pct", "mhd_m", "auc_m2", "time_s", "ade_m", "fde_m"):
+            assert np.isfinite(row[key])
+            assert len(row["ci95"][key]) == 2
+    assert (out / "table1.md").read_text().count("| ASNSC |") >= 1
+    assert (out / "atoms.png").stat().st_size > 0
+    assert (out / "predictions.png").stat().st_size > 0
+    assert "| CVM |" in capsys.readouterr().out
+
+
+def test_fit_predict_and_csv_without_scene(tmp_path, capsys):
+    assert main(["simulate", "--out", str(tmp_path), "--n-train", "30", "--n-test", "5"]) == 0
+    csv = tmp_path / "tracks.csv"
+    model = tmp_path / "m.pt"
+    assert main(["fit", "--data", f"csv:{csv}", "--n-atoms", "8", "--model-out", str(model),
+                 "--no-progress"]) == 0
+    assert main(["predict", "--model", str(model), "--data", f"csv:{csv}", "--track-id",
+                 "syn0003", "--out", str(tmp_path / "p.json"),
+                 "--figure", str(tmp_path / "p.png")]) == 0
+    pred = json.loads((tmp_path / "p.json").read_text())
+    assert np.isclose(sum(pred["weights"]), 1.0)
+    assert np.asarray(pred["paths"]).shape[1:] == (50, 2)
+    # a CSV without a scene: the decision protocol and the context rows are skipped, loudly
+    out = tmp_path / "r"
+    assert main(["reproduce", "--data", f"csv:{csv}", "--quick", "--folds", "2", "--out",
+                 str(out), "--no-progress", "--no-figures", "--methods", "CVM"]) == 0
+    table = json.loads((out / "table1.json").read_text())
+    assert table["protocol"] == "sliding"
+    assert any("decision protocol" in s for s in table["skipped"])
+    assert "skipped: decision protocol" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["reproduce", "--data", "bogus"], "unknown data spec 'bogus'"),
+    (["reproduce", "--data", "csv:/nonexistent.csv"], "not found"),
+    (["reproduce", "--data", SMALL, "--methods", "NOPE"], "unknown or unavailable method"),
+    (["predict", "--model", "/nonexistent.pt", "--track-id", "x"], "model file not found"),
+])
+def test_errors_exit_2_with_a_message(argv, message, tmp_path, capsys):
+    assert main(argv + ["--out", str(tmp_path)] if argv[0] == "reproduce" else argv) == 2
+    assert message in capsys.readouterr().err

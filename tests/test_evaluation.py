@@ -1,0 +1,72 @@
+import json
+
+import numpy as np
+import pytest
+
+from bayes_casnsc import ConstantVelocity
+from bayes_casnsc.evaluation import (
+    cross_validate, decision_cases, kfold_split, sliding_cases, table_markdown,
+)
+
+
+def test_kfold_split_by_track_is_a_partition():
+    ids = [f"t{i}" for i in range(23)]
+    folds = kfold_split(ids, 5, seed=3)
+    tests = [set(te) for _, te in folds]
+    assert set().union(*tests) == set(ids)
+    assert sum(len(t) for t in tests) == len(ids)
+    for tr, te in folds:
+        assert not set(tr) & set(te)
+        assert set(tr) | set(te) == set(ids)
+    assert folds == kfold_split(ids, 5, seed=3)
+    with pytest.raises(ValueError, match="folds"):
+        kfold_split(ids, 1)
+    with pytest.raises(ValueError, match="cannot split 3"):
+        kfold_split(ids[:3], 5)
+
+
+def test_decision_cases_end_at_corner_zone_entry(small_dataset):
+    cases = decision_cases(small_dataset.test, small_dataset.scene)
+    assert len(cases) >= 0.9 * len(small_dataset.test)
+    zones = small_dataset.scene.map
+    for c in cases:
+        obs = c.window.observed
+        assert len(obs) == 26 and len(c.window.future) == 50
+        inside = zones.corner_zone_index(obs.xy) >= 0
+        assert inside[-1] and not inside[:-1].any()
+        tr = small_dataset.test.by_id(c.track_id)
+        assert c.window.t_now == pytest.approx(tr.info["decision_time"], abs=0.11)
+
+
+def test_sliding_cases_and_strata(small_dataset):
+    cases = sliding_cases(small_dataset.test)
+    assert {c.stratum for c in cases} == {"straight", "turning"}
+    for c in cases:
+        assert c.window.observed.t[-1] - c.window.observed.t[0] == pytest.approx(2.5)
+    # windows are 1 s apart within a track
+    t0 = [c.window.t_now for c in cases if c.track_id == cases[0].track_id]
+    d = np.diff(t0)
+    assert np.all(d >= 1.0 - 1e-6) and np.allclose(d, np.round(d), atol=1e-6)
+
+
+def test_cross_validate_cvm_table_follows_the_contract(small_dataset):
+    tracks = small_dataset.train.concat(small_dataset.test)
+    res = cross_validate({"CVM": ConstantVelocity}, tracks, small_dataset.scene,
+                         protocol="sliding", folds=3, seed=0, dataset="unit")
+    table = res.table()
+    json.dumps(table)
+    assert table["protocol"] == "sliding" and table["folds"] == 3
+    row = table["rows"][0]
+    for key in ("accuracy_pct", "mhd_m", "auc_m2", "time_s", "ade_m", "fde_m"):
+        assert np.isfinite(row[key])
+        lo, hi = row["ci95"][key]
+        assert lo <= row[key] <= hi
+    for key in ("nll", "ece", "brier"):
+        assert key in row
+    # constant velocity is right when pedestrians walk straight, not when they turn
+    assert row["strata"]["straight"]["accuracy_pct"] > 90
+    assert row["strata"]["turning"]["accuracy_pct"] < row["strata"]["straight"]["accuracy_pct"] - 30
+    md = table_markdown(table)
+    assert "| CVM |" in md and "stratum: turning" in md
+    with pytest.raises(ValueError, match="unknown protocol"):
+        cross_validate({"CVM": ConstantVelocity}, tracks, small_dataset.scene, protocol="x")
