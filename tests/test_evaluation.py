@@ -5,7 +5,11 @@ import pytest
 
 from bayes_casnsc import ConstantVelocity
 from bayes_casnsc.evaluation import (
-    cross_validate, decision_cases, kfold_split, sliding_cases, table_markdown,
+    cross_validate,
+    decision_cases,
+    kfold_split,
+    sliding_cases,
+    table_markdown,
 )
 
 
