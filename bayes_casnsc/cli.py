@@ -28,7 +28,7 @@ def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool =
 
     kw = dict(seed=seed, progress=progress)
     if quick:
-        kw.update(gp_iters=30, max_points_per_gp=150, dict_max_iter=60, n_atoms=12)
+        kw.update(gp_iters=20, max_points_per_gp=100, dict_max_iter=60, n_atoms=16)
     methods = {"CVM": ConstantVelocity}
     skipped = []
     for fs_name, row in (("asnsc", "ASNSC"), ("casnsc1", "CASNSC-1"), ("casnsc2", "CASNSC-2"),
@@ -103,8 +103,9 @@ def cmd_reproduce(args) -> int:
         methods = {m: methods[m] for m in wanted}
     for s in skipped:
         print(f"skipped: {s}", file=sys.stderr)
+    folds = args.folds if args.folds is not None else (3 if args.quick else 5)
     t0 = time.perf_counter()
-    res = cross_validate(methods, data.tracks, data.scene, protocol=protocol, folds=args.folds,
+    res = cross_validate(methods, data.tracks, data.scene, protocol=protocol, folds=folds,
                          seed=args.seed, dataset=data.name, progress=not args.no_progress,
                          max_cases_per_fold=args.max_cases_per_fold)
     res.skipped = skipped
@@ -201,8 +202,10 @@ def build_parser() -> argparse.ArgumentParser:
     data_args(r)
     r.add_argument("--protocol", choices=["decision", "sliding"], default="decision")
     r.add_argument("--out", default="out")
-    r.add_argument("--quick", action="store_true", help="small data and fits (< 2 min)")
-    r.add_argument("--folds", type=int, default=5)
+    r.add_argument("--quick", action="store_true",
+                   help="small data (90 + 30 synthetic tracks), light fits, 3 folds (< 2 min)")
+    r.add_argument("--folds", type=int, default=None, help="K of the K-fold split (default 5; "
+                   "3 with --quick)")
     r.add_argument("--methods", default=None, help="comma-separated subset of rows")
     r.add_argument("--max-cases-per-fold", type=int, default=None)
     r.add_argument("--no-figures", action="store_true")
@@ -211,7 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
     f = sub.add_parser("fit", help="fit one model and save it")
     data_args(f)
     f.add_argument("--feature-set", default="asnsc")
-    f.add_argument("--n-atoms", type=int, default=16)
+    f.add_argument("--n-atoms", type=int, default=24)
     f.add_argument("--model-out", required=True)
     f.set_defaults(func=cmd_fit)
 

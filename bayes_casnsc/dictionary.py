@@ -58,8 +58,8 @@ class DictionaryConfig:
     seed : int, for the k-means++ initialisation
     """
 
-    n_atoms: int = 16
-    lam: float = 1.0
+    n_atoms: int = 24
+    lam: float = 0.1
     max_iter: int = 150
     tol: float = 1e-5
     inner_iter_s: int = 60
@@ -73,6 +73,20 @@ class DictionaryConfig:
             raise ValueError(f"lam must be a nonnegative number, got {self.lam!r}")
         if self.max_iter < 1 or self.inner_iter_s < 1 or self.inner_iter_d < 1:
             raise ValueError("iteration counts must be positive")
+
+
+_TINY = 1e-150
+
+
+def _flush(x: torch.Tensor) -> torch.Tensor:
+    """Zero entries below ``1e-150`` in magnitude, in place.
+
+    Entries that decay geometrically towards zero under the iterations otherwise become
+    subnormal floats, which slow CPU arithmetic by orders of magnitude (measured here: a
+    45 s dictionary fit became 1 s). This avoids ``torch.set_flush_denormal``, a global
+    setting.
+    """
+    return x.masked_fill_(x.abs() < _TINY, 0.0)
 
 
 def _spectral_norm_sq(A: torch.Tensor) -> torch.Tensor:
@@ -95,9 +109,9 @@ def nonnegative_lasso(
     Y, t = S.clone(), 1.0
     for _ in range(n_iter):
         grad = 2.0 * (Y @ G - ZD)
-        S_new = torch.clamp(Y - (grad + lam) / L, min=0.0)
+        S_new = _flush(torch.clamp(Y - (grad + lam) / L, min=0.0))
         t_new = 0.5 * (1.0 + (1.0 + 4.0 * t * t) ** 0.5)
-        Y = S_new + ((t - 1.0) / t_new) * (S_new - S)
+        Y = _flush(S_new + ((t - 1.0) / t_new) * (S_new - S))
         S, t = S_new, t_new
     return S
 
@@ -201,9 +215,9 @@ class SparseDictionary:
             Y, Dk, t = D.clone(), D, 1.0
             for _ in range(cfg.inner_iter_d):
                 grad = 2.0 * (SS @ Y - SZ)
-                D_new = _project_atoms(Y - grad / L, act)
+                D_new = _flush(_project_atoms(Y - grad / L, act))
                 t_new = 0.5 * (1.0 + (1.0 + 4.0 * t * t) ** 0.5)
-                Y = D_new + ((t - 1.0) / t_new) * (D_new - Dk)
+                Y = _flush(D_new + ((t - 1.0) / t_new) * (D_new - Dk))
                 Dk, t = D_new, t_new
             D = Dk
             # S-step (warm start)

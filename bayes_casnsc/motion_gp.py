@@ -7,7 +7,13 @@ For a transition (or unitary) pattern, two independent GPs ``GP_x: X -> v_x`` an
 
 and Gaussian noise are fitted by maximising the exact marginal likelihood in gpytorch. The
 pair is one gpytorch ``ExactGP`` with ``batch_shape = (2,)`` (the two outputs keep separate
-hyper-parameters; a batch is the stock gpytorch way to fit them together).
+hyper-parameters; a batch is the stock gpytorch way to fit them together). Patterns with the
+same number of points (after subsampling: every pattern that reaches the cap) are fitted
+together in batches of shape ``(B, 2)``, ``B <= max_batch = 16`` (:func:`fit_motion_gps`).
+Measured here (2 cores, 200 points, one Adam step): 8.8 ms per pattern alone, 5.4 ms per
+pattern in batches of 8-16; larger batches are slower again (40 patterns of 300 points:
+22 ms per pattern against 15 ms alone), as gpytorch's many elementwise passes over
+``(B, 2, n, n)`` tensors fall out of cache.
 
 Points per GP
 -------------
@@ -31,14 +37,17 @@ are plain tensor algebra.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import gpytorch
 import numpy as np
 import torch
 from linear_operator.utils.errors import NotPSDError
+from tqdm.auto import tqdm
 
-__all__ = ["GPConfig", "VelocityGP", "GPPosterior", "fit_motion_gp", "subsample_indices"]
+__all__ = ["GPConfig", "VelocityGP", "GPPosterior", "fit_motion_gp", "fit_motion_gps",
+           "subsample_indices"]
 
 _JITTERS = (0.0, 1e-8, 1e-6, 1e-4, 1e-2)
 
@@ -52,13 +61,15 @@ class GPConfig:
     max_points : int, cap on training points per GP (see the module docstring)
     n_iter : int, Adam steps on the negative marginal log likelihood
     lr : float, Adam learning rate
+    max_batch : int, patterns fitted together in one gpytorch batch
     noise_floor : float, lower bound of the noise variance
     min_lengthscale : float, lower bound used when initialising length scales
     """
 
-    max_points: int = 300
-    n_iter: int = 60
+    max_points: int = 200
+    n_iter: int = 40
     lr: float = 0.1
+    max_batch: int = 16
     noise_floor: float = 1e-4
     min_lengthscale: float = 0.3
 
@@ -77,19 +88,20 @@ def subsample_indices(n: int, max_points: int) -> np.ndarray:
 
 
 class VelocityGP(gpytorch.models.ExactGP):
-    """The GP pair ``(GP_x, GP_y)`` as one batched ``ExactGP``.
+    """GP pairs ``(GP_x, GP_y)`` as one batched ``ExactGP``.
 
     Parameters
     ----------
-    train_x : (2, n, d) tensor, the same features twice
-    train_y : (2, n) tensor, ``v_x`` and ``v_y``
-    likelihood : gpytorch.likelihoods.GaussianLikelihood with ``batch_shape = (2,)``
+    train_x : (B, 2, n, d) tensor, each pattern's features twice (``B`` patterns of ``n``
+        points; ``B = 1`` for a single pair)
+    train_y : (B, 2, n) tensor, ``v_x`` and ``v_y``
+    likelihood : gpytorch.likelihoods.GaussianLikelihood with ``batch_shape = (B, 2)``
     """
 
     def __init__(self, train_x: torch.Tensor, train_y: torch.Tensor, likelihood):
         super().__init__(train_x, train_y, likelihood)
         d = train_x.shape[-1]
-        batch = torch.Size([2])
+        batch = train_x.shape[:-2]
         self.mean_module = gpytorch.means.ZeroMean(batch_shape=batch)
         self.covar_module = gpytorch.kernels.ScaleKernel(
             gpytorch.kernels.RBFKernel(ard_num_dims=d, batch_shape=batch), batch_shape=batch
@@ -100,10 +112,14 @@ class VelocityGP(gpytorch.models.ExactGP):
 
 
 def _make_model(X: torch.Tensor, Y: torch.Tensor, noise_floor: float):
+    """Model and likelihood for ``X : (B, n, d)`` and ``Y : (B, 2, n)``."""
+    B = X.shape[0]
     lik = gpytorch.likelihoods.GaussianLikelihood(
-        batch_shape=torch.Size([2]), noise_constraint=gpytorch.constraints.GreaterThan(noise_floor)
+        batch_shape=torch.Size([B, 2]),
+        noise_constraint=gpytorch.constraints.GreaterThan(noise_floor),
     ).double()
-    model = VelocityGP(X.expand(2, *X.shape), Y, lik).double()
+    Xb = X.unsqueeze(1).expand(B, 2, *X.shape[1:])  # (B, 2, n, d)
+    model = VelocityGP(Xb, Y, lik).double()
     return model, lik
 
 
@@ -181,11 +197,14 @@ class GPPosterior:
                          state["noise"])
 
     def gpytorch_model(self):
-        """The stock gpytorch model with these hyper-parameters, in eval mode (reference)."""
-        model, lik = _make_model(self.X, self.Y, noise_floor=1e-12)
-        model.covar_module.base_kernel.lengthscale = self.lengthscale.unsqueeze(1)
-        model.covar_module.outputscale = self.outputscale
-        lik.noise = self.noise.unsqueeze(-1)
+        """The stock gpytorch model with these hyper-parameters, in eval mode (reference).
+
+        Its batch shape is ``(1, 2)``: evaluate it at ``Xs.expand(1, 2, m, d)``.
+        """
+        model, lik = _make_model(self.X[None], self.Y[None], noise_floor=1e-12)
+        model.covar_module.base_kernel.lengthscale = self.lengthscale.reshape(1, 2, 1, -1)
+        model.covar_module.outputscale = self.outputscale.reshape(1, 2)
+        lik.noise = self.noise.reshape(1, 2, 1)
         model.eval()
         lik.eval()
         return model, lik
@@ -197,15 +216,13 @@ def _kernel(A: torch.Tensor, B: torch.Tensor, lengthscale: torch.Tensor,
     a = A.unsqueeze(0) / lengthscale[:, None, :]  # (2, m, d)
     b = B.unsqueeze(0) / lengthscale[:, None, :]  # (2, n, d)
     d2 = (a * a).sum(-1)[:, :, None] + (b * b).sum(-1)[:, None, :] - 2.0 * a @ b.transpose(-1, -2)
-    return outputscale[:, None, None] * torch.exp(-0.5 * d2.clamp_min(0.0))
+    d2 = d2.clamp_min(0.0)
+    # exact zeros instead of values below 1e-150: subnormal floats slow CPU arithmetic badly
+    k = torch.exp(-0.5 * d2).masked_fill_(d2 > 690.0, 0.0)
+    return outputscale[:, None, None] * k
 
 
-def fit_motion_gp(X: np.ndarray, U: np.ndarray, config: GPConfig = GPConfig()) -> GPPosterior:
-    """Fit a GP pair on features ``X : (n, d)`` and unit velocities ``U : (n, 2)``.
-
-    Subsamples to ``config.max_points``, maximises the marginal likelihood with Adam, and
-    returns the cached posterior.
-    """
+def _check_data(X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     X = np.asarray(X, dtype=np.float64)
     U = np.asarray(U, dtype=np.float64)
     if X.ndim != 2 or U.shape != (X.shape[0], 2):
@@ -214,16 +231,19 @@ def fit_motion_gp(X: np.ndarray, U: np.ndarray, config: GPConfig = GPConfig()) -
         raise ValueError(f"a GP motion pattern needs at least 2 training points, got {X.shape[0]}")
     if not (np.all(np.isfinite(X)) and np.all(np.isfinite(U))):
         raise ValueError("GP training data contain NaN or inf")
-    idx = subsample_indices(X.shape[0], config.max_points)
-    Xt = torch.from_numpy(X[idx])  # (n, d)
-    Yt = torch.from_numpy(U[idx].T.copy())  # (2, n)
-    init_ls = torch.from_numpy(np.maximum(X[idx].std(axis=0), config.min_lengthscale))
+    return X, U
+
+
+def _fit_group(X: torch.Tensor, Y: torch.Tensor, init_ls: torch.Tensor,
+               config: GPConfig) -> list[GPPosterior]:
+    """Fit ``B`` GP pairs of equal size together: ``X (B, n, d)``, ``Y (B, 2, n)``."""
+    B = X.shape[0]
     noise_floor = config.noise_floor
     for _attempt in range(3):
-        model, lik = _make_model(Xt, Yt, noise_floor)
-        model.covar_module.base_kernel.lengthscale = init_ls.expand(2, 1, -1)
-        model.covar_module.outputscale = torch.full((2,), 0.5, dtype=torch.float64)
-        lik.noise = torch.full((2, 1), 0.05, dtype=torch.float64)
+        model, lik = _make_model(X, Y, noise_floor)
+        model.covar_module.base_kernel.lengthscale = init_ls[:, None, None, :].expand(B, 2, 1, -1)
+        model.covar_module.outputscale = torch.full((B, 2), 0.5, dtype=torch.float64)
+        lik.noise = torch.full((B, 2, 1), 0.05, dtype=torch.float64)
         model.train()
         lik.train()
         opt = torch.optim.Adam(model.parameters(), lr=config.lr)
@@ -231,6 +251,8 @@ def fit_motion_gp(X: np.ndarray, U: np.ndarray, config: GPConfig = GPConfig()) -
         try:
             for _ in range(config.n_iter):
                 opt.zero_grad()
+                # the patterns' parameters are disjoint, so Adam on the sum is the same as
+                # B independent Adam runs (its update is elementwise)
                 loss = -mll(model(*model.train_inputs), model.train_targets).sum()
                 loss.backward()
                 opt.step()
@@ -240,7 +262,52 @@ def fit_motion_gp(X: np.ndarray, U: np.ndarray, config: GPConfig = GPConfig()) -
     else:  # pragma: no cover - three escalations all failed
         raise NotPSDError(f"GP fitting failed even with noise floor {noise_floor}")
     with torch.no_grad():
-        ls = model.covar_module.base_kernel.lengthscale.detach().reshape(2, -1).clone()
-        os_ = model.covar_module.outputscale.detach().reshape(2).clone()
-        noise = lik.noise.detach().reshape(2).clone()
-    return GPPosterior.build(Xt, Yt, ls, os_, noise)
+        ls = model.covar_module.base_kernel.lengthscale.detach().reshape(B, 2, -1).clone()
+        os_ = model.covar_module.outputscale.detach().reshape(B, 2).clone()
+        noise = lik.noise.detach().reshape(B, 2).clone()
+    return [GPPosterior.build(X[b], Y[b], ls[b], os_[b], noise[b]) for b in range(B)]
+
+
+def fit_motion_gps(data: Sequence[tuple[np.ndarray, np.ndarray]], config: GPConfig = GPConfig(),
+                   progress: bool = False, desc: str = "GP patterns") -> list[GPPosterior]:
+    """Fit many GP pairs, batching those of equal size (after subsampling) in gpytorch.
+
+    Parameters
+    ----------
+    data : sequence of ``(X (n_i, d), U (n_i, 2))``, the same ``d`` for all
+    config : GPConfig
+    progress : show a tqdm bar over the groups of equal size
+
+    Returns
+    -------
+    list of GPPosterior, in the order of ``data``. Each pattern keeps its own
+    hyper-parameters; batching changes only the cost (every pattern that reaches
+    ``max_points`` lands in one batch).
+    """
+    prepared = []
+    for X, U in data:
+        X, U = _check_data(X, U)
+        idx = subsample_indices(X.shape[0], config.max_points)
+        prepared.append((X[idx], U[idx]))
+    groups: dict[tuple[int, int], list[int]] = {}
+    for i, (X, _) in enumerate(prepared):
+        groups.setdefault(X.shape, []).append(i)
+    out: list[GPPosterior | None] = [None] * len(prepared)
+    chunks = [members[i:i + config.max_batch] for _, members in sorted(groups.items(), reverse=True)
+              for i in range(0, len(members), config.max_batch)]
+    for members in tqdm(chunks, desc=desc, disable=not progress, leave=False):
+        X = torch.from_numpy(np.stack([prepared[i][0] for i in members]))  # (B, n, d)
+        Y = torch.from_numpy(np.stack([prepared[i][1].T for i in members]))  # (B, 2, n)
+        init_ls = torch.from_numpy(np.maximum(X.numpy().std(axis=1), config.min_lengthscale))
+        for i, post in zip(members, _fit_group(X, Y, init_ls, config)):
+            out[i] = post
+    return out  # type: ignore[return-value]
+
+
+def fit_motion_gp(X: np.ndarray, U: np.ndarray, config: GPConfig = GPConfig()) -> GPPosterior:
+    """Fit one GP pair on features ``X : (n, d)`` and unit velocities ``U : (n, 2)``.
+
+    Subsamples to ``config.max_points``, maximises the marginal likelihood with Adam, and
+    returns the cached posterior.
+    """
+    return fit_motion_gps([(X, U)], config)[0]

@@ -30,14 +30,13 @@ from typing import Any
 
 import numpy as np
 import torch
-from tqdm.auto import tqdm
 
 from .data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, DEFAULT_OBS_S, Track, TrackSet, as_trackset
 from .dictionary import DictionaryConfig, SparseDictionary
 from .features import get_feature_set
 from .grid import GridSpec, encode_tracks
 from .kinematics import unit_velocity
-from .motion_gp import GPConfig, GPPosterior, fit_motion_gp
+from .motion_gp import GPConfig, GPPosterior, fit_motion_gps
 from .prediction import PredictionSet
 from .scene.scene import Scene
 from .segmentation import Segmentation, runs, segment_tracks
@@ -102,13 +101,13 @@ class CASNSC:
     def __init__(
         self,
         feature_set: str = "asnsc",
-        n_atoms: int = 16,
-        lam: float = 1.0,
+        n_atoms: int = 24,
+        lam: float = 0.1,
         cell_size: float = 2.0,
         activeness: float = 1.0,
-        min_segment: int = 10,
-        max_points_per_gp: int = 300,
-        gp_iters: int = 60,
+        min_segment: int = 15,
+        max_points_per_gp: int = 200,
+        gp_iters: int = 40,
         dt: float = DEFAULT_DT,
         obs_s: float = DEFAULT_OBS_S,
         horizon_s: float = DEFAULT_FUTURE_S,
@@ -274,13 +273,10 @@ class CASNSC:
     def _fit_gps(self, tracks: TrackSet, scene: Scene | None, seg: Segmentation):
         data = self._pattern_data(tracks, scene, seg)
         cfg = GPConfig(max_points=int(self.max_points_per_gp), n_iter=int(self.gp_iters))
-        gps: dict[tuple[int, int], GPPosterior] = {}
         keys = sorted(k for k, (X, _) in data.items() if X.shape[0] >= 2)
-        for key in tqdm(keys, desc=f"GP patterns ({self.feature_set})", disable=not self.progress,
-                        leave=False):
-            X, U = data[key]
-            gps[key] = fit_motion_gp(X, U, cfg)
-        return gps
+        posts = fit_motion_gps([data[k] for k in keys], cfg, progress=self.progress,
+                               desc=f"GP patterns ({self.feature_set})")
+        return dict(zip(keys, posts))
 
     # ------------------------------------------------------------------ predict
     def _observed(self, observed: Any) -> Track:

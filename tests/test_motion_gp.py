@@ -2,7 +2,13 @@ import numpy as np
 import pytest
 import torch
 
-from bayes_casnsc.motion_gp import GPConfig, GPPosterior, fit_motion_gp, subsample_indices
+from bayes_casnsc.motion_gp import (
+    GPConfig,
+    GPPosterior,
+    fit_motion_gp,
+    fit_motion_gps,
+    subsample_indices,
+)
 
 
 def flow_data(n=200, seed=0):
@@ -20,9 +26,20 @@ def test_cached_posterior_matches_gpytorch():
     Xs = torch.from_numpy(np.random.default_rng(1).uniform(-6, 6, size=(40, 2)))
     mean, var = post.predict(Xs)
     with torch.no_grad():
-        f = model(Xs.expand(2, *Xs.shape))
-    np.testing.assert_allclose(mean.numpy(), f.mean.T.numpy(), atol=1e-6)
-    np.testing.assert_allclose(var.numpy(), f.variance.T.numpy(), atol=1e-6)
+        f = model(Xs.expand(1, 2, *Xs.shape))
+    np.testing.assert_allclose(mean.numpy(), f.mean[0].T.numpy(), atol=1e-6)
+    np.testing.assert_allclose(var.numpy(), f.variance[0].T.numpy(), atol=1e-6)
+
+
+def test_batched_fit_equals_separate_fits():
+    cfg = GPConfig(n_iter=15, max_points=100)
+    data = [flow_data(150, seed=s) for s in range(3)] + [flow_data(60, seed=9)]
+    together = fit_motion_gps(data, cfg)
+    for (X, U), post in zip(data, together):
+        alone = fit_motion_gp(X, U, cfg)
+        np.testing.assert_allclose(post.lengthscale.numpy(), alone.lengthscale.numpy(), rtol=1e-6)
+        np.testing.assert_allclose(post.noise.numpy(), alone.noise.numpy(), rtol=1e-6)
+    assert [p.n for p in together] == [100, 100, 100, 60]
 
 
 def test_fit_learns_the_flow_field():

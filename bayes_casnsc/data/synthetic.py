@@ -32,7 +32,9 @@ Each corner has a zone: the square ``[0, z] x [0, z]`` of its corner frame with
 ``z = max(s + 0.5, R + g + crosswalk_width + 0.8)``. It is the block's sidewalk square at the
 corner, enlarged where needed so that it also reaches past the far edge of the near crosswalk:
 the zone entry is the decision instant, and every route-specific motion (including the turn
-onto the near crosswalk) starts inside the zone, never before it.
+onto the near crosswalk) starts inside the zone, never before it. A pedestrian arriving over a
+crosswalk enters the far corner's zone as it steps onto the far curb (the crosswalk lies within
+the zone's extent along that curb): that is the second decision instant.
 
 The whole scene is built in the local frame, then rotated by ``rotation_deg`` and translated
 by ``offset`` into the world frame (tracks too), so world x-y is not aligned with the curbs.
@@ -50,20 +52,39 @@ chooses one of three routes (:data:`ROUTES`) with the probabilities of
 
 ``cross_straight``
     continue ahead across the crosswalk in front (the road beside the *other* curb of the
-    corner), then straight on along the far block's collinear sidewalk arm;
+    corner) to the far corner;
 ``cross_turn``
-    turn 90 degrees towards the road beside it, cross that crosswalk, then straight on along the
-    far block's sidewalk arm;
+    turn 90 degrees towards the road beside it and cross that crosswalk to the far corner;
 ``walk_on``
     turn 90 degrees away from the road and walk along the block's other arm, no crossing.
 
-A pedestrian who chose a crosswalk that is red at the decision instant waits at the curb with
-probability ``p_wait`` (it decelerates, stands with tiny jitter until the signal turns green,
-then starts after a reaction delay ``~ U(reaction_delay_s)``; it does not stop when the light
-turns green before it starts slowing down), else it crosses on red. Turns are circular fillets
-of the route polyline (no kinks). The track ends ``end_distance`` metres beyond the corner on
-the departure arm (for crossings measured from the far corner). Positions are sampled on the
-global ``dt`` frame grid and get i.i.d. ``N(0, measurement_noise)`` noise per coordinate.
+After a crossing the pedestrian arrives at the far corner and makes a second decision when it
+enters that corner's zone (which it does on stepping onto the far curb), with the
+probabilities of :func:`second_choice_probabilities` given the state of the far corner's
+other crosswalk at that instant (:data:`SECOND_ROUTES`):
+
+``continue``
+    straight on along the far block's sidewalk arm collinear with the crossing;
+``turn_away``
+    turn 90 degrees away from the other road and walk along the far block's other arm (the
+    one beside the road just crossed);
+``cross_other``
+    turn 90 degrees onto the far corner's other crosswalk, cross it (so the pedestrian ends
+    at the corner diagonal to its start), then straight on along the collinear sidewalk arm
+    of that block; there is no third decision. Where the sidewalk is too narrow for the
+    short cut across the corner (the transfer geometry) the turn follows the sidewalk lanes
+    round the corner instead.
+
+A pedestrian who chose a crosswalk that is red at the (first or second) decision instant
+waits at the curb with probability ``p_wait`` (it decelerates, stands with tiny jitter until
+the signal turns green, then starts after a reaction delay ``~ U(reaction_delay_s)``; it does
+not stop when the light turns green before it starts slowing down), else it crosses on red.
+Turns are circular fillets of the route polyline (no kinks); every route-specific motion of
+the second leg starts at or after the far curb, so the path up to the second decision does
+not depend on it. The track ends ``end_distance`` metres beyond the last corner on the final
+departure arm (for crossings measured from the far corner of the last crossing). Positions
+are sampled on the global ``dt`` frame grid and get i.i.d. ``N(0, measurement_noise)`` noise
+per coordinate.
 
 Route-segment labels
 --------------------
@@ -75,11 +96,17 @@ Crossing direction 0 goes from corner ``j - 1`` to corner ``j`` over crosswalk `
 * ``crossing(crosswalk, d)  = 8 + 2 * crosswalk + d``        (8-15)
 * ``departure(corner, arm)  = 16 + 2 * corner + arm``        (16-23)
 
-Every sample before the decision (zone entry) is ``approach``; from the decision sample on,
-a crossing route is ``crossing`` (waiting included) until the pedestrian passes the far curb,
-then ``departure`` of the far corner's arm; ``walk_on`` is ``departure`` of the start corner's
-other arm from the decision sample on (the turn inside the zone belongs to the post-decision
-segment). :func:`segment_name` turns a label into text.
+Every sample before the (first) decision (zone entry) is ``approach``; from the decision
+sample on, a crossing route is ``crossing`` (waiting included) until the pedestrian passes
+the far curb (the second decision); ``walk_on`` is ``departure`` of the start corner's other
+arm from the decision sample on (the turn inside the zone belongs to the post-decision
+segment). From the second decision sample on, ``continue`` and ``turn_away`` are
+``departure`` of the far corner's collinear / other arm, and ``cross_other`` is ``crossing``
+of the other crosswalk (waiting included) until it passes that crosswalk's far curb, then
+``departure`` of the next corner's collinear arm. Label sequences are therefore
+``approach -> departure`` (``walk_on``), ``approach -> crossing -> departure`` (``continue``,
+``turn_away``) and ``approach -> crossing -> crossing -> departure`` (``cross_other``): 56
+routes over the same 24 segments. :func:`segment_name` turns a label into text.
 """
 
 from __future__ import annotations
@@ -99,12 +126,15 @@ from .tracks import Track, TrackSet
 __all__ = [
     "IntersectionGeometry", "SignalPlan", "Behaviour", "SyntheticDataset",
     "DEFAULT_GEOMETRY", "TRANSFER_GEOMETRY",
-    "ROUTES", "CORNER_IDS", "ARM_NAMES", "CROSSWALK_IDS", "SIGNAL_IDS", "N_SEGMENTS",
-    "simulate_intersection", "make_dataset", "choice_probabilities", "build_scene",
+    "ROUTES", "SECOND_ROUTES", "CORNER_IDS", "ARM_NAMES", "CROSSWALK_IDS", "SIGNAL_IDS",
+    "N_SEGMENTS",
+    "simulate_intersection", "make_dataset", "choice_probabilities",
+    "second_choice_probabilities", "build_scene",
     "walkable_area", "segment_name", "approach_label", "crossing_label", "departure_label",
 ]
 
 ROUTES = ("cross_straight", "cross_turn", "walk_on")
+SECOND_ROUTES = ("continue", "turn_away", "cross_other")
 CORNER_IDS = ("NE", "NW", "SW", "SE")
 ARM_NAMES = ("l", "r")
 CROSSWALK_IDS = ("E", "N", "W", "S")
@@ -327,14 +357,32 @@ class Behaviour:
         yellow  red      0.539           0.242       0.219
         red     yellow   0.346           0.422       0.232
 
+    Second-decision model (see :func:`second_choice_probabilities`), at the far corner after
+    a crossing: a softmax over ``U(continue) = utility_continue``,
+    ``U(turn_away) = utility_turn_away`` and
+    ``U(cross_other) = utility_cross_other + bonus(state of the far corner's other
+    crosswalk)``::
+
+        other    continue  turn_away  cross_other
+        red      0.571     0.257      0.172
+        yellow   0.514     0.231      0.255
+        green    0.195     0.088      0.717
+
+    The other crosswalk is red at about 80 % of the arrivals (a pedestrian who crossed on
+    green arrives while the perpendicular signal is still red), which gives about 50 / 22 / 28 %
+    continue / turn_away / cross_other over many tracks of the default scene.
+
     Parameters
     ----------
     utility_straight, utility_turn, utility_walk_on : float
-        Base utilities of the three routes.
+        Base utilities of the three routes of the first decision.
+    utility_continue, utility_turn_away, utility_cross_other : float
+        Base utilities of the three routes of the second decision.
     bonus_green, bonus_yellow, bonus_red : float
         Utility bonus of a crossing route by the state of its crosswalk.
     p_wait : float
-        Probability that a pedestrian who chose a red crosswalk waits for green.
+        Probability that a pedestrian who chose a red crosswalk waits for green (at either
+        decision).
     reaction_delay_s : (2,) tuple
         Uniform range of the start delay after the signal turns green.
     speed_mean, speed_std : float
@@ -356,7 +404,8 @@ class Behaviour:
     start_distance : (2,) tuple
         Uniform range of the spawn distance from the corner point along the arm (m).
     end_distance : (2,) tuple
-        Uniform range of the end distance beyond the (far) corner on the departure arm (m).
+        Uniform range of the end distance beyond the last corner on the final departure arm
+        (m).
     measurement_noise : float
         Std of the i.i.d. position noise per coordinate (m).
     """
@@ -364,6 +413,9 @@ class Behaviour:
     utility_straight: float = 0.0
     utility_turn: float = -0.3
     utility_walk_on: float = -0.4
+    utility_continue: float = 0.0
+    utility_turn_away: float = -0.8
+    utility_cross_other: float = -1.2
     bonus_green: float = 2.5
     bonus_yellow: float = 0.5
     bonus_red: float = 0.0
@@ -384,7 +436,8 @@ class Behaviour:
     measurement_noise: float = 0.05
 
     def __post_init__(self) -> None:
-        for name in ("utility_straight", "utility_turn", "utility_walk_on", "bonus_green",
+        for name in ("utility_straight", "utility_turn", "utility_walk_on", "utility_continue",
+                     "utility_turn_away", "utility_cross_other", "bonus_green",
                      "bonus_yellow", "bonus_red"):
             _number(name, getattr(self, name))
         _number("p_wait", self.p_wait, lo=0.0, hi=1.0)
@@ -440,6 +493,34 @@ def choice_probabilities(ahead_state: Any, turn_state: Any,
     e = np.exp(u - u.max())
     p = e / e.sum()
     return {r: float(v) for r, v in zip(ROUTES, p)}
+
+
+def second_choice_probabilities(other_state: Any,
+                                behaviour: Behaviour | None = None) -> dict[str, float]:
+    """True second-decision probabilities at the far corner's zone entry.
+
+    Parameters
+    ----------
+    other_state : SignalState, str or int
+        State of the far corner's other crosswalk (the one ``cross_other`` takes) when the
+        pedestrian enters the far corner's zone.
+    behaviour : Behaviour, optional
+
+    Returns
+    -------
+    dict second route -> probability over :data:`SECOND_ROUTES` (sums to 1).
+    """
+    b = Behaviour() if behaviour is None else behaviour
+    if not isinstance(b, Behaviour):
+        raise ValueError(f"behaviour must be a Behaviour, got {type(b).__name__}")
+    u = np.array([
+        b.utility_continue,
+        b.utility_turn_away,
+        b.utility_cross_other + b.bonus(other_state),
+    ])
+    e = np.exp(u - u.max())
+    p = e / e.sum()
+    return {r: float(v) for r, v in zip(SECOND_ROUTES, p)}
 
 
 # ---------------------------------------------------------------------------- labels
@@ -667,15 +748,19 @@ def _shift_start(d: float, target: float, geom: IntersectionGeometry) -> float:
     return max(x1, _SETBACK + 0.3)
 
 
-def _route_polyline(route: str, u0: float, d: float, m: float, d_end: float,
-                    rho: float, geom: IntersectionGeometry) -> tuple[list, list, list, str | None]:
-    """Waypoints, radii and tangent caps of a route in the canonical corner frame.
+def _first_leg(route: str, u0: float, d: float, m: float, d_end: float, rho: float,
+               geom: IntersectionGeometry) -> tuple[list, list, list, str | None, float | None]:
+    """Waypoints, radii and tangent caps of the first leg in the start corner's canonical frame.
 
-    Canonical frame: origin at the start corner point, ``u`` along the approach arm (away
-    from the corner), ``v`` along the other arm; the pedestrian approaches heading ``-u`` on
-    lane ``v = d``. The road beside the approach curb is ``v < 0`` (its crosswalk has the
-    centre line ``u = m``), the road ahead is ``u < 0`` (crosswalk centre line ``v = m``).
-    Returns also the axis (``"u"`` or ``"v"``) along which the route crosses a road.
+    Canonical frame of corner ``k`` and arm ``a``: origin at the corner point, ``u`` along arm
+    ``a`` (away from the corner), ``v`` along the other arm; the pedestrian approaches heading
+    ``-u`` on lane ``v = d``. The road beside the approach curb is ``v < 0`` (its crosswalk has
+    the centre line ``u = m``), the road ahead is ``u < 0`` (crosswalk centre line ``v = m``).
+
+    ``walk_on`` gives the whole route. A crossing route ends at the far curb (``u = -2 W`` or
+    ``v = -2 W``), where the second leg (:func:`_second_leg`) takes over. Returns also the
+    axis (``"u"`` or ``"v"``) along which the route crosses a road and the lateral coordinate
+    of the crossing line (``None`` for ``walk_on``).
     """
     w, r, z = geom.road_half_width, geom.corner_radius, geom.zone_size
     inf = math.inf
@@ -683,24 +768,67 @@ def _route_polyline(route: str, u0: float, d: float, m: float, d_end: float,
     if route == "walk_on":
         rad = max(r - d, rho)
         pts = [(u0, d), (d, d), (d, d_end)]
-        return pts, [0, rad, 0], [0, z_cap - d, 0], None
+        return pts, [0, rad, 0], [0, z_cap - d, 0], None, None
     if route == "cross_straight":
         pts, radii, caps = [(u0, d)], [0.0], [0.0]
+        line = d
         if abs(m - d) > 0.05:
             x1 = _shift_start(d, m, geom)
             pts += [(x1, d), (_SETBACK, m)]
             radii += [_SHIFT_RADIUS, _SHIFT_RADIUS]
             caps += [z_cap - x1, inf]
-            pts += [(-2 * w - _SETBACK, m), (-2 * w - x1, d)]
-            radii += [_SHIFT_RADIUS, _SHIFT_RADIUS]
-            caps += [inf, inf]
-        pts.append((-2 * w - d_end, d))
+            line = m
+        pts.append((-2 * w, line))
         radii.append(0.0)
         caps.append(0.0)
-        return pts, radii, caps, "u"
+        return pts, radii, caps, "u", line
     if route == "cross_turn":
         rad = float(np.clip(rho, 0.5, min(d, z_cap - m - 0.05)))
-        pts, radii, caps = [(u0, d), (m, d)], [0.0, rad], [0.0, z_cap - m]
+        pts = [(u0, d), (m, d), (m, -2 * w)]
+        return pts, [0.0, rad, 0.0], [0.0, z_cap - m, 0.0], "v", m
+    raise ValueError(f"unknown route {route!r}; expected one of {ROUTES}")
+
+
+def _second_leg(route: str, line: float, d: float, m: float, d_end: float, rho: float,
+                geom: IntersectionGeometry, detour: bool = False) -> tuple[list, list, list]:
+    """Waypoints, radii and tangent caps of the second leg in the far corner's canonical frame.
+
+    The far corner's canonical frame is that of the far corner and its departure arm collinear
+    with the first crossing: the pedestrian arrives at the far curb point ``(0, line)`` heading
+    ``+u`` (the crossed road is ``u < 0``); the other road of the corner is ``v < 0`` and its
+    crosswalk has the centre line ``u = m``. Every fillet starts at or after the curb point, so
+    the path up to the second decision does not depend on the second route.
+
+    ``continue`` shifts back to lane ``v = d`` and departs along ``+u``; ``turn_away`` turns
+    onto lane ``u = d`` of the other arm and departs along ``+v``; ``cross_other`` turns onto
+    the crosswalk ``u = m``, crosses the road ``v < 0`` and departs along ``-v`` from the next
+    corner (``v = -2 W``). ``cross_other`` cuts the corner in one turn at ``(m, line)``;
+    with ``detour`` it instead follows the sidewalk lanes round the corner (for sidewalks too
+    narrow for the short cut).
+    """
+    w, r = geom.road_half_width, geom.corner_radius
+    inf = math.inf
+    start = (0.0, line)
+    if route == "continue":
+        pts, radii, caps = [start], [0.0], [0.0]
+        if abs(line - d) > 0.05:
+            x1 = _shift_start(d, line, geom)
+            pts += [(_SETBACK, line), (x1, d)]
+            radii += [_SHIFT_RADIUS, _SHIFT_RADIUS]
+            caps += [inf, inf]
+        pts.append((d_end, d))
+        radii.append(0.0)
+        caps.append(0.0)
+        return pts, radii, caps
+    if route == "turn_away":
+        return [start, (d, line), (d, d_end)], [0.0, rho, 0.0], [0.0, d - 0.1, 0.0]
+    if route == "cross_other":
+        if detour:
+            pts = [start, (d, line), (d, d), (m, d)]
+            radii = [0.0, rho, max(r - d, rho), rho]
+            caps = [0.0, d - 0.1, inf, d]
+        else:
+            pts, radii, caps = [start, (m, line)], [0.0, rho], [0.0, min(m - 0.1, line - 0.3)]
         if abs(m - d) > 0.05:
             x1 = _shift_start(d, m, geom)
             pts += [(m, -2 * w - _SETBACK), (d, -2 * w - x1)]
@@ -709,8 +837,17 @@ def _route_polyline(route: str, u0: float, d: float, m: float, d_end: float,
         pts.append((d, -2 * w - d_end))
         radii.append(0.0)
         caps.append(0.0)
-        return pts, radii, caps, "v"
-    raise ValueError(f"unknown route {route!r}; expected one of {ROUTES}")
+        return pts, radii, caps
+    raise ValueError(f"unknown second route {route!r}; expected one of {SECOND_ROUTES}")
+
+
+def _corner_frame(corner: int, arm: int, geom: IntersectionGeometry) -> tuple[np.ndarray,
+                                                                            np.ndarray]:
+    """``(M, c)``: canonical coordinates of ``(corner, arm)`` to local, ``p @ M.T + c``."""
+    swap = np.eye(2) if arm == 0 else np.array([[0.0, 1.0], [1.0, 0.0]])
+    rk = _rot90(corner)
+    w = geom.road_half_width
+    return rk @ swap, rk @ np.array([w, w])
 
 
 def _unit_kernel(dt: float, tau: float) -> np.ndarray:
@@ -750,6 +887,61 @@ def _next_green(ctx: _Context, sid: str, t: float) -> float:
     return float(times[idx + later[0]]) if later.size else math.inf
 
 
+def _plan_stop(ctx: _Context, sid: str, t_dec: float, s_from: float, s_near: float,
+               t0: float, delay: float, shift: float, tau_grid: np.ndarray,
+               s_base: np.ndarray, vel: np.ndarray) -> tuple | None:
+    """Waiting for green on signal ``sid`` at the curb ``s_near`` (path length).
+
+    The pedestrian decided at ``t_dec`` (path length ``s_from``); ``shift`` is the delay of
+    the real clock against the walking clock so far (earlier stops). Returns the stop
+    ``(s_b, tau_b, v_b, t2, s_stop, tau_arr, tau_go, t4, shift_after)`` (times relative to
+    the spawn time ``t0``) or ``None`` when the signal turns green before braking starts.
+    """
+    t_green = _next_green(ctx, sid, t_dec)
+    s_stop = s_near - _WAIT_BEFORE_CURB
+    s_b = max(s_stop - _DECEL_DIST, s_from + 0.05)
+    if s_stop - s_b < 0.05:
+        return None
+    tau_bw = float(np.interp(s_b, s_base, tau_grid))  # walking clock
+    tau_b = tau_bw + shift
+    if t0 + tau_b >= t_green:
+        return None
+    v_b = float(np.interp(tau_bw, tau_grid, vel))
+    t2 = 2 * (s_stop - s_b) / v_b
+    tau_arr = tau_b + t2
+    tau_go = max(t_green + delay - t0, tau_arr)
+    t4 = 2 * _ACCEL_DIST / v_b
+    tau_c = float(np.interp(s_stop + _ACCEL_DIST, s_base, tau_grid))
+    return (s_b, tau_b, v_b, t2, s_stop, tau_arr, tau_go, t4, tau_go + t4 - tau_c)
+
+
+def _progress(tau: np.ndarray, tau_grid: np.ndarray, s_base: np.ndarray,
+              stops: list) -> np.ndarray:
+    """Path length reached at the times ``tau`` (from the spawn), given the stops in order."""
+    def base(x):
+        return np.interp(x, tau_grid, s_base)
+
+    prog = base(tau)
+    for s_b, tau_b, v_b, t2, s_stop, tau_arr, tau_go, t4, shift in stops:
+        x = tau - tau_b
+        prog = np.where(tau > tau_b, s_b + v_b * x - 0.5 * (v_b / t2) * x ** 2, prog)
+        prog = np.where(tau > tau_arr, s_stop, prog)
+        y = tau - tau_go
+        prog = np.where(tau > tau_go, s_stop + 0.5 * (v_b / t4) * y ** 2, prog)
+        prog = np.where(tau > tau_go + t4, base(tau - shift), prog)
+    return np.maximum.accumulate(prog)
+
+
+def _inside(ctx: _Context, path: np.ndarray) -> bool:
+    """Whether a canonical-frame path stays in the (shrunk) walkable area."""
+    w = ctx.geom.road_half_width
+    return bool(np.all(shapely.contains_xy(ctx.check, path[:, 0] + w, path[:, 1] + w)))
+
+
+def _sig_of(crosswalk: int) -> str:
+    return "P2" if crosswalk % 2 == 0 else "P1"
+
+
 def _simulate_one(rng: np.random.Generator, frame0: int, ctx: _Context) -> dict:
     g, b, dt = ctx.geom, ctx.beh, ctx.dt
     w, s, cw, z = g.road_half_width, g.sidewalk_width, g.crosswalk_width, g.zone_size
@@ -766,9 +958,11 @@ def _simulate_one(rng: np.random.Generator, frame0: int, ctx: _Context) -> dict:
     rho = float(rng.uniform(*b.turn_radius))
     delay = float(rng.uniform(*b.reaction_delay_s))
     u_choice, u_wait = float(rng.random()), float(rng.random())
+    delay2 = float(rng.uniform(*b.reaction_delay_s))
+    u_choice2, u_wait2 = float(rng.random()), float(rng.random())
 
     # ---- walking-clock processes: speed, progress, lateral wander
-    s_bound = u0 + d_end + 2 * w + 4 * z + 2 * s + 10.0
+    s_bound = u0 + d_end + 4 * w + 6 * z + 2 * s + 10.0
     n_grid = int(math.ceil(s_bound / (0.75 * v0 * dt))) + 2
     fac = np.clip(1.0 + b.speed_noise * _filtered(rng, n_grid, ctx.k_speed), 0.75, 1.25)
     vel = v0 * fac  # (N,)
@@ -778,16 +972,15 @@ def _simulate_one(rng: np.random.Generator, frame0: int, ctx: _Context) -> dict:
     wander = b.wander_std * _filtered(rng, n_grid, ctx.k_wander)
     wander = wc * np.tanh(wander / wc) if wc > 0 else wander
 
-    # ---- decision at zone entry
+    # ---- first decision at zone entry
     t0 = frame0 * dt
     s_dec = u0 - z
     k_dec = int(np.searchsorted(s_base, s_dec, side="left"))
     t_dec = (frame0 + k_dec) * dt
     cw_turn = corner if arm == 0 else (corner + 1) % 4
     cw_ahead = (corner + 1) % 4 if arm == 0 else corner
-    sig_of = lambda j: "P2" if j % 2 == 0 else "P1"  # noqa: E731
-    st_ahead = _state_at(ctx, sig_of(cw_ahead), t_dec)
-    st_turn = _state_at(ctx, sig_of(cw_turn), t_dec)
+    st_ahead = _state_at(ctx, _sig_of(cw_ahead), t_dec)
+    st_turn = _state_at(ctx, _sig_of(cw_turn), t_dec)
     probs = choice_probabilities(st_ahead, st_turn, b)
     cum = np.cumsum([probs[r] for r in ROUTES])
     route = ROUTES[min(int(np.searchsorted(cum, u_choice, side="right")), 2)]
@@ -803,68 +996,111 @@ def _simulate_one(rng: np.random.Generator, frame0: int, ctx: _Context) -> dict:
         end_corner = (corner - 1) % 4 if arm == 0 else (corner + 1) % 4
         end_arm, crossing = arm, crossing_label(xw, 1 if arm == 0 else 0)
 
-    # ---- route centre line (shrinking the personal offsets if it leaves the safe area)
+    # ---- first leg (shrinking the personal offsets if it leaves the safe area)
     for scale in (1.0, 0.5, 0.0):
         d = s / 2 + scale * delta
         m = g.crosswalk_center + scale * delta_x
-        pts, radii, caps, axis = _route_polyline(route, u0, d, m, d_end, rho, g)
-        path, S = _rounded_path(pts, radii, caps)
-        if np.all(shapely.contains_xy(ctx.check, path[:, 0] + w, path[:, 1] + w)):
+        pts, radii, caps, axis, line = _first_leg(route, u0, d, m, d_end, rho, g)
+        path1, S1 = _rounded_path(pts, radii, caps)
+        if _inside(ctx, path1):
             break
     else:
         raise RuntimeError(
             f"route {route!r} leaves the walkable area for geometry {g}; "
             "widen the sidewalk or the crosswalk")
-    s_total = float(S[-1])
-    tang = np.gradient(path, S, axis=0)
-    tang /= np.linalg.norm(tang, axis=1, keepdims=True)
+    M1, c1 = _corner_frame(corner, arm, g)
 
-    # ---- crossing landmarks and waiting
+    # ---- first crossing: landmarks and waiting
     s_near = s_exit = math.inf
+    stops: list[tuple] = []
+    stop1 = None
     if axis is not None:
         col = 0 if axis == "u" else 1
-        s_near = float(S[np.flatnonzero(path[:, col] < 0.0)[0]])
-        s_exit = float(S[np.flatnonzero(path[:, col] <= -2 * w)[0]])
-    st_chosen = None if xw is None else _state_at(ctx, sig_of(xw), t_dec)
-    stop = None
-    if st_chosen == int(SignalState.RED) and u_wait < b.p_wait:
-        t_green = _next_green(ctx, sig_of(xw), t_dec)
-        s_stop = s_near - _WAIT_BEFORE_CURB
-        s_b = max(s_stop - _DECEL_DIST, s_dec + 0.05)
-        tau_b = float(np.interp(s_b, s_base, tau_grid))
-        if t0 + tau_b < t_green:
-            v_b = float(np.interp(tau_b, tau_grid, vel))
-            t2 = 2 * (s_stop - s_b) / v_b
-            tau_arr = tau_b + t2
-            tau_go = max(t_green + delay - t0, tau_arr)
-            t4 = 2 * _ACCEL_DIST / v_b
-            tau_c = float(np.interp(s_stop + _ACCEL_DIST, s_base, tau_grid))
-            stop = (s_b, tau_b, v_b, t2, s_stop, tau_arr, tau_go, t4, tau_go + t4 - tau_c)
+        s_near = float(S1[np.flatnonzero(path1[:, col] < 0.0)[0]])
+        s_exit = float(S1[-1])  # the far curb: zone entry of the far corner
+        st_chosen = _state_at(ctx, _sig_of(xw), t_dec)
+        if st_chosen == int(SignalState.RED) and u_wait < b.p_wait:
+            stop1 = _plan_stop(ctx, _sig_of(xw), t_dec, s_dec, s_near, t0, delay, 0.0,
+                               tau_grid, s_base, vel)
+            if stop1 is not None:
+                stops.append(stop1)
+
+    # ---- second decision at the far corner's zone entry (after a crossing)
+    route2 = probs2 = st2 = t_dec2 = cw2 = None
+    far_corner, far_arm = end_corner, end_arm
+    crossing2 = None
+    s_near2 = s_exit2 = math.inf
+    stop2 = None
+    if axis is not None:
+        shift1 = 0.0 if stop1 is None else stop1[-1]
+        n1 = n_grid + int(math.ceil(shift1 / dt)) + 2
+        prog1 = _progress(dt * np.arange(n1), tau_grid, s_base, stops)
+        k_dec2 = int(np.flatnonzero(prog1 >= s_exit)[0])
+        t_dec2 = (frame0 + k_dec2) * dt
+        cw2 = far_corner if far_arm == 0 else (far_corner + 1) % 4
+        st2 = _state_at(ctx, _sig_of(cw2), t_dec2)
+        probs2 = second_choice_probabilities(st2, b)
+        cum2 = np.cumsum([probs2[r] for r in SECOND_ROUTES])
+        route2 = SECOND_ROUTES[min(int(np.searchsorted(cum2, u_choice2, side="right")), 2)]
+        if route2 == "continue":
+            end_corner, end_arm = far_corner, far_arm
+        elif route2 == "turn_away":
+            end_corner, end_arm = far_corner, 1 - far_arm
+        else:
+            end_corner = (far_corner - 1) % 4 if far_arm == 0 else (far_corner + 1) % 4
+            end_arm = far_arm
+            crossing2 = crossing_label(cw2, 1 if far_arm == 0 else 0)
+        detours = (False, True) if route2 == "cross_other" else (False,)
+        found = False
+        for detour in detours:
+            for scale in (1.0, 0.5, 0.0):
+                d2 = s / 2 + scale * delta
+                m2 = g.crosswalk_center + scale * delta_x
+                if detour and min(line, m2) - d2 < 0.5:
+                    continue
+                pts, radii, caps = _second_leg(route2, line, d2, m2, d_end, rho, g, detour)
+                path2, S2 = _rounded_path(pts, radii, caps)
+                if _inside(ctx, path2):
+                    found = True
+                    break
+            if found:
+                break
+        if not found:
+            raise RuntimeError(
+                f"second route {route2!r} leaves the walkable area for geometry {g}; "
+                "widen the sidewalk or the crosswalk")
+        M2, c2 = _corner_frame(far_corner, far_arm, g)
+        if route2 == "cross_other":
+            s_near2 = s_exit + float(S2[np.flatnonzero(path2[:, 1] < 0.0)[0]])
+            s_exit2 = s_exit + float(S2[np.flatnonzero(path2[:, 1] <= -2 * w)[0]])
+            if st2 == int(SignalState.RED) and u_wait2 < b.p_wait and \
+                    s_near2 - _WAIT_BEFORE_CURB > s_exit + 0.3:
+                stop2 = _plan_stop(ctx, _sig_of(cw2), t_dec2, s_exit, s_near2, t0, delay2,
+                                   shift1, tau_grid, s_base, vel)
+                if stop2 is not None:
+                    stops.append(stop2)
+        # both legs in the local frame of the intersection (rigid maps keep arc length);
+        # tangents per leg, so that the first leg does not depend on the second one
+        legs = [(path1 @ M1.T + c1, S1), (path2 @ M2.T + c2, S2)]
+    else:
+        legs = [(path1 @ M1.T + c1, S1)]
+    tangs = [np.gradient(p, sp, axis=0) for p, sp in legs]
+    path = np.vstack([legs[0][0]] + [p[1:] for p, _ in legs[1:]])
+    tang = np.vstack([tangs[0]] + [tg[1:] for tg in tangs[1:]])
+    S = np.concatenate([S1] + [s_exit + sp[1:] for _, sp in legs[1:]])
+    tang /= np.linalg.norm(tang, axis=1, keepdims=True)
+    s_total = float(S[-1])
+    if s_total > s_base[-1]:
+        raise RuntimeError("internal error: the walking clock is too short for the route")
 
     # ---- progress s(t) on the frame grid
-    def base(tau):
-        return np.interp(tau, tau_grid, s_base)
-
     tau_total = float(np.interp(s_total, s_base, tau_grid))
-    shift = 0.0 if stop is None else stop[-1]
+    shift = stops[-1][-1] if stops else 0.0
     n_samples = int(math.floor((tau_total + shift) / dt + 1e-9)) + 1
     tau = dt * np.arange(n_samples)
-    if stop is None:
-        prog = base(tau)
-        waited = 0.0
-    else:
-        s_b, tau_b, v_b, t2, s_stop, tau_arr, tau_go, t4, shift = stop
-        prog = base(tau)
-        x = tau - tau_b
-        prog = np.where(tau > tau_b, s_b + v_b * x - 0.5 * (v_b / t2) * x ** 2, prog)
-        prog = np.where(tau > tau_arr, s_stop, prog)
-        y = tau - tau_go
-        prog = np.where(tau > tau_go, s_stop + 0.5 * (v_b / t4) * y ** 2, prog)
-        prog = np.where(tau > tau_go + t4, base(tau - shift), prog)
-        waited = float(tau_go - tau_arr)
-    prog = np.minimum(np.maximum.accumulate(prog), s_total)
+    prog = np.minimum(_progress(tau, tau_grid, s_base, stops), s_total)
 
-    # ---- canonical positions
+    # ---- local positions
     walk_clock = np.interp(prog, s_base, tau_grid)
     lat = np.interp(walk_clock, tau_grid, wander)
     px = np.interp(prog, S, path[:, 0])
@@ -873,11 +1109,12 @@ def _simulate_one(rng: np.random.Generator, frame0: int, ctx: _Context) -> dict:
     ty = np.interp(prog, S, tang[:, 1])
     tn = np.hypot(tx, ty)
     q = np.stack([px - lat * ty / tn, py + lat * tx / tn], axis=1)  # (T, 2)
-    if stop is not None:
-        standing = (tau > stop[5]) & (tau <= stop[6])
-        if standing.any():
-            jit = np.stack([_filtered(rng, n_samples, ctx.k_jitter) for _ in range(2)], axis=1)
-            q = q + _JITTER_STD * jit * standing[:, None]
+    standing = np.zeros(n_samples, dtype=bool)
+    for st in stops:
+        standing |= (tau > st[5]) & (tau <= st[6])
+    if standing.any():
+        jit = np.stack([_filtered(rng, n_samples, ctx.k_jitter) for _ in range(2)], axis=1)
+        q = q + _JITTER_STD * jit * standing[:, None]
 
     # ---- labels
     labels = np.full(n_samples, approach_label(corner, arm), dtype=np.int64)
@@ -886,22 +1123,26 @@ def _simulate_one(rng: np.random.Generator, frame0: int, ctx: _Context) -> dict:
         labels[post] = departure_label(end_corner, end_arm)
     else:
         labels[post] = crossing
-        labels[prog >= s_exit] = departure_label(end_corner, end_arm)
+        if crossing2 is None:
+            labels[prog >= s_exit] = departure_label(end_corner, end_arm)
+        else:
+            labels[prog >= s_exit] = crossing2
+            labels[prog >= s_exit2] = departure_label(end_corner, end_arm)
 
     # ---- world frame and measurement noise
-    swap = np.eye(2) if arm == 0 else np.array([[0.0, 1.0], [1.0, 0.0]])
-    rk = _rot90(corner)
     rw = _rotation(g.rotation_deg)
-    A = rw @ rk @ swap
-    bvec = rw @ rk @ np.array([w, w]) + np.asarray(g.offset)
-    xy = q @ A.T + bvec + rng.normal(0.0, b.measurement_noise, size=(n_samples, 2))
+    xy = q @ rw.T + np.asarray(g.offset) + rng.normal(0.0, b.measurement_noise,
+                                                      size=(n_samples, 2))
     t = (frame0 + np.arange(n_samples)) * dt
 
-    crossed_on_red = False
-    if axis is not None:
-        k_curb = int(np.searchsorted(prog, s_near, side="left"))
+    def on_red(sid: str, s_curb: float) -> bool:
+        k_curb = int(np.searchsorted(prog, s_curb, side="left"))
         t_curb = (frame0 + min(k_curb, n_samples - 1)) * dt
-        crossed_on_red = _state_at(ctx, sig_of(xw), t_curb) == int(SignalState.RED)
+        return _state_at(ctx, sid, t_curb) == int(SignalState.RED)
+
+    def waited(stop: tuple | None) -> float:
+        return 0.0 if stop is None else float(stop[6] - stop[5])
+
     name = lambda code: SignalState(int(code)).name.lower()  # noqa: E731
     info = {
         "route": route,
@@ -914,9 +1155,18 @@ def _simulate_one(rng: np.random.Generator, frame0: int, ctx: _Context) -> dict:
         "crosswalk": None if xw is None else CROSSWALK_IDS[xw],
         "end_corner": CORNER_IDS[end_corner],
         "end_arm": ARM_NAMES[end_arm],
-        "waited_s": waited,
-        "crossed_on_red": bool(crossed_on_red),
+        "waited_s": waited(stop1),
+        "crossed_on_red": bool(axis is not None and on_red(_sig_of(xw), s_near)),
         "speed": v0,
+        "second_route": route2,
+        "second_corner": None if route2 is None else CORNER_IDS[far_corner],
+        "second_decision_time": None if t_dec2 is None else float(t_dec2),
+        "second_choice_probs": probs2,
+        "second_signal_state": None if st2 is None else name(st2),
+        "second_crosswalk": None if cw2 is None else CROSSWALK_IDS[cw2],
+        "second_waited_s": waited(stop2),
+        "second_crossed_on_red": bool(route2 == "cross_other"
+                                      and on_red(_sig_of(cw2), s_near2)),
     }
     return {"t": t, "xy": xy, "labels": labels, "info": info}
 
@@ -959,9 +1209,16 @@ def simulate_intersection(
     tracks : TrackSet
         ``n_tracks`` tracks with ids ``syn0000, syn0001, ...`` in order of spawn time; each has
         ``t : (T,)``, ``xy : (T, 2)`` (world frame), ``labels : (T,)`` (see the module
-        docstring) and ``info`` (``route``, ``start_corner``, ``start_arm``,
-        ``decision_time``, ``choice_probs``, ``signal_states``, ``crosswalks``, ``crosswalk``,
-        ``end_corner``, ``end_arm``, ``waited_s``, ``crossed_on_red``, ``speed``).
+        docstring) and ``info``. First decision: ``route``, ``start_corner``,
+        ``start_arm``, ``decision_time``, ``choice_probs``, ``signal_states`` and
+        ``crosswalks`` (``ahead`` / ``turn``), ``crosswalk`` (the one crossed first, ``None``
+        for ``walk_on``), ``waited_s`` and ``crossed_on_red`` (first crossing). Second
+        decision (all ``None`` for ``walk_on``): ``second_route``, ``second_corner`` (the far
+        corner), ``second_decision_time``, ``second_choice_probs``, ``second_signal_state``
+        and ``second_crosswalk`` (the far corner's other crosswalk, the one ``cross_other``
+        takes), ``second_waited_s`` and ``second_crossed_on_red`` (second crossing; 0 /
+        ``False`` without one). ``end_corner`` and ``end_arm`` give the final departure
+        segment (where the track ends) and ``speed`` the preferred speed.
     scene : Scene
         The map and the signal timeline covering ``[0, t_end]``, ``t_end`` the end of the last
         track.
@@ -1007,9 +1264,10 @@ def simulate_intersection(
 
     # generous bound of a track's length in time, for the signal programme
     b = behaviour
-    s_bound = b.start_distance[1] + b.end_distance[1] + 2 * geometry.road_half_width + 4 * z + \
+    s_bound = b.start_distance[1] + b.end_distance[1] + 4 * geometry.road_half_width + 6 * z + \
         2 * geometry.sidewalk_width + 10.0
-    t_bound = s_bound / (0.75 * b.speed_range[0]) + plan.cycle_s + b.reaction_delay_s[1] + 10.0
+    t_bound = s_bound / (0.75 * b.speed_range[0]) + 2 * (plan.cycle_s + b.reaction_delay_s[1]) \
+        + 10.0
     sig = plan.changes(phase, frames[-1] * dt + t_bound)
     margin = 2.5 * b.wander_std + 0.1
     check = walkable_area(geometry, frame="local", arm_length=geometry.arm_length + 2.0)

@@ -16,6 +16,7 @@ from bayes_casnsc.data.synthetic import (
     DEFAULT_GEOMETRY,
     N_SEGMENTS,
     ROUTES,
+    SECOND_ROUTES,
     TRANSFER_GEOMETRY,
     Behaviour,
     IntersectionGeometry,
@@ -23,6 +24,7 @@ from bayes_casnsc.data.synthetic import (
     SyntheticDataset,
     choice_probabilities,
     make_dataset,
+    second_choice_probabilities,
     segment_name,
     simulate_intersection,
 )
@@ -60,6 +62,24 @@ def _walkable_from_scene(scene, geometry: IntersectionGeometry):
         parts.append(shapely.Polygon(c.point + ab[:, :1] * c.e_l + ab[:, 1:] * c.e_r))
     parts += [cw.shape for cw in scene.map.crosswalks.values()]
     return shapely.union_all(parts)
+
+
+def _runs(labels) -> list[int]:
+    """The label sequence of a track with repeats removed."""
+    return [int(labels[0])] + [int(x) for x, p in zip(labels[1:], labels[:-1]) if x != p]
+
+
+def _crossing_direction(scene, xid: str) -> np.ndarray:
+    """Unit vector across the road (along the crosswalk's long side)."""
+    poly = scene.map.crosswalks[xid].polygon
+    edges = np.diff(np.vstack([poly, poly[:1]]), axis=0)
+    e = edges[np.argmax(np.linalg.norm(edges, axis=1))]
+    return e / np.linalg.norm(e)
+
+
+def _arm_direction(scene, corner: str, arm: str) -> np.ndarray:
+    c = scene.map.corners[corner]
+    return c.e_l if arm == "l" else c.e_r
 
 
 # ------------------------------------------------------------------------------ basics
@@ -266,34 +286,249 @@ def test_info_consistent_with_scene(dataset):
             assert info["end_corner"] != info["start_corner"]
 
 
+def test_second_decision_info_consistent_with_scene(dataset, transfer):
+    for tracks, scene in ((_all_tracks(dataset), dataset.scene), (list(transfer[0]), transfer[1])):
+        for tr in tracks:
+            info = tr.info
+            keys = ("second_route", "second_corner", "second_decision_time",
+                    "second_choice_probs", "second_signal_state", "second_crosswalk")
+            if info["route"] == "walk_on":
+                assert all(info[k] is None for k in keys)
+                assert info["second_waited_s"] == 0.0 and not info["second_crossed_on_red"]
+                continue
+            assert info["second_route"] in SECOND_ROUTES
+            # the far corner is the one across the first crosswalk
+            far = info["second_corner"]
+            xw = info["crosswalk"]
+            assert far != info["start_corner"]
+            assert xw in scene.map.corners[far].crosswalks
+            assert xw in scene.map.corners[info["start_corner"]].crosswalks
+            # the other crosswalk of the far corner, its signal state at the second decision
+            other = info["second_crosswalk"]
+            assert set(scene.map.corners[far].crosswalks) == {xw, other}
+            t2 = info["second_decision_time"]
+            assert t2 > info["decision_time"] + 2.0
+            sid = scene.map.crosswalks[other].signal_id
+            assert sid != scene.map.crosswalks[xw].signal_id
+            st = SignalState(int(scene.signals.state(sid, t2))).name.lower()
+            assert info["second_signal_state"] == st
+            probs = info["second_choice_probs"]
+            assert set(probs) == set(SECOND_ROUTES) and sum(probs.values()) == pytest.approx(1.0)
+            assert probs == pytest.approx(second_choice_probabilities(st))
+            # where the track ends
+            route2 = info["second_route"]
+            if route2 == "cross_other":
+                assert info["end_corner"] not in (far, info["start_corner"])
+                assert other in scene.map.corners[info["end_corner"]].crosswalks
+                # the diagonal corner: it shares no crosswalk with the start corner
+                assert not set(scene.map.corners[info["end_corner"]].crosswalks) & \
+                    set(scene.map.corners[info["start_corner"]].crosswalks)
+            else:
+                assert info["end_corner"] == far
+                assert info["second_waited_s"] == 0.0 and not info["second_crossed_on_red"]
+                e = _arm_direction(scene, far, info["end_arm"])
+                along = abs(e @ _crossing_direction(scene, xw))
+                if route2 == "continue":
+                    assert along == pytest.approx(1.0, abs=1e-6)
+                else:
+                    assert along == pytest.approx(0.0, abs=1e-6)
+
+
 def test_labels_follow_the_route(big):
     tracks, _ = big
     seen = set()
     for tr in tracks:
-        lab = tr.labels
-        seen.update(np.unique(lab).tolist())
-        runs = [int(lab[0])] + [int(x) for x, p in zip(lab[1:], lab[:-1]) if x != p]
+        seen.update(np.unique(tr.labels).tolist())
+        runs = _runs(tr.labels)
         route = tr.info["route"]
         ci = CORNER_IDS.index(tr.info["start_corner"])
         arm = ("l", "r").index(tr.info["start_arm"])
         assert runs[0] == 2 * ci + arm
         end = 16 + 2 * CORNER_IDS.index(tr.info["end_corner"]) + ("l", "r").index(tr.info["end_arm"])
         assert runs[-1] == end
+        route2 = tr.info["second_route"]
         if route == "walk_on":
-            assert len(runs) == 2
+            assert len(runs) == 2 and route2 is None
+            continue
+        # approach -> crossing -> departure, or approach -> crossing -> crossing -> departure
+        assert len(runs) == (4 if route2 == "cross_other" else 3)
+        assert runs[0] < 8 and 8 <= runs[1] < 16 and runs[-1] >= 16
+        xi = CROSSWALK_IDS.index(tr.info["crosswalk"])
+        assert (runs[1] - 8) // 2 == xi
+        assert segment_name(runs[1]) == (
+            f"crossing({tr.info['crosswalk']},{tr.info['start_corner']}->"
+            f"{tr.info['second_corner']})")
+        if route2 == "cross_other":
+            assert 8 <= runs[2] < 16
+            assert segment_name(runs[2]) == (
+                f"crossing({tr.info['second_crosswalk']},{tr.info['second_corner']}->"
+                f"{tr.info['end_corner']})")
         else:
-            assert len(runs) == 3 and 8 <= runs[1] < 16
-            xi = CROSSWALK_IDS.index(tr.info["crosswalk"])
-            assert (runs[1] - 8) // 2 == xi
-            name = segment_name(runs[1])
-            assert name.startswith(f"crossing({tr.info['crosswalk']},{tr.info['start_corner']}->")
-            assert name.endswith(f"->{tr.info['end_corner']})")
-        # the crossing segment ends on the far curb: departure samples are on the far block
+            assert segment_name(runs[2]).startswith(f"departure({tr.info['second_corner']},")
     assert seen == set(range(N_SEGMENTS))
     names = [segment_name(k) for k in range(N_SEGMENTS)]
     assert len(set(names)) == N_SEGMENTS
     assert names[0] == "approach(NE,l)" and names[23] == "departure(SE,r)"
     assert names[9] == "crossing(E,NE->SE)"
+
+
+def test_second_decision_at_far_corner_zone_entry(dataset, transfer):
+    for tracks, scene in ((_all_tracks(dataset), dataset.scene), (list(transfer[0]), transfer[1])):
+        names = list(scene.map.corners)
+        n_second = 0
+        for tr in tracks:
+            if tr.info["second_route"] is None:
+                continue
+            n_second += 1
+            t1, t2 = tr.info["decision_time"], tr.info["second_decision_time"]
+            far = names.index(tr.info["second_corner"])
+            zi = scene.map.corner_zone_index(tr.xy)
+            k = int(np.flatnonzero(zi == far)[0])
+            assert abs(tr.t[k] - t2) <= 0.2 + 1e-9
+            # before it the pedestrian is in the start zone or on the road, never in the far zone
+            before = tr.t < t2 - 0.25
+            assert np.all(zi[before] != far)
+            # between the decisions it crosses the road, outside every zone
+            mid = (tr.t > t1 + 0.5) & (tr.t < t2 - 0.5)
+            assert np.any(zi[mid] == -1)
+            # the first crossing's label runs from the first decision up to the second one
+            lab = tr.labels
+            first = (tr.t >= t1 - 1e-9) & (tr.t < t2 - 1e-9)
+            assert np.all(lab[first] == lab[np.searchsorted(tr.t, t1 - 1e-9)])
+            assert 8 <= lab[first][0] < 16
+            k2 = int(np.searchsorted(tr.t, t2 - 1e-9))
+            assert lab[k2] != lab[k2 - 1]
+            if tr.info["second_route"] == "cross_other":
+                assert 8 <= lab[k2] < 16
+            else:
+                assert lab[k2] >= 16
+        assert n_second > 0.75 * len(tracks)
+
+
+def test_tracks_end_beyond_the_last_corner(dataset, transfer):
+    for tracks, scene in ((_all_tracks(dataset), dataset.scene), (list(transfer[0]), transfer[1])):
+        xmin, ymin, xmax, ymax = scene.map.roi
+        for tr in tracks:
+            assert np.all(tr.xy >= [xmin, ymin]) and np.all(tr.xy <= [xmax, ymax])
+            c = scene.map.corners[tr.info["end_corner"]]
+            e = c.e_l if tr.info["end_arm"] == "l" else c.e_r
+            dist = (tr.xy[-1] - c.point) @ e
+            assert 10.0 - 0.4 <= dist <= 16.0 + 0.3
+
+
+def test_paths_are_smooth():
+    """Without noise, wander and waiting, the heading turns by small steps (no kinks)."""
+    beh = Behaviour(measurement_noise=0.0, wander_std=0.0, p_wait=0.0)
+    for geom in (DEFAULT_GEOMETRY, TRANSFER_GEOMETRY):
+        tracks, _ = simulate_intersection(300, seed=9, geometry=geom, behaviour=beh)
+        assert {tr.info["second_route"] for tr in tracks} == set(SECOND_ROUTES) | {None}
+        for tr in tracks:
+            d = np.diff(tr.xy, axis=0)
+            step = np.linalg.norm(d, axis=1)
+            d = d[step > 0.03]
+            h = np.arctan2(d[:, 1], d[:, 0])
+            dh = np.abs((np.diff(h) + np.pi) % (2 * np.pi) - np.pi)
+            assert np.degrees(dh.max()) < 20.0
+            radius = 0.5 * (step[step > 0.03][1:] + step[step > 0.03][:-1]) / np.maximum(dh, 1e-12)
+            assert radius.min() > 0.5
+
+
+def test_distinct_routes(dataset):
+    tracks = _all_tracks(dataset)
+    seqs = Counter(tuple(_runs(tr.labels)) for tr in tracks)
+    # 8 walk_on + 16 first crossings x 3 second routes = 56 possible routes
+    assert 48 <= len(seqs) <= 56
+    lengths = Counter(len(k) for k in seqs)
+    assert lengths[2] <= 8 and lengths[3] <= 32 and 12 <= lengths[4] <= 16
+    assert {lab for k in seqs for lab in k} == set(range(N_SEGMENTS))
+    # parts recombine: every crossing segment is followed by several different segments
+    nxt: dict[int, set] = {}
+    for k in seqs:
+        for a, b in zip(k, k[1:]):
+            nxt.setdefault(a, set()).add(b)
+    assert all(len(nxt[c]) >= 2 for c in range(8, 16))
+
+
+def test_path_before_second_decision_does_not_depend_on_it():
+    quiet = dict(measurement_noise=0.0, p_wait=0.0)
+    a, _ = simulate_intersection(120, seed=4, behaviour=Behaviour(**quiet))
+    b, _ = simulate_intersection(120, seed=4, behaviour=Behaviour(
+        utility_turn_away=1.0, utility_cross_other=3.0, **quiet))
+    changed = 0
+    for ta, tb in zip(a, b):
+        assert ta.info["route"] == tb.info["route"]
+        assert ta.info["decision_time"] == tb.info["decision_time"]
+        assert ta.info["second_decision_time"] == tb.info["second_decision_time"]
+        t2 = ta.info["second_decision_time"]
+        if t2 is None:
+            np.testing.assert_array_equal(ta.xy, tb.xy)
+            continue
+        pre = ta.t < t2 - 1e-9
+        assert np.array_equal(ta.t[pre], tb.t[:pre.sum()])
+        np.testing.assert_allclose(ta.xy[pre], tb.xy[:pre.sum()], atol=1e-9)
+        np.testing.assert_array_equal(ta.labels[pre], tb.labels[:pre.sum()])
+        changed += ta.info["second_route"] != tb.info["second_route"]
+    assert changed > 20
+    # with waiting at the first crossing the second decision instant is unchanged too
+    a, _ = simulate_intersection(120, seed=4)
+    b, _ = simulate_intersection(120, seed=4, behaviour=Behaviour(utility_cross_other=3.0))
+    for ta, tb in zip(a, b):
+        for key in ("route", "decision_time", "waited_s", "second_decision_time",
+                    "second_signal_state", "second_corner", "second_crosswalk"):
+            assert ta.info[key] == tb.info[key]
+
+
+def test_second_choice_frequencies_match_true_probabilities(big):
+    tracks, _ = big
+    sec = [tr for tr in tracks if tr.info["second_route"] is not None]
+    assert len(sec) > 800
+    counts = Counter(tr.info["second_route"] for tr in sec)
+    for r in SECOND_ROUTES:
+        mean_p = np.mean([tr.info["second_choice_probs"][r] for tr in sec])
+        assert abs(counts[r] / len(sec) - mean_p) < 0.07
+    # every option occurs often: about 50 / 22 / 28 %
+    freq = {r: counts[r] / len(sec) for r in SECOND_ROUTES}
+    assert 0.42 < freq["continue"] < 0.58
+    assert 0.15 < freq["turn_away"] < 0.30
+    assert 0.18 < freq["cross_other"] < 0.36
+
+    # the signal of the other crosswalk matters
+    def cross_freq(state):
+        sub = [tr for tr in sec if tr.info["second_signal_state"] == state]
+        return np.mean([tr.info["second_route"] == "cross_other" for tr in sub]), len(sub)
+
+    f_green, n_green = cross_freq("green")
+    f_red, n_red = cross_freq("red")
+    assert n_green > 100 and n_red > 300
+    assert f_green > 0.55 and f_red < 0.3 and f_green > 2.5 * f_red
+    # continue and turn_away keep their ratio
+    for state in ("green", "red"):
+        sub = [tr.info["second_route"] for tr in sec if tr.info["second_signal_state"] == state]
+        ratio = sub.count("turn_away") / max(1, sub.count("continue"))
+        assert ratio == pytest.approx(np.exp(-0.8), abs=0.2)
+
+
+def test_second_choice_probability_table():
+    b = Behaviour()
+    assert (b.utility_continue, b.utility_turn_away, b.utility_cross_other) == (0.0, -0.8, -1.2)
+    p = second_choice_probabilities("green", b)
+    u = np.array([0.0, -0.8, -1.2 + 2.5])
+    np.testing.assert_allclose([p[r] for r in SECOND_ROUTES], np.exp(u) / np.exp(u).sum())
+    assert list(p) == list(SECOND_ROUTES)
+    assert p == second_choice_probabilities(SignalState.GREEN)
+    q = second_choice_probabilities("red")
+    assert q["continue"] > q["turn_away"] > q["cross_other"]
+    assert second_choice_probabilities("unknown") == pytest.approx(q)
+    y = second_choice_probabilities("yellow")
+    assert q["cross_other"] < y["cross_other"] < p["cross_other"]
+    for st in ("green", "red", "yellow", 0, 1, 2):
+        assert sum(second_choice_probabilities(st).values()) == pytest.approx(1.0)
+    other = Behaviour(utility_cross_other=5.0)
+    assert second_choice_probabilities("red", other)["cross_other"] > 0.9
+    with pytest.raises(ValueError, match="purple"):
+        second_choice_probabilities("purple")
+    with pytest.raises(ValueError, match="behaviour"):
+        second_choice_probabilities("red", "fast")
 
 
 def test_choice_frequencies_match_true_probabilities(big):
@@ -356,11 +591,35 @@ def test_waiting_at_red(big):
     assert any(tr.info["crossed_on_red"] for tr in red_choosers)
 
 
+def test_waiting_at_red_second_crossing(big):
+    tracks, _ = big
+    red = [tr for tr in tracks if tr.info["second_route"] == "cross_other"
+           and tr.info["second_signal_state"] == "red"]
+    waited = [tr for tr in red if tr.info["second_waited_s"] > 0]
+    assert len(red) > 30
+    assert 0.3 < len(waited) / len(red) <= 0.75
+    assert all(tr.info["second_waited_s"] == 0 for tr in tracks if tr not in red)
+    assert any(tr.info["second_crossed_on_red"] for tr in red)
+    for tr in waited:
+        assert not tr.info["second_crossed_on_red"]
+        t2 = tr.info["second_decision_time"]
+        after = tr.t >= t2 - 1e-9
+        disp = np.linalg.norm(tr.xy[10:] - tr.xy[:-10], axis=1)
+        still = np.flatnonzero((disp < 0.2) & after[:-10])
+        assert np.sum((disp < 0.3) & after[:-10]) * 0.1 >= tr.info["second_waited_s"] - 1.5
+        # they wait in the second crossing's segment, at the far corner
+        if tr.info["second_waited_s"] > 3.0:
+            second = _runs(tr.labels)[2]
+            assert still.size and np.all(tr.labels[still] == second)
+        assert np.max(np.linalg.norm(np.diff(tr.xy, axis=0), axis=1)) < 0.5
+
+
 def test_transfer_geometry(transfer):
     tracks, scene = transfer
     assert len(tracks) == 200
     assert np.degrees(scene.map.orientation) == pytest.approx(-35.0)
     assert set(tr.info["route"] for tr in tracks) == set(ROUTES)
+    assert set(tr.info["second_route"] for tr in tracks) == set(SECOND_ROUTES) | {None}
     for tr in tracks:
         assert tr.duration >= 7.5
     ds = make_dataset(seed=1, n_train=20, n_test=5, geometry=TRANSFER_GEOMETRY)
@@ -417,6 +676,9 @@ def test_geometry_bad_arguments(kwargs, match):
     (Behaviour, dict(speed_range=(1.9, 0.8)), "speed_range"),
     (Behaviour, dict(speed_std=-0.1), "speed_std"),
     (Behaviour, dict(measurement_noise=-0.01), "measurement_noise"),
+    (Behaviour, dict(utility_cross_other="low"), "utility_cross_other"),
+    (Behaviour, dict(utility_turn_away=float("inf")), "utility_turn_away"),
+    (Behaviour, dict(utility_continue=None), "utility_continue"),
 ])
 def test_plan_and_behaviour_bad_arguments(factory, kwargs, match):
     with pytest.raises(ValueError, match=match):
