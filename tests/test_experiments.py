@@ -1,0 +1,19 @@
+"""Run the experiment scripts with the small-size switch (``CI`` set)."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+SCRIPTS = sorted((Path(__file__).parents[1] / "experiments").glob("*.py"))
+
+
+@pytest.mark.parametrize("script", SCRIPTS, ids=[s.name for s in SCRIPTS])
+def test_experiment_script_runs(script, tmp_path):
+    env = dict(os.environ, CI="1", MPLBACKEND="Agg")
+    res = subprocess.run([sys.executable, str(script), str(tmp_path / "out")], cwd=tmp_path,
+                         env=env, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert res.stdout.strip()

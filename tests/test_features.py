@@ -1,0 +1,100 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from bayes_casnsc.features import (
+    FeatureSet, available_feature_sets, get_feature_set, register_feature_set,
+    traffic_light_feature,
+)
+from bayes_casnsc.scene import Crosswalk, Curb, Scene, SceneMap, SignalTimeline
+
+
+def test_registry_and_user_feature_sets():
+    assert {"asnsc", "casnsc1", "casnsc2", "casnsc3"} <= set(available_feature_sets())
+    fs = FeatureSet("test_radius", ("r",), lambda xy, t, s: np.hypot(xy[:, :1], xy[:, 1:]))
+    register_feature_set(fs, overwrite=True)
+    assert get_feature_set("test_radius")(np.array([[3.0, 4.0]]), 0.0)[0, 0] == 5.0
+    with pytest.raises(ValueError, match="already registered"):
+        register_feature_set(fs)
+    with pytest.raises(ValueError, match="unknown feature set 'zzz'"):
+        get_feature_set("zzz")
+    bad = FeatureSet("test_bad", ("a", "b"), lambda xy, t, s: xy[:, :1])
+    with pytest.raises(ValueError, match="returned shape"):
+        bad(np.zeros((3, 2)), 0.0)
+
+
+def test_traffic_light_encoding_keeps_all_four_phases_apart():
+    # (g_l, g_r): complementary phases at +-0.5, switching together at +-1.5
+    levels = np.array([[1, 0], [0, 1], [0, 0], [1, 1]], float)
+    np.testing.assert_allclose(traffic_light_feature(levels), [0.5, -0.5, -1.5, 1.5])
+
+
+def _scene(theta=0.0, shift=(0.0, 0.0), timeline=None, cw_signal="P1"):
+    c, s = np.cos(theta), np.sin(theta)
+    R = np.array([[c, -s], [s, c]])
+
+    def tf(p):
+        return np.asarray(p, float) @ R.T + np.asarray(shift)
+
+    W = 5.0
+    curbs, corners, cws = [], [], []
+    quads = [(1, 1), (-1, 1), (-1, -1), (1, -1)]
+    for k, (sx, sy) in enumerate(quads):
+        a = [[sx * 25, sy * W], [sx * W, sy * W]]
+        b = [[sx * W, sy * W], [sx * W, sy * 25]]
+        curbs += [Curb(f"a{k}", tf(a)), Curb(f"b{k}", tf(b))]
+        la, lb = (f"a{k}", f"b{k}") if sx * sy > 0 else (f"b{k}", f"a{k}")
+        corners.append({"id": f"c{k}", "point": tf([sx * W, sy * W]), "curb_l": la, "curb_r": lb,
+                        "crosswalks": [f"v{k}", f"h{k}"]})
+        cws.append(Crosswalk(f"v{k}", tf([[sx * W, sy * 6], [0, sy * 6], [0, sy * 9], [sx * W, sy * 9]]), cw_signal))
+        cws.append(Crosswalk(f"h{k}", tf([[sx * 6, sy * W], [sx * 6, 0], [sx * 9, 0], [sx * 9, sy * W]]), "P2"))
+    m = SceneMap(curbs, corners, cws, roi=(-40, -40, 40, 40))
+    tl = timeline or SignalTimeline({"P1": [(0, "green"), (30, "red")], "P2": [(0, "red"), (30, "green")]})
+    return Scene(m, tl), tf
+
+
+@settings(max_examples=25, deadline=None)
+@given(theta=st.floats(-0.6, 0.6), dx=st.floats(-50, 50), dy=st.floats(-50, 50),
+       seed=st.integers(0, 10_000))
+def test_rigid_motion_invariance(theta, dx, dy, seed):
+    """Moving the scene and the points together leaves casnsc2/casnsc3 unchanged; asnsc moves.
+    (Rotations stay within +-0.6 rad so the reduced curb angle, defined modulo 90 degrees,
+    does not wrap.)"""
+    s0, _ = _scene()
+    s1, tf = _scene(theta, (dx, dy))
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(-20, 20, size=(30, 2))
+    t = rng.uniform(0, 60, size=30)
+    for name in ("casnsc2", "casnsc3"):
+        fs = get_feature_set(name)
+        np.testing.assert_allclose(fs(tf(xy), t, s1), fs(xy, t, s0), atol=1e-7)
+    asnsc = get_feature_set("asnsc")
+    if abs(dx) + abs(dy) > 1e-3:
+        assert not np.allclose(asnsc(tf(xy), t, s1), asnsc(xy, t, s0))
+
+
+def test_curb_distance_signs_follow_the_corner_frame():
+    scene, _ = _scene()
+    X = get_feature_set("casnsc3")(np.array([[7.0, 8.0], [7.0, 3.0]]), np.array([0.0, 0.0]), scene)
+    # nearest corner (5, 5): sidewalk point 3 m and 2 m from the two curbs; a road point
+    # beside the horizontal curb has a negative distance to it
+    np.testing.assert_allclose(X[0, :2], [3.0, 2.0])
+    assert X[1, 0] < 0
+    # at t = 0 the corner's 'l' crosswalk (P1) is green and 'r' (P2) red: tr = 2*1 + 0 - 1.5
+    assert X[0, 2] == pytest.approx(0.5)
+
+
+def test_feature_errors():
+    scene, _ = _scene()
+    with pytest.raises(ValueError, match="needs a scene"):
+        get_feature_set("casnsc3")(np.zeros((2, 2)), 0.0, None)
+    empty = Scene(SceneMap([Curb("a", [[0, 0], [1, 0]])], roi=(-1, -1, 2, 2)), SignalTimeline({}))
+    with pytest.raises(ValueError, match="has none"):
+        get_feature_set("casnsc1")(np.zeros((2, 2)), 0.0, empty)
+    missing, _ = _scene(cw_signal="P9")
+    with pytest.raises(ValueError, match="names signal 'P9'"):
+        get_feature_set("casnsc3")(np.zeros((2, 2)), 0.0, missing)
+    # outside the timeline the state is unknown (g = 0.5), not an error
+    late = get_feature_set("casnsc1")(np.array([[7.0, 7.0]]), np.array([-5.0]), scene)
+    assert late[0, 2] == pytest.approx(2 * 0.5 + 0.5 - 1.5)
