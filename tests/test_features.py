@@ -4,7 +4,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from bayes_casnsc.features import (
-    FeatureSet, available_feature_sets, get_feature_set, register_feature_set,
+    FeatureSet,
+    available_feature_sets,
+    get_feature_set,
+    register_feature_set,
     traffic_light_feature,
 )
 from bayes_casnsc.scene import Crosswalk, Curb, Scene, SceneMap, SignalTimeline
