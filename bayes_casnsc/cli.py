@@ -173,6 +173,36 @@ def cmd_predict(args) -> int:
     return 0
 
 
+def cmd_ard(args) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .data.spec import load_data_spec
+    from .relevance import ard_markdown, ard_report, plot_ard
+
+    data = load_data_spec(args.data, args.scene, quick=args.quick)
+    if data.scene is None:
+        raise ValueError("ARD relevance of the context feature sets needs a scene (--scene)")
+    kw = dict(seed=args.seed)
+    if args.quick:
+        kw.update(n_atoms=8, gp_iters=10, max_points_per_gp=60, dict_max_iter=30)
+    # where the data come with a training split (the simulator's), only those tracks are used
+    tracks = data.tracks if data.train_ids is None else data.tracks.subset(data.train_ids)
+    models, table = ard_report(tracks, data.scene, progress=not args.no_progress, **kw)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "ard_relevance.json").write_text(json.dumps(table, indent=1))
+    md = ard_markdown(table)
+    (out / "ard_relevance.md").write_text(md)
+    ax = plot_ard(models)
+    ax.figure.savefig(out / "ard_relevance.png", dpi=120, bbox_inches="tight")
+    plt.close(ax.figure)
+    print(md)
+    return 0
+
+
 def cmd_simulate(args) -> int:
     from .data.io import write_scene_json, write_tracks_csv
     from .data.synthetic import make_dataset
@@ -227,6 +257,12 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--out", default=None, help="write the prediction set as JSON")
     q.add_argument("--figure", default=None, help="write a PNG of the prediction")
     q.set_defaults(func=cmd_predict)
+
+    a = sub.add_parser("ard", help="ARD length-scale relevance per feature set")
+    data_args(a)
+    a.add_argument("--out", default="out/ard")
+    a.add_argument("--quick", action="store_true")
+    a.set_defaults(func=cmd_ard)
 
     s = sub.add_parser("simulate", help="write the synthetic intersection as CSV + JSON")
     s.add_argument("--out", required=True)

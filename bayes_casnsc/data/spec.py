@@ -19,11 +19,13 @@ __all__ = ["LoadedData", "load_data_spec"]
 
 @dataclass(frozen=True)
 class LoadedData:
-    """Tracks, the scene (or None) and a display name."""
+    """Tracks, the scene (or None), a display name and, where the source defines one, the ids
+    of its training split (the simulator's 218 training tracks)."""
 
     tracks: TrackSet
     scene: Scene | None
     name: str
+    train_ids: list | None = None
 
 
 def _parse_options(text: str, spec: str) -> dict[str, str]:
@@ -63,7 +65,7 @@ def load_data_spec(spec: str, scene_path: str | None = None, quick: bool = False
             raise ValueError(f"data spec {spec!r}: seed, n_train and n_test must be integers") from None
         ds = make_dataset(seed=seed, n_train=n_train, n_test=n_test)
         name = f"synthetic:seed={seed}" + (",quick" if quick else "")
-        return LoadedData(ds.train.concat(ds.test), ds.scene, name)
+        return LoadedData(ds.train.concat(ds.test), ds.scene, name, train_ids=ds.train.ids)
     if kind == "csv":
         if not rest:
             raise ValueError("data spec 'csv:' needs a file: csv:PATH")
