@@ -31,7 +31,7 @@ from .scene.scene import Scene
 
 __all__ = [
     "Case", "decision_cases", "sliding_cases", "make_cases", "kfold_split", "evaluate_case",
-    "EvaluationResult", "cross_validate", "PROTOCOLS", "METRIC_KEYS",
+    "EvaluationResult", "cross_validate", "evaluate_transfer", "PROTOCOLS", "METRIC_KEYS",
 ]
 
 PROTOCOLS = ("decision", "sliding")
@@ -276,6 +276,36 @@ def cross_validate(
     return res
 
 
+def evaluate_transfer(
+    methods: Mapping[str, Callable[[], Any]],
+    train: TrackSet, train_scene: Scene | None,
+    test: TrackSet, test_scene: Scene | None,
+    protocol: str = "decision", dataset: str = "transfer", seed: int = 0,
+    progress: bool = False,
+) -> EvaluationResult:
+    """Fit every method on one scene and evaluate it on another (transfer; no folds).
+
+    ``folds`` of the result is 1; intervals are bootstrap intervals over the test cases.
+    """
+    cases = make_cases(protocol, as_trackset(test), test_scene)
+    if not cases:
+        raise ValueError(f"the {protocol!r} protocol found no test cases in the target tracks")
+    res = EvaluationResult(dataset=dataset, protocol=protocol, folds=1, seed=seed,
+                           methods=list(methods))
+    for name, factory in tqdm(methods.items(), desc="transfer", disable=not progress):
+        t0 = time.perf_counter()
+        model = factory().fit(as_trackset(train), train_scene)
+        res.fit_time_s[name] = [time.perf_counter() - t0]
+        for c in cases:
+            t1 = time.perf_counter()
+            pred = model.predict(c.window.observed, test_scene, c.window.t_now)
+            rec = {"method": name, "fold": 0, "case_id": c.case_id, "track_id": c.track_id,
+                   "stratum": c.stratum, "time_s": time.perf_counter() - t1}
+            rec.update(evaluate_case(pred, c))
+            res.records.append(rec)
+    return res
+
+
 def table_markdown(table: Mapping[str, Any]) -> str:
     """A Markdown rendering of :meth:`EvaluationResult.table` (means with 95% intervals)."""
     cols = [("accuracy_pct", "Accuracy (%)", 1), ("mhd_m", "MHD (m)", 2),
@@ -300,8 +330,9 @@ def table_markdown(table: Mapping[str, Any]) -> str:
                          + " | ".join(fmt(r, k, nd) for k, _, nd in cols) + " |")
         return "\n".join(lines)
 
-    out = [f"Dataset `{table['dataset']}`, protocol `{table['protocol']}`, "
-           f"{table['folds']}-fold track-level CV (seed {table['seed']}), "
+    split = (f"{table['folds']}-fold track-level CV (seed {table['seed']})" if table["folds"] > 1
+             else "fitted on the source, tested on every target case")
+    out = [f"Dataset `{table['dataset']}`, protocol `{table['protocol']}`, {split}, "
            f"{table['n_cases']} cases; mean [95% bootstrap CI].", ""]
     out.append(block(table["rows"], "all cases"))
     strata = sorted({s for r in table["rows"] for s in r.get("strata", {})})

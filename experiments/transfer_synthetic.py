@@ -1,0 +1,35 @@
+"""Transfer to a new intersection: train on the default synthetic geometry, test on the
+second geometry (other road and sidewalk widths, corner radius, rotation and offset).
+
+Probes the paper's claim that curb-relative features (CASNSC-3) carry over to new
+intersections; ASNSC (world positions) and constant velocity are the references.
+
+    python experiments/transfer_synthetic.py [OUT_DIR]
+"""
+
+import json
+import os
+import sys
+from pathlib import Path
+
+from bayes_casnsc.cli import standard_methods
+from bayes_casnsc.data.synthetic import TRANSFER_GEOMETRY, make_dataset
+from bayes_casnsc.evaluation import evaluate_transfer, table_markdown
+
+SMOKE = "CI" in os.environ
+
+if __name__ == "__main__":
+    out = Path(sys.argv[1] if len(sys.argv) > 1 else "out/transfer")
+    out.mkdir(parents=True, exist_ok=True)
+    src = make_dataset(seed=0, n_train=40 if SMOKE else 218, n_test=5 if SMOKE else 55)
+    dst = make_dataset(seed=1, n_train=20 if SMOKE else 150, n_test=5 if SMOKE else 50,
+                       geometry=TRANSFER_GEOMETRY)
+    methods, _ = standard_methods(quick=SMOKE)
+    methods = {k: methods[k] for k in ("CVM", "ASNSC", "CASNSC-3")}
+    res = evaluate_transfer(methods, src.train, src.scene, dst.train.concat(dst.test), dst.scene,
+                            dataset="synthetic default -> synthetic TRANSFER_GEOMETRY")
+    table = res.table()
+    (out / "transfer.json").write_text(json.dumps(table, indent=1))
+    md = table_markdown(table)
+    (out / "transfer.md").write_text(md)
+    print(md)
