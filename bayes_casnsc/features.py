@@ -32,6 +32,15 @@ SinD Chongqing) map to ``+-1.5``, so "all green" and "all red" stay apart. A cor
 single crosswalk uses ``g_r = g_l``; one with none, or a crosswalk without a signal id, uses
 ``0.5`` (unknown). A crosswalk naming a signal that the timeline lacks is an error.
 
+Velocity frames
+---------------
+``casnsc2`` and ``casnsc3`` also express the GP targets (unit velocities) in a scene-relative
+frame: the curb-aligned frame for ``casnsc2``, the nearest corner's frame (``e_l`` and its
+left normal) for ``casnsc3``; rollouts rotate the predicted velocity back to the world. With
+world-frame velocities, position-free features could not carry a model to a rotated scene
+(the paper's GPs map to world ``v_x, v_y``; measured on the synthetic transfer geometry, that
+fails on straight walks). ``asnsc`` and ``casnsc1`` use world velocities.
+
 Register your own with :func:`register_feature_set`, e.g.::
 
     def speed_limit_zone(xy, t, scene):
@@ -71,6 +80,11 @@ class FeatureSet:
     fn : callable ``(xy (n, 2), t (n,), scene) -> (n, d)``
     needs_scene : bool, whether ``fn`` reads the scene (map or signals)
     description : str
+    frame : callable ``(xy (n, 2), scene) -> (n, 2, 2)``, optional
+        Rotation matrices ``R`` (rows: the local frame's axes in world coordinates) in which
+        the GP motion patterns of this feature set express velocities, ``v_local = R v``.
+        ``None`` means the world frame. Scene-relative features with a scene-relative
+        velocity frame make the whole model invariant to rigid motions of the scene.
     """
 
     name: str
@@ -78,6 +92,13 @@ class FeatureSet:
     fn: FeatureFn
     needs_scene: bool = False
     description: str = ""
+    frame: Callable[[np.ndarray, Scene | None], np.ndarray] | None = None
+
+    def rotations(self, xy: np.ndarray, scene: Scene | None = None) -> np.ndarray | None:
+        """The velocity frames ``(n, 2, 2)`` at ``xy : (n, 2)``, or None for the world frame."""
+        if self.frame is None:
+            return None
+        return np.asarray(self.frame(np.asarray(xy, dtype=np.float64).reshape(-1, 2), scene))
 
     @property
     def dim(self) -> int:
@@ -217,6 +238,25 @@ def curbside_orientation_features(xy: np.ndarray, scene: Scene) -> np.ndarray:
     return _rotated(xy - centre, scene.map.orientation)
 
 
+def _rotation_rows(angle: np.ndarray) -> np.ndarray:
+    """``(n, 2, 2)`` matrices whose rows are ``(cos a, sin a)`` and ``(-sin a, cos a)``."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], -2)
+
+
+def _curb_aligned_frame(xy: np.ndarray, scene: Scene) -> np.ndarray:
+    return _rotation_rows(np.full(xy.shape[0], _need_corners(scene, "casnsc2").map.orientation))
+
+
+def _corner_frame(xy: np.ndarray, scene: Scene) -> np.ndarray:
+    """Orthonormal frame of each point's nearest corner: ``e_l`` and its left normal."""
+    scene = _need_corners(scene, "casnsc3")
+    corners = scene.map.corner_list()
+    ci = scene.map.nearest_corner(xy)
+    ang = np.array([np.arctan2(c.e_l[1], c.e_l[0]) for c in corners])[ci]
+    return _rotation_rows(ang)
+
+
 def _casnsc2(xy, t, scene):
     return np.c_[curbside_orientation_features(xy, scene), _tr(xy, t, scene, "casnsc2")]
 
@@ -241,7 +281,8 @@ def _casnsc3(xy, t, scene):
 register_feature_set(FeatureSet("casnsc1", ("x", "y", "tr"), _casnsc1, needs_scene=True,
                                 description="position and pedestrian traffic light (CASNSC-1)"))
 register_feature_set(FeatureSet("casnsc2", ("x'", "y'", "tr"), _casnsc2, needs_scene=True,
-                                description="curbside orientation and traffic light (CASNSC-2)"))
+                                description="curbside orientation and traffic light (CASNSC-2)",
+                                frame=_curb_aligned_frame))
 register_feature_set(FeatureSet("casnsc3", ("c_l", "c_r", "tr"), _casnsc3, needs_scene=True,
                                 description="relative distance to curbside and traffic light "
-                                            "(CASNSC-3)"))
+                                            "(CASNSC-3)", frame=_corner_frame))

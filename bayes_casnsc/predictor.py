@@ -49,6 +49,11 @@ _METHOD_NAMES = {"asnsc": "ASNSC", "casnsc1": "CASNSC-1", "casnsc2": "CASNSC-2",
                  "casnsc3": "CASNSC-3"}
 
 
+def _to_frame(R: np.ndarray | None, u: np.ndarray) -> np.ndarray:
+    """Velocities ``u : (n, 2)`` in the frames ``R : (n, 2, 2)`` (unchanged when None)."""
+    return u if R is None else np.einsum("nij,nj->ni", R, u)
+
+
 class NotFittedError(RuntimeError):
     """Raised when an estimator is used before ``fit``."""
 
@@ -258,6 +263,7 @@ class CASNSC:
         data: dict[tuple[int, int], list[tuple[np.ndarray, np.ndarray]]] = {}
         for tr, lab in zip(tracks, seg.labels):
             u, _, moving = unit_velocity(tr.xy, self.dt, self.min_speed)
+            u = _to_frame(fs.rotations(tr.xy, scene), u)
             X = fs(tr.xy, tr.t, scene)  # (T, d)
             rs = runs(lab)
             for r, (atom, a, b) in enumerate(rs):
@@ -310,7 +316,8 @@ class CASNSC:
         if moving.sum() < 2:  # (nearly) standing still: no heading information, use all samples
             moving = np.ones(len(tr), dtype=bool)
         X = fs(tr.xy[moving], tr.t[moving], scene)
-        return torch.from_numpy(X), torch.from_numpy(u[moving])
+        u = _to_frame(fs.rotations(tr.xy[moving], scene), u[moving])
+        return torch.from_numpy(X), torch.from_numpy(u)
 
     def candidates(self, k_hat: int) -> list[int]:
         """Next atoms considered from source atom ``k_hat`` (see the module docstring)."""
@@ -336,6 +343,9 @@ class CASNSC:
             X = torch.from_numpy(fs(p[None], np.array([t_now]), scene))
             mean, v = gp.predict(X)
             mu = mean[0].numpy()
+            R = fs.rotations(p[None], scene)
+            if R is not None:
+                mu = R[0].T @ mu  # back from the feature set's velocity frame to the world
             nrm = float(np.linalg.norm(mu))
             if nrm > 1e-6:
                 direction = mu / nrm

@@ -101,3 +101,51 @@ def test_feature_errors():
     # outside the timeline the state is unknown (g = 0.5), not an error
     late = get_feature_set("casnsc1")(np.array([[7.0, 7.0]]), np.array([-5.0]), scene)
     assert late[0, 2] == pytest.approx(2 * 0.5 + 0.5 - 1.5)
+
+
+def _moved_scene(scene, tf, R):
+    from bayes_casnsc.scene import Scene, SceneMap
+
+    d = scene.map.to_dict()
+    for c in d["curbs"]:
+        c["points"] = tf(c["points"]).tolist()
+    for c in d["crosswalks"]:
+        c["polygon"] = tf(c["polygon"]).tolist()
+    for c in d["corners"]:
+        c["point"] = tf(c["point"]).tolist()
+        c["zone"] = tf(c["zone"]).tolist()
+    corners = np.array([c["point"] for c in d["corners"]])
+    d["roi"] = [*(corners.min(0) - 40), *(corners.max(0) + 40)]
+    d["orientation_deg"] = None
+    return Scene(SceneMap.from_dict(d), scene.signals, scene_id="moved")
+
+
+def test_casnsc3_predictions_follow_a_rigid_motion_of_the_scene(small_dataset):
+    """The same fitted CASNSC-3 model, applied to a rotated and translated copy of the scene
+    and of the observed track, predicts the moved paths with the same weights."""
+    from bayes_casnsc import CASNSC
+
+    ds = small_dataset
+    model = CASNSC(feature_set="casnsc3", n_atoms=10, gp_iters=10, max_points_per_gp=80,
+                   dict_max_iter=40).fit(ds.train, ds.scene)
+    theta, shift = 0.4, np.array([30.0, -12.0])
+    R = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+
+    def tf(p):
+        return np.asarray(p, float) @ R.T + shift
+
+    moved = _moved_scene(ds.scene, tf, R)
+    for tr in list(ds.test)[:4]:
+        win = tr.window(tr.info["decision_time"])
+        a = model.predict(win.observed, ds.scene, win.t_now)
+        b = model.predict(win.observed.replace(xy=tf(win.observed.xy)), moved, win.t_now)
+        np.testing.assert_allclose(b.weights, a.weights, atol=1e-6)
+        np.testing.assert_allclose(b.paths, tf(a.paths), atol=1e-5)
+        np.testing.assert_allclose(b.std, a.std, atol=1e-6)
+    # ASNSC (world positions and velocities) is not invariant
+    asnsc = CASNSC(feature_set="asnsc", n_atoms=10, gp_iters=10, max_points_per_gp=80,
+                   dict_max_iter=40).fit(ds.train, ds.scene)
+    win = ds.test[0].window(ds.test[0].info["decision_time"])
+    a = asnsc.predict(win.observed, ds.scene, win.t_now)
+    b = asnsc.predict(win.observed.replace(xy=tf(win.observed.xy)), moved, win.t_now)
+    assert not np.allclose(b.paths[b.best], tf(a.paths[a.best]), atol=0.5)
