@@ -300,7 +300,9 @@ class CASNSC:
     def source_log_likelihoods(self, observed: Track, scene: Scene | None = None) -> np.ndarray:
         """``log P(t' | GP^uni_k)`` for every atom ``k``: ``(K,)`` (``-inf`` without a pattern)."""
         self._check_fitted()
-        X, U = self._observed_features(self._observed(observed), scene)
+        return self._source_ll(*self._observed_features(self._observed(observed), scene))
+
+    def _source_ll(self, X: torch.Tensor, U: torch.Tensor) -> np.ndarray:
         ll = np.full(int(self.atoms_.shape[0]), -np.inf)
         for k in range(ll.size):
             gp = self.gps_.get((k, k))
@@ -374,12 +376,7 @@ class CASNSC:
         tr = self._observed(observed)
         t_now = float(tr.t[-1]) if t_now is None else float(t_now)
         X, U = self._observed_features(tr, scene)
-        K = int(self.atoms_.shape[0])
-        ll_src = np.full(K, -np.inf)
-        for k in range(K):
-            gp = self.gps_.get((k, k))
-            if gp is not None:
-                ll_src[k] = float(gp.log_likelihood(X, U))
+        ll_src = self._source_ll(X, U)
         if not np.isfinite(ll_src).any():
             raise RuntimeError("the fitted model has no unitary GP pattern")
         k_hat = int(np.argmax(ll_src))

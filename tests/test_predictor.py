@@ -108,3 +108,12 @@ def test_input_errors(fitted_asnsc, small_dataset):
         fitted_asnsc.predict(np.zeros((30, 2)))
     with pytest.raises(ValueError, match="training tracks need at least"):
         CASNSC().fit([short])
+
+
+def test_source_log_likelihoods_match_the_prediction(fitted_asnsc, small_dataset):
+    win = decision_window(small_dataset.test[1])
+    ll = fitted_asnsc.source_log_likelihoods(win.observed, small_dataset.scene)
+    pred = fitted_asnsc.predict(win.observed, small_dataset.scene, win.t_now)
+    assert int(np.argmax(ll)) == pred.source_atom
+    post = np.exp(ll - ll.max())
+    np.testing.assert_allclose(post / post.sum(), pred.source_posterior)
