@@ -149,6 +149,19 @@ def evaluate_case(pred, case: Case) -> dict[str, float]:
     }
 
 
+def _score(model, name: str, fold: int, cases: Sequence[Case], scene: Scene | None) -> list[dict]:
+    """Predict every case with a fitted model: one record per case (metrics and time)."""
+    records = []
+    for c in cases:
+        t1 = time.perf_counter()
+        pred = model.predict(c.window.observed, scene, c.window.t_now)
+        rec = {"method": name, "fold": fold, "case_id": c.case_id, "track_id": c.track_id,
+               "stratum": c.stratum, "time_s": time.perf_counter() - t1}
+        rec.update(evaluate_case(pred, c))
+        records.append(rec)
+    return records
+
+
 @dataclass
 class EvaluationResult:
     """Per-case records of a cross-validated comparison and their summaries.
@@ -260,14 +273,7 @@ def cross_validate(
             res.fit_time_s.setdefault(name, []).append(time.perf_counter() - t0)
             if f == 0:
                 res.first_fold[name] = model
-            for c in fold_cases:
-                t1 = time.perf_counter()
-                pred = model.predict(c.window.observed, scene, c.window.t_now)
-                elapsed = time.perf_counter() - t1
-                rec = {"method": name, "fold": f, "case_id": c.case_id, "track_id": c.track_id,
-                       "stratum": c.stratum, "time_s": elapsed}
-                rec.update(evaluate_case(pred, c))
-                res.records.append(rec)
+            res.records += _score(model, name, f, fold_cases, scene)
             bar.update(1)
         if f == 0:
             res.first_fold["_train"] = train
@@ -296,13 +302,7 @@ def evaluate_transfer(
         t0 = time.perf_counter()
         model = factory().fit(as_trackset(train), train_scene)
         res.fit_time_s[name] = [time.perf_counter() - t0]
-        for c in cases:
-            t1 = time.perf_counter()
-            pred = model.predict(c.window.observed, test_scene, c.window.t_now)
-            rec = {"method": name, "fold": 0, "case_id": c.case_id, "track_id": c.track_id,
-                   "stratum": c.stratum, "time_s": time.perf_counter() - t1}
-            rec.update(evaluate_case(pred, c))
-            res.records.append(rec)
+        res.records += _score(model, name, 0, cases, test_scene)
     return res
 
 

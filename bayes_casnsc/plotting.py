@@ -107,6 +107,8 @@ def plot_prediction(pred: PredictionSet, observed_xy: np.ndarray, future_xy: np.
     Curbs green, training tracks grey, observed path pink, true future dashed blue, predicted
     candidates red with line width and label by weight, shaded by their 2-sigma radius.
     """
+    from matplotlib.patches import Circle
+
     ax = _axes(ax)
     plot_scene(scene, ax, show_zones=False)
     if train_tracks is not None:
@@ -125,9 +127,8 @@ def plot_prediction(pred: PredictionSet, observed_xy: np.ndarray, future_xy: np.
         path = pred.paths[j]
         if show_std:
             for h in range(0, path.shape[0], 5):
-                circ = __import__("matplotlib").patches.Circle(
-                    path[h], 2 * pred.std[j, h], color=PRED_COLOR, alpha=0.04 + 0.1 * w, lw=0)
-                ax.add_patch(circ)
+                ax.add_patch(Circle(path[h], 2 * pred.std[j, h], color=PRED_COLOR,
+                                    alpha=0.04 + 0.1 * w, lw=0))
         ax.plot(path[:, 0], path[:, 1], color=PRED_COLOR, lw=0.8 + 3.0 * w, alpha=0.5 + 0.5 * w,
                 zorder=4)
         ax.annotate(f"{w:.2f}", path[-1], fontsize=7, color=PRED_COLOR, zorder=5)

@@ -213,6 +213,33 @@ class CASNSC:
             raise TypeError(f"scene must be a Scene or None, got {type(scene).__name__}")
         if fs.needs_scene and scene is None:
             raise ValueError(f"feature set {fs.name!r} needs a scene; pass fit(tracks, scene)")
+        tracks, grid, dic, seg = self.learn_dictionary(tracks, scene)
+        self.grid_ = grid
+        self.atoms_ = dic.atoms_
+        self.codes_ = dic.codes_
+        self.dictionary_ = dic
+        self.labels_ = seg.labels
+        self.transitions_ = seg.transitions
+        self.ends_ = seg.ends
+        self.gps_ = self._fit_gps(tracks, scene, seg)
+        self.n_train_tracks_ = len(tracks)
+        self.fit_time_s_ = time.perf_counter() - t0
+        return self
+
+    def learn_dictionary(self, tracks: Any, scene: Scene | None = None):
+        """The first half of :meth:`fit`: grid, dictionary and segmentation, no GPs.
+
+        Useful to choose ``n_atoms`` and ``lam`` cheaply (``experiments/dictionary_scan.py``).
+        Sets no attributes.
+
+        Returns
+        -------
+        tracks : TrackSet, resampled to ``dt``
+        grid : GridSpec, over ``scene.map.roi`` (or the tracks' bounds plus one cell)
+        dictionary : fitted SparseDictionary
+        segmentation : Segmentation of ``tracks``
+        """
+        self._validate_params()
         tracks = self._prepare(tracks)
         if self.n_atoms > len(tracks):
             raise ValueError(
@@ -234,17 +261,7 @@ class CASNSC:
             seed=int(self.seed))).fit(Z, init_candidates=pieces)
         seg = segment_tracks(tracks, dic.atoms_, dic.codes_, grid, self.dt,
                              min_length=int(self.min_segment), min_speed=self.min_speed)
-        self.grid_ = grid
-        self.atoms_ = dic.atoms_
-        self.codes_ = dic.codes_
-        self.dictionary_ = dic
-        self.labels_ = seg.labels
-        self.transitions_ = seg.transitions
-        self.ends_ = seg.ends
-        self.gps_ = self._fit_gps(tracks, scene, seg)
-        self.n_train_tracks_ = len(tracks)
-        self.fit_time_s_ = time.perf_counter() - t0
-        return self
+        return tracks, grid, dic, seg
 
     def _pieces(self, tracks: TrackSet) -> list[Track]:
         """Each track cut into ``init_pieces`` equal consecutive pieces (dictionary seeds)."""

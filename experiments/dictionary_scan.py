@@ -12,11 +12,9 @@ import os
 import time
 
 from bayes_casnsc.data.synthetic import make_dataset
-from bayes_casnsc.dictionary import DictionaryConfig, SparseDictionary
-from bayes_casnsc.grid import GridSpec, encode_tracks
 from bayes_casnsc.kinematics import unit_velocity
 from bayes_casnsc.predictor import CASNSC
-from bayes_casnsc.segmentation import purity, segment_tracks
+from bayes_casnsc.segmentation import purity
 
 SMOKE = "CI" in os.environ
 GRID = [(16, 1.0), (24, 1.0), (24, 0.3), (24, 0.1), (32, 0.1), (24, 3.0)]
@@ -24,18 +22,13 @@ if SMOKE:
     GRID = [(8, 0.1), (8, 1.0)]
 
 
-def scan(tracks, roi, grid=GRID, cell=2.0, min_segment=15):
+def scan(tracks, scene, grid=GRID):
     rows = []
     mask = [unit_velocity(tr.xy, 0.1)[2] for tr in tracks]
     truth = [tr.labels for tr in tracks]
-    g = GridSpec.from_bounds(roi, cell)
-    Z = encode_tracks(tracks, g, 0.1)
     for K, lam in grid:
         t0 = time.perf_counter()
-        pieces = encode_tracks(CASNSC()._pieces(tracks), g, 0.1)
-        dic = SparseDictionary(DictionaryConfig(n_atoms=K, lam=lam)).fit(
-            Z, init_candidates=pieces[pieces.abs().sum(1) > 0])
-        seg = segment_tracks(tracks, dic.atoms_, dic.codes_, g, 0.1, min_length=min_segment)
+        _, _, _, seg = CASNSC(n_atoms=K, lam=lam).learn_dictionary(tracks, scene)
         runs = sum(len(s) for s in seg.sequences()) / len(tracks)
         rows.append((K, lam, purity(seg.labels, truth, mask), runs, time.perf_counter() - t0))
     return rows
@@ -44,5 +37,5 @@ def scan(tracks, roi, grid=GRID, cell=2.0, min_segment=15):
 if __name__ == "__main__":
     ds = make_dataset(seed=0, n_train=40 if SMOKE else 218, n_test=5 if SMOKE else 55)
     print("| K | lambda | purity | runs per track | time (s) |\n|---|---|---|---|---|")
-    for K, lam, p, r, s in scan(ds.train, ds.scene.map.roi):
+    for K, lam, p, r, s in scan(ds.train, ds.scene):
         print(f"| {K} | {lam} | {p:.3f} | {r:.2f} | {s:.1f} |")

@@ -83,12 +83,7 @@ def test_segmentation_recovers_simulator_segments():
 
     ds = make_dataset(seed=0)
     m = CASNSC()  # defaults: K = 24, lambda = 0.1, 2 m cells, min_segment = 15
-    grid = GridSpec.from_bounds(ds.scene.map.roi, m.cell_size)
-    Z = encode_tracks(ds.train, grid, m.dt)
-    pieces = encode_tracks(m._pieces(ds.train), grid, m.dt)
-    dic = SparseDictionary(DictionaryConfig(n_atoms=m.n_atoms, lam=m.lam)).fit(
-        Z, init_candidates=pieces[pieces.abs().sum(1) > 0])
-    seg = segment_tracks(ds.train, dic.atoms_, dic.codes_, grid, m.dt, min_length=m.min_segment)
+    _, _, dic, seg = m.learn_dictionary(ds.train, ds.scene)
     mask = [unit_velocity(tr.xy, m.dt)[2] for tr in ds.train]
     p = purity(seg.labels, [tr.labels for tr in ds.train], mask)
     print(f"segmentation purity on the default synthetic dataset: {p:.3f}")

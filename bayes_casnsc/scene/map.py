@@ -153,6 +153,18 @@ class Corner:
         return np.stack([d @ n_l, d @ n_r], axis=-1)
 
 
+def _by_id(items, cls, what: str) -> dict:
+    """``{item.id: item}`` with a TypeError for other types and a ValueError for repeated ids."""
+    out = {}
+    for item in items:
+        if not isinstance(item, cls):
+            raise TypeError(f"{what}s must be {cls.__name__} objects, got {type(item).__name__}")
+        if item.id in out:
+            raise ValueError(f"duplicate {what} id {item.id!r}")
+        out[item.id] = item
+    return out
+
+
 class SceneMap:
     """The static geometry of one intersection.
 
@@ -180,20 +192,8 @@ class SceneMap:
         scene_id: str = "",
     ):
         self.scene_id = str(scene_id)
-        self.curbs: dict[str, Curb] = {}
-        for c in curbs:
-            if not isinstance(c, Curb):
-                raise TypeError(f"curbs must be Curb objects, got {type(c).__name__}")
-            if c.id in self.curbs:
-                raise ValueError(f"duplicate curb id {c.id!r}")
-            self.curbs[c.id] = c
-        self.crosswalks: dict[str, Crosswalk] = {}
-        for cw in crosswalks:
-            if not isinstance(cw, Crosswalk):
-                raise TypeError(f"crosswalks must be Crosswalk objects, got {type(cw).__name__}")
-            if cw.id in self.crosswalks:
-                raise ValueError(f"duplicate crosswalk id {cw.id!r}")
-            self.crosswalks[cw.id] = cw
+        self.curbs: dict[str, Curb] = _by_id(curbs, Curb, "curb")
+        self.crosswalks: dict[str, Crosswalk] = _by_id(crosswalks, Crosswalk, "crosswalk")
         self.corners: dict[str, Corner] = {}
         for c in corners:
             corner = c if isinstance(c, Corner) else self._corner_from_spec(c)
