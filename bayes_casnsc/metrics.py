@@ -27,6 +27,17 @@ Metrics
 :func:`ade_fde`, :func:`most_likely_ade_fde`, :func:`min_ade_fde`
     Average / final displacement errors of one path, of the most likely candidate, and the
     best-of-N (minimum) over the set.
+:func:`mixture_nll`
+    Negative log-likelihood of the true future under the predicted Gaussian mixture, per
+    step.
+:func:`correct_candidate`, :func:`candidate_hits`, :func:`brier_score`
+    The "correct" candidate of a case, the per-candidate hit indicators and the Brier score
+    of the weights against it.
+:func:`calibration_bins`, :func:`expected_calibration_error`
+    Reliability-diagram bins and the expected calibration error (Guo et al. 2017) of pooled
+    (weight, hit) pairs.
+:func:`brier_min_fde`
+    Argoverse 2's brier-minFDE.
 :func:`bootstrap_ci`, :func:`summarize`
     Percentile bootstrap confidence interval of a mean, and a JSON-ready summary.
 
@@ -37,11 +48,17 @@ References
    pp. 566-568, 1994.
 .. [2] B. Efron and R. J. Tibshirani, "An Introduction to the Bootstrap", Chapman & Hall,
    1993 (percentile interval, ch. 13).
+.. [3] G. W. Brier, "Verification of forecasts expressed in terms of probability", Monthly
+   Weather Review 78(1), pp. 1-3, 1950.
+.. [4] C. Guo, G. Pleiss, Y. Sun and K. Q. Weinberger, "On calibration of modern neural
+   networks", Proc. 34th ICML, pp. 1321-1330, 2017.
+.. [5] B. Wilson et al., "Argoverse 2: Next generation datasets for self-driving perception
+   and forecasting", NeurIPS Datasets and Benchmarks, 2021 (brier-minFDE).
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import shapely
@@ -54,6 +71,14 @@ __all__ = [
     "ade_fde",
     "most_likely_ade_fde",
     "min_ade_fde",
+    "mixture_nll",
+    "correct_candidate",
+    "candidate_hits",
+    "brier_score",
+    "CalibrationBins",
+    "calibration_bins",
+    "expected_calibration_error",
+    "brier_min_fde",
     "bootstrap_ci",
     "summarize",
 ]
@@ -147,6 +172,41 @@ def _mhd(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.maximum(d_ab, d_ba)
 
 
+def _heading_inputs(
+    paths: Any, weights: Any, p0: Any, future: Any, angle: float, angle_name: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+    """Validate the inputs of the heading-based metrics; return (paths, w, p0, future, angle)."""
+    paths, w = _set_inputs(paths, weights)
+    batch = paths.shape[:-3]
+    p0 = _to_numpy(p0, "p0")
+    future = _to_numpy(future, "future")
+    _check_batch(p0, "p0", batch + (2,), f"paths {paths.shape} as (..., 2)")
+    _check_points(future, "future", "..., H', 2")
+    _check_batch(
+        future, "future", batch + future.shape[-2:], f"paths {paths.shape} as (..., H', 2)"
+    )
+    angle = float(angle)
+    if not (np.isfinite(angle) and 0.0 < angle <= 180.0):
+        raise ValueError(f"{angle_name} must be in (0, 180], got {angle!r}")
+    return paths, w, p0, future, angle
+
+
+def _heading_errors(paths: np.ndarray, p0: np.ndarray, future: np.ndarray) -> np.ndarray:
+    """Unchecked heading error (degrees, (..., J)) of every candidate's end point from ``p0``.
+
+    See :func:`classification_accuracy`: 180 when exactly one of the two displacements is
+    (near) zero, 0 when both are.
+    """
+    u = paths[..., :, -1, :] - p0[..., None, :]  # (..., J, 2)
+    v = (future[..., -1, :] - p0)[..., None, :]  # (..., 1, 2)
+    cross = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+    dot = np.sum(u * v, axis=-1)
+    theta = np.degrees(np.arctan2(np.abs(cross), dot))  # (..., J)
+    u_zero = np.linalg.norm(u, axis=-1) < _ZERO_NORM
+    v_zero = np.linalg.norm(v, axis=-1) < _ZERO_NORM
+    return np.where(u_zero | v_zero, np.where(u_zero & v_zero, 0.0, 180.0), theta)
+
+
 # --------------------------------------------------------------------------------------
 # metrics
 # --------------------------------------------------------------------------------------
@@ -198,28 +258,10 @@ def classification_accuracy(
         On mismatched shapes, NaN/inf, negative weights, a zero weight sum, or a bad
         threshold.
     """
-    paths, w = _set_inputs(paths, weights)
-    batch = paths.shape[:-3]
-    p0 = _to_numpy(p0, "p0")
-    future = _to_numpy(future, "future")
-    _check_batch(p0, "p0", batch + (2,), f"paths {paths.shape} as (..., 2)")
-    _check_points(future, "future", "..., H', 2")
-    _check_batch(
-        future, "future", batch + future.shape[-2:], f"paths {paths.shape} as (..., H', 2)"
+    paths, w, p0, future, threshold_deg = _heading_inputs(
+        paths, weights, p0, future, threshold_deg, "threshold_deg"
     )
-    threshold_deg = float(threshold_deg)
-    if not (np.isfinite(threshold_deg) and 0.0 < threshold_deg <= 180.0):
-        raise ValueError(f"threshold_deg must be in (0, 180], got {threshold_deg!r}")
-
-    u = paths[..., :, -1, :] - p0[..., None, :]  # (..., J, 2)
-    v = (future[..., -1, :] - p0)[..., None, :]  # (..., 1, 2)
-    cross = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-    dot = np.sum(u * v, axis=-1)
-    theta = np.degrees(np.arctan2(np.abs(cross), dot))  # (..., J)
-    u_zero = np.linalg.norm(u, axis=-1) < _ZERO_NORM
-    v_zero = np.linalg.norm(v, axis=-1) < _ZERO_NORM
-    theta = np.where(u_zero | v_zero, np.where(u_zero & v_zero, 0.0, 180.0), theta)
-    correct = theta < threshold_deg
+    correct = _heading_errors(paths, p0, future) < threshold_deg
     return _scalar(100.0 * np.sum(w * correct, axis=-1))
 
 
@@ -508,6 +550,368 @@ def min_ade_fde(paths: Any, weights: Any, future: Any) -> tuple[Any, Any]:
         _scalar(np.take_along_axis(ade, idx, axis=-1)[..., 0]),
         _scalar(np.take_along_axis(fde, idx, axis=-1)[..., 0]),
     )
+
+
+# --------------------------------------------------------------------------------------
+# probabilistic metrics: likelihood, Brier score, calibration
+# --------------------------------------------------------------------------------------
+
+
+def mixture_nll(paths: Any, std: Any, weights: Any, future: Any, min_std: float = 0.1) -> Any:
+    r"""Negative log-likelihood of the true future under the predicted Gaussian mixture, per step.
+
+    The predicted set is read as a mixture over whole trajectories: candidate ``j`` is
+    chosen with probability :math:`w_j`, and then every step is an independent isotropic
+    Gaussian around the candidate's point,
+
+    .. math::
+
+        \log p_j = \sum_{h=1}^{H} \log \mathcal N\bigl(f_h;\ m_{j,h},\ s_{j,h}^2 I_2\bigr)
+                 = -\sum_{h=1}^{H} \Bigl[\log\bigl(2\pi s_{j,h}^2\bigr)
+                   + \frac{\lVert f_h - m_{j,h} \rVert^2}{2 s_{j,h}^2}\Bigr],
+
+        \mathrm{NLL} = -\frac{1}{H} \log \sum_j w_j\, p_j
+        = -\frac{1}{H} \operatorname{logsumexp}_{j:\ w_j > 0}
+          \bigl(\log w_j + \log p_j\bigr),
+
+    with :math:`m_{j,h} = \mathrm{paths}_{j,h}`, :math:`f_h = \mathrm{future}_h`,
+    :math:`w_j` the normalised weights and the floored standard deviation
+    :math:`s_{j,h} = \max(\mathrm{std}_{j,h}, \mathrm{min\_std})`. The result is in nats
+    per step (per 2-D position); lower is better, and it can be negative (a density). It
+    is computed in log space with the log-sum-exp shift, so it stays finite for futures
+    hundreds of standard deviations away; zero-weight candidates are left out of the sum.
+    A single-candidate method (e.g. constant velocity) is the case ``J = 1``.
+
+    The floor matters: the positional std of a GP prediction is tiny for the first steps
+    (it is conditioned on the last observed position), so one centimetre of measurement
+    noise would otherwise dominate the sum. ``min_std = 0.1`` m is of the order of the
+    position noise plus the wander of a pedestrian around its path; report it with the
+    numbers, since NLL values are only comparable at the same floor.
+
+    Parameters
+    ----------
+    paths : (..., J, H, 2) array-like
+        Candidate means (metres).
+    std : (..., J, H) array-like
+        Isotropic positional standard deviation per candidate and step (metres, >= 0).
+    weights : (..., J) array-like
+        Non-negative candidate weights; normalised per case, 0 marks padding.
+    future : (..., H, 2) array-like
+        True future, the same horizon ``H`` as ``paths``.
+    min_std : float, default 0.1
+        Floor of the standard deviation (metres), finite and > 0.
+
+    Returns
+    -------
+    nll : (...) float
+        Nats per step.
+
+    Raises
+    ------
+    ValueError
+        On mismatched shapes, NaN/inf, negative std or weights, a zero weight sum, or a bad
+        ``min_std``.
+    """
+    paths, w = _set_inputs(paths, weights)
+    std = _to_numpy(std, "std")
+    _check_batch(std, "std", paths.shape[:-1], f"paths {paths.shape} as (..., J, H)")
+    if np.any(std < 0):
+        bad = tuple(int(i) for i in np.argwhere(std < 0)[0])
+        raise ValueError(f"std must be non-negative; std[{bad}] = {std[bad]!r}")
+    future = _to_numpy(future, "future")
+    _check_batch(
+        future,
+        "future",
+        paths.shape[:-3] + paths.shape[-2:],
+        f"paths {paths.shape} as (..., H, 2) (same horizon H)",
+    )
+    min_std = float(min_std)
+    if not (np.isfinite(min_std) and min_std > 0.0):
+        raise ValueError(f"min_std must be finite and > 0, got {min_std!r}")
+
+    var = np.maximum(std, min_std) ** 2  # (..., J, H)
+    sq = np.sum((paths - future[..., None, :, :]) ** 2, axis=-1)  # (..., J, H)
+    log_p = -np.sum(np.log(2.0 * np.pi * var) + sq / (2.0 * var), axis=-1)  # (..., J)
+    with np.errstate(divide="ignore"):
+        terms = np.where(w > 0, np.log(w) + log_p, -np.inf)  # (..., J)
+    top = terms.max(axis=-1, keepdims=True)  # finite: every case has a positive weight
+    log_lik = top[..., 0] + np.log(np.sum(np.exp(terms - top), axis=-1))
+    return _scalar(-log_lik / paths.shape[-2])
+
+
+def correct_candidate(
+    paths: Any, weights: Any, p0: Any, future: Any, max_angle_deg: float = 40.0
+) -> Any:
+    r"""Index of the candidate that counts as "correct" for the Brier score and calibration.
+
+    The closest candidate, by modified Hausdorff distance to the true future, among those
+    that head the right way:
+
+    .. math::
+
+        A = \{\, j : w_j > 0,\ \theta_j < \theta_{\max} \,\}, \qquad
+        j^* = \begin{cases}
+            \operatorname*{arg\,min}_{j \in A} \mathrm{MHD}(\mathrm{paths}_j,
+            \mathrm{future}) & A \neq \emptyset \\
+            -1 & A = \emptyset,
+        \end{cases}
+
+    with :math:`\theta_j` the heading error of the candidate's end point seen from
+    :math:`p_0` (exactly the angle test of :func:`classification_accuracy`, strict
+    ``<``), ``MHD`` as in :func:`modified_hausdorff` and the first index on ties. ``-1``
+    means that no candidate is correct: every candidate then counts as wrong.
+
+    This is the fallback definition of DESIGN section 9 (the lowest-MHD candidate); the
+    preferred one (the candidate whose next atom matches the atom sequence of the true
+    future) needs the test track's segmentation into atoms, which a method-agnostic metric
+    does not have. The angle gate keeps a candidate that merely lies close to a short
+    future (e.g. a pedestrian waiting at the curb) from being counted correct while heading
+    elsewhere. With this definition a single-candidate method (weight 1) gets
+    ``brier_score = 1 - hit`` (0 when its path is correct, 1 when not), with
+    ``hit = [theta < max_angle_deg]``, and its calibration pairs are ``(1.0, hit)``: all
+    in the last bin.
+
+    Parameters
+    ----------
+    paths : (..., J, H, 2) array-like
+    weights : (..., J) array-like
+        Non-negative, positive sum per case; zero-weight candidates are never correct.
+    p0 : (..., 2) array-like
+        Last observed position.
+    future : (..., H', 2) array-like
+        True future (``H'`` may differ from ``H``).
+    max_angle_deg : float, default 40.0
+        Heading threshold in degrees, ``0 < max_angle_deg <= 180``.
+
+    Returns
+    -------
+    index : int or (...) int64 array
+        In ``[-1, J)``; a Python ``int`` for a single case.
+    """
+    paths, w, p0, future, max_angle_deg = _heading_inputs(
+        paths, weights, p0, future, max_angle_deg, "max_angle_deg"
+    )
+    ok = (w > 0) & (_heading_errors(paths, p0, future) < max_angle_deg)  # (..., J)
+    mhd = np.where(ok, _mhd(paths, future[..., None, :, :]), np.inf)
+    idx = np.where(ok.any(axis=-1), np.argmin(mhd, axis=-1), -1).astype(np.int64)
+    return int(idx) if idx.ndim == 0 else idx
+
+
+def _correct_index(correct: Any, batch: tuple, n_cand: int) -> np.ndarray:
+    """Validate ``correct : (...)`` integers in ``[-1, J)``."""
+    c = np.asarray(correct)
+    if c.dtype.kind not in "iu" and not (
+        c.dtype.kind == "f" and np.all(np.isfinite(c)) and np.all(c == np.round(c))
+    ):
+        raise ValueError(f"correct must hold integer indices, got {correct!r}")
+    c = c.astype(np.int64)
+    if c.shape != batch:
+        raise ValueError(f"correct has shape {c.shape}, expected {batch} to match weights")
+    if np.any((c < -1) | (c >= n_cand)):
+        bad = tuple(int(i) for i in np.argwhere((c < -1) | (c >= n_cand))[0])
+        raise ValueError(
+            f"correct must be in [-1, {n_cand}) (J = {n_cand}); correct[{bad}] = {int(c[bad])}"
+        )
+    return c
+
+
+def candidate_hits(weights: Any, correct: Any) -> np.ndarray:
+    r"""Hit indicator of every candidate: :math:`\mathrm{hit}_j = [j = j^*]`.
+
+    Pool ``(weights, candidate_hits(weights, correct))`` over cases for
+    :func:`calibration_bins` and :func:`expected_calibration_error`: every candidate's
+    (normalised) weight is a confidence, and it is a hit iff it is the correct candidate.
+    With ``correct = -1`` no candidate is a hit.
+
+    Parameters
+    ----------
+    weights : (..., J) array-like
+        Validated as elsewhere (non-negative, positive sum); only ``J`` is used.
+    correct : int or (...) int array-like
+        From :func:`correct_candidate`, in ``[-1, J)``.
+
+    Returns
+    -------
+    hits : (..., J) bool array
+    """
+    w = _normalised_weights(_to_numpy(weights, "weights"))
+    c = _correct_index(correct, w.shape[:-1], w.shape[-1])
+    return np.arange(w.shape[-1]) == c[..., None]
+
+
+def brier_score(weights: Any, correct: Any) -> Any:
+    r"""Brier score of the candidate weights against the correct candidate (Brier 1950).
+
+    .. math::
+
+        \mathrm{BS} = \sum_{j=1}^{J} \bigl(w_j - [j = j^*]\bigr)^2 \in [0, 2],
+        \qquad w_j = \mathrm{weights}_j / \textstyle\sum_k \mathrm{weights}_k ,
+
+    the multi-class Brier score with the candidates as classes; :math:`j^*` from
+    :func:`correct_candidate`. With ``correct = -1`` (no correct candidate) it is
+    :math:`\sum_j w_j^2`. Lower is better: 0 when all the weight is on the correct
+    candidate, 2 when all of it is on one wrong candidate while another one is correct, 1
+    when it is all on one candidate and none is correct. For ``J = 1`` it is ``1 - hit``.
+
+    Parameters
+    ----------
+    weights : (..., J) array-like
+        Non-negative, positive sum per case (normalised here).
+    correct : int or (...) int array-like
+        In ``[-1, J)``.
+
+    Returns
+    -------
+    brier : (...) float
+    """
+    w = _normalised_weights(_to_numpy(weights, "weights"))
+    hits = np.arange(w.shape[-1]) == _correct_index(correct, w.shape[:-1], w.shape[-1])[..., None]
+    return _scalar(np.sum((w - hits) ** 2, axis=-1))
+
+
+class CalibrationBins(NamedTuple):
+    """Equal-width reliability bins on ``[0, 1]`` (see :func:`calibration_bins`).
+
+    Attributes
+    ----------
+    confidence : (n_bins,) float array
+        Mean confidence of the pairs in each bin (NaN for an empty bin).
+    accuracy : (n_bins,) float array
+        Fraction of hits in each bin (NaN for an empty bin).
+    count : (n_bins,) int array
+        Number of pairs in each bin.
+    """
+
+    confidence: np.ndarray
+    accuracy: np.ndarray
+    count: np.ndarray
+
+
+def _calibration_inputs(confidences: Any, hits: Any, n_bins: int) -> tuple[np.ndarray, ...]:
+    conf = _to_numpy(confidences, "confidences").ravel()
+    h = _to_numpy(hits, "hits").ravel()
+    if conf.size == 0:
+        raise ValueError("confidences is empty; calibration needs at least one pair")
+    if h.shape != conf.shape:
+        raise ValueError(
+            f"hits has {h.size} values, expected {conf.size} to match confidences "
+            f"(shapes {np.shape(hits)} and {np.shape(confidences)})"
+        )
+    if np.any((conf < 0) | (conf > 1)):
+        bad = int(np.argmax((conf < 0) | (conf > 1)))
+        raise ValueError(
+            f"confidences must lie in [0, 1]; flat index {bad} is {float(conf[bad])!r}"
+        )
+    if np.any((h != 0) & (h != 1)):
+        bad = int(np.argmax((h != 0) & (h != 1)))
+        raise ValueError(f"hits must be 0/1 or bool; flat index {bad} is {float(h[bad])!r}")
+    if isinstance(n_bins, bool) or int(n_bins) != n_bins or n_bins < 1:
+        raise ValueError(f"n_bins must be a positive integer, got {n_bins!r}")
+    n_bins = int(n_bins)
+    idx = np.minimum((conf * n_bins).astype(np.int64), n_bins - 1)
+    return conf, h, idx, n_bins
+
+
+def calibration_bins(confidences: Any, hits: Any, n_bins: int = 10) -> CalibrationBins:
+    r"""Reliability-diagram bins of pooled (confidence, hit) pairs.
+
+    The pairs are pooled over cases and candidates: every candidate's normalised weight is
+    a confidence, its hit is 1 iff it is the correct candidate of its case
+    (:func:`candidate_hits`). The ``n_bins`` equal-width bins are
+    :math:`B_b = [b/n, (b+1)/n)` for :math:`b < n - 1` and :math:`B_{n-1} = [(n-1)/n, 1]`
+    (a confidence of exactly 1 goes into the last bin), and
+
+    .. math::
+
+        n_b = |B_b|, \qquad
+        \mathrm{conf}_b = \frac{1}{n_b} \sum_{i \in B_b} c_i, \qquad
+        \mathrm{acc}_b = \frac{1}{n_b} \sum_{i \in B_b} \mathrm{hit}_i .
+
+    Every pair given is counted: drop padded candidates (weight 0 that are not real
+    candidates) before pooling, since they would add ``(0, 0)`` pairs to the first bin.
+
+    Parameters
+    ----------
+    confidences : (N,) array-like
+        In ``[0, 1]`` (any shape; flattened).
+    hits : (N,) array-like of bool or 0/1
+        Same number of values as ``confidences``.
+    n_bins : int, default 10
+
+    Returns
+    -------
+    CalibrationBins
+        ``(confidence, accuracy, count)``, each ``(n_bins,)``; bin edges are
+        ``numpy.linspace(0, 1, n_bins + 1)``.
+    """
+    conf, h, idx, n_bins = _calibration_inputs(confidences, hits, n_bins)
+    count = np.bincount(idx, minlength=n_bins)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean_conf = np.bincount(idx, weights=conf, minlength=n_bins) / count
+        acc = np.bincount(idx, weights=h, minlength=n_bins) / count
+    return CalibrationBins(confidence=mean_conf, accuracy=acc, count=count)
+
+
+def expected_calibration_error(confidences: Any, hits: Any, n_bins: int = 10) -> float:
+    r"""Expected calibration error of pooled (confidence, hit) pairs (Guo et al. 2017).
+
+    .. math::
+
+        \mathrm{ECE} = \sum_{b:\ n_b > 0} \frac{n_b}{N}\,
+        \bigl|\mathrm{acc}_b - \mathrm{conf}_b\bigr| \in [0, 1],
+
+    with the equal-width bins of :func:`calibration_bins` and :math:`N` pairs in all.
+    0 means calibrated: among candidates given weight about ``c``, a fraction ``c`` is
+    correct. A single-candidate method has all its pairs at confidence 1, so its ECE is
+    ``1 - hit rate``.
+
+    Parameters
+    ----------
+    confidences : (N,) array-like
+        In ``[0, 1]``.
+    hits : (N,) array-like of bool or 0/1
+    n_bins : int, default 10
+
+    Returns
+    -------
+    ece : float
+    """
+    b = calibration_bins(confidences, hits, n_bins)
+    full = b.count > 0
+    gap = np.abs(b.accuracy[full] - b.confidence[full])
+    return float(np.sum(b.count[full] * gap) / b.count.sum())
+
+
+def brier_min_fde(paths: Any, weights: Any, future: Any) -> Any:
+    r"""Argoverse 2's brier-minFDE: minFDE plus the squared miss of its probability.
+
+    .. math::
+
+        j^* = \operatorname*{arg\,min}_{j:\ w_j > 0} \mathrm{FDE}_j
+        \ \text{(the first one on ties)}, \qquad
+        \mathrm{brier\text{-}minFDE} = \mathrm{FDE}_{j^*} + (1 - w_{j^*})^2,
+
+    with :math:`\mathrm{FDE}_j = \lVert \mathrm{paths}_{j,H} - \mathrm{future}_H \rVert`
+    and :math:`w` the normalised weights. Unlike :func:`min_ade_fde` the candidate is
+    chosen by its final (not average) error, as in Argoverse 2. The penalty is in
+    ``[0, 1)`` and is added to metres; a single-candidate method gets exactly its FDE.
+
+    Parameters
+    ----------
+    paths : (..., J, H, 2) array-like
+    weights : (..., J) array-like
+        Non-negative, positive sum per case; zero-weight candidates are excluded.
+    future : (..., H, 2) array-like
+        Same horizon ``H`` as ``paths``.
+
+    Returns
+    -------
+    brier_min_fde : (...) float
+    """
+    w, _, fde = _set_errors(paths, weights, future)
+    idx = np.argmin(np.where(w > 0, fde, np.inf), axis=-1)[..., None]
+    p = np.take_along_axis(w, idx, axis=-1)[..., 0]
+    return _scalar(np.take_along_axis(fde, idx, axis=-1)[..., 0] + (1.0 - p) ** 2)
 
 
 def bootstrap_ci(

@@ -6,15 +6,16 @@ shown or saved implicitly. Import matplotlib with a non-interactive backend in s
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from .grid import GridSpec
+from .metrics import calibration_bins, expected_calibration_error
 from .prediction import PredictionSet
 from .scene.scene import Scene
 
-__all__ = ["plot_scene", "plot_atoms", "plot_prediction", "plot_comparison"]
+__all__ = ["plot_scene", "plot_atoms", "plot_prediction", "plot_comparison", "plot_reliability"]
 
 CURB_COLOR = "#2e8b3a"
 OBS_COLOR = "#e75480"
@@ -159,3 +160,69 @@ def plot_comparison(rows, scene: Scene | None = None, train_tracks=None, zoom: f
             axes[r, c].set_ylabel("")
     fig.tight_layout()
     return fig
+
+
+def plot_reliability(curves: Mapping, ax=None, n_bins: int = 10, max_marker: float = 400.0):
+    """Reliability diagram of the candidate weights of one or more methods.
+
+    For each method the pooled (confidence, hit) pairs are binned with
+    :func:`~bayes_casnsc.metrics.calibration_bins` (``n_bins`` equal-width bins on
+    ``[0, 1]``) and the accuracy of each non-empty bin is drawn against its mean confidence,
+    with the marker area proportional to the bin's share of the method's pairs (the bin
+    counts). The dashed diagonal is perfect calibration: points below it are over-confident
+    bins, points above under-confident ones. The legend gives each method's expected
+    calibration error (:func:`~bayes_casnsc.metrics.expected_calibration_error`) and its
+    number of pairs.
+
+    Parameters
+    ----------
+    curves : mapping of str to (confidences, hits)
+        Per method, ``confidences : (N,)`` in ``[0, 1]`` (the normalised weights of all its
+        candidates over all test cases) and ``hits : (N,)`` bool (from
+        :func:`~bayes_casnsc.metrics.candidate_hits`).
+    ax : matplotlib Axes, optional
+        Drawn on; a new ``5 x 5`` inch figure when omitted.
+    n_bins : int, default 10
+    max_marker : float, default 400.0
+        Marker area (points^2) of a bin holding all of a method's pairs.
+
+    Returns
+    -------
+    ax : matplotlib Axes
+        Its ``.figure`` is the figure.
+
+    Raises
+    ------
+    ValueError
+        On an empty ``curves`` or invalid pairs (see ``calibration_bins``).
+    """
+    if not isinstance(curves, Mapping) or len(curves) == 0:
+        raise ValueError(
+            "curves must be a non-empty mapping of method name -> (confidences, hits), "
+            f"got {curves!r}"
+        )
+    ax = _axes(ax, figsize=(5, 5))
+    ax.plot([0.0, 1.0], [0.0, 1.0], ls="--", color="0.5", lw=1, label="perfectly calibrated")
+    for name, pair in curves.items():
+        try:
+            conf, hits = pair
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"curves[{name!r}] must be a (confidences, hits) pair, got {type(pair).__name__}"
+            ) from None
+        bins = calibration_bins(conf, hits, n_bins)
+        ece = expected_calibration_error(conf, hits, n_bins)
+        full = bins.count > 0
+        share = bins.count[full] / bins.count.sum()
+        (line,) = ax.plot(bins.confidence[full], bins.accuracy[full], lw=1.2,
+                          label=f"{name} (ECE {ece:.3f}, n={int(bins.count.sum())})")
+        ax.scatter(bins.confidence[full], bins.accuracy[full], s=10.0 + max_marker * share,
+                   color=line.get_color(), alpha=0.7, edgecolors="white", zorder=3)
+    ax.set_xlim(0.0, 1.0)
+    ax.set_ylim(0.0, 1.0)
+    ax.set_aspect("equal")
+    ax.set_xlabel("confidence (candidate weight)")
+    ax.set_ylabel("accuracy (fraction correct)")
+    ax.set_title("Reliability diagram (marker area ~ bin count)", fontsize=9)
+    ax.legend(fontsize=7, loc="upper left")
+    return ax

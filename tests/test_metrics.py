@@ -14,10 +14,18 @@ from hypothesis.extra.numpy import arrays
 
 from bayes_casnsc import metrics
 from bayes_casnsc.metrics import (
+    CalibrationBins,
     ade_fde,
     bootstrap_ci,
+    brier_min_fde,
+    brier_score,
+    calibration_bins,
+    candidate_hits,
     classification_accuracy,
+    correct_candidate,
+    expected_calibration_error,
     min_ade_fde,
+    mixture_nll,
     modified_hausdorff,
     most_likely_ade_fde,
     prediction_auc,
@@ -50,6 +58,14 @@ def test_all_exported():
         "ade_fde",
         "most_likely_ade_fde",
         "min_ade_fde",
+        "mixture_nll",
+        "correct_candidate",
+        "candidate_hits",
+        "brier_score",
+        "CalibrationBins",
+        "calibration_bins",
+        "expected_calibration_error",
+        "brier_min_fde",
         "bootstrap_ci",
         "summarize",
     }
@@ -435,6 +451,277 @@ def test_errors_parameters():
 
 
 # ----------------------------------------------------------------------------------------
+# mixture NLL
+# ----------------------------------------------------------------------------------------
+
+LOG_2PI = math.log(2 * math.pi)
+
+
+def test_nll_single_gaussian_by_hand():
+    # J = 1, H = 2, std 1: step 1 on the mean, step 2 off by (3, 4) (|e|^2 = 25)
+    # log N = -log(2 pi) - |e|^2 / 2 per step; NLL = (2 log(2 pi) + 12.5) / 2
+    paths = np.array([[[0.0, 0.0], [1.0, 1.0]]])
+    fut = np.array([[0.0, 0.0], [4.0, 5.0]])
+    assert mixture_nll(paths, np.ones((1, 2)), [1.0], fut) == pytest.approx(LOG_2PI + 6.25)
+    # std 2: log(2 pi 4) per step, |e|^2 / 8 = 3.125 at step 2
+    want = (2 * math.log(8 * math.pi) + 3.125) / 2
+    assert mixture_nll(paths, np.full((1, 2), 2.0), [1.0], fut) == pytest.approx(want)
+
+
+def test_nll_two_equal_candidates_and_zero_weight():
+    # two candidates, one on the future (log p = -log 2 pi per step), one far away (exp -> 0):
+    # NLL = -(log 0.5 + H * (-log 2 pi)) / H with H = 1
+    paths = np.array([[[0.0, 0.0]], [[100.0, 0.0]]])
+    fut = np.array([[0.0, 0.0]])
+    assert mixture_nll(paths, np.ones((2, 1)), [0.5, 0.5], fut) == pytest.approx(
+        LOG_2PI + math.log(2)
+    )
+    # the far candidate with weight 0 drops out entirely (and a padded one never matters)
+    assert mixture_nll(paths, np.ones((2, 1)), [1.0, 0.0], fut) == pytest.approx(LOG_2PI)
+    # with all the weight on the far candidate: 100^2 / 2 + log 2 pi (no underflow to inf)
+    assert mixture_nll(paths, np.ones((2, 1)), [0.0, 1.0], fut) == pytest.approx(
+        LOG_2PI + 5000.0
+    )
+    # a mixture of two candidates equidistant from the future equals one of them
+    sym = np.array([[[1.0, 0.0]], [[-1.0, 0.0]]])
+    assert mixture_nll(sym, np.ones((2, 1)), [0.3, 0.7], fut) == pytest.approx(LOG_2PI + 0.5)
+
+
+def test_nll_std_floor_and_unnormalised_weights():
+    paths = np.array([[[0.0, 0.0], [1.0, 0.0]]])
+    fut = np.array([[0.0, 0.0], [1.0, 0.1]])
+    std = np.array([[0.0, 0.05]])  # both floored to 0.1
+    # per step: log(2 pi 0.01); step 2: 0.01 / (2 * 0.01) = 0.5
+    want = math.log(2 * math.pi * 0.01) + 0.25
+    assert mixture_nll(paths, std, [1.0], fut) == pytest.approx(want)
+    assert mixture_nll(paths, std, [3.0], fut) == pytest.approx(want)  # normalised
+    # a smaller floor makes the on-mean step more likely (lower NLL)
+    assert mixture_nll(paths, std + 0.01, [1.0], fut, min_std=0.01) < want
+
+
+def test_nll_extreme_distances_stay_finite():
+    paths = np.array([[[0.0, 0.0]], [[1.0, 0.0]]])
+    fut = np.array([[1e4, 0.0]])
+    nll = mixture_nll(paths, np.full((2, 1), 0.1), [0.5, 0.5], fut)
+    # dominated by the nearer candidate: log(2 pi 0.01) + (1e4 - 1)^2 / 0.02 - log 0.5
+    want = math.log(2 * math.pi * 0.01) + (1e4 - 1) ** 2 / 0.02 - math.log(0.5)
+    assert np.isfinite(nll) and nll == pytest.approx(want, rel=1e-12)
+
+
+def test_nll_batched():
+    rng = np.random.default_rng(0)
+    paths = rng.normal(size=(3, 4, 5, 2))
+    std = rng.uniform(0.0, 1.0, size=(3, 4, 5))
+    w = rng.uniform(0.0, 1.0, size=(3, 4))
+    fut = rng.normal(size=(3, 5, 2))
+    out = mixture_nll(paths, std, w, fut)
+    assert out.shape == (3,)
+    for i in range(3):
+        assert out[i] == pytest.approx(mixture_nll(paths[i], std[i], w[i], fut[i]))
+        # direct (unstable but fine here) formula
+        s2 = np.maximum(std[i], 0.1) ** 2
+        dens = np.prod(
+            np.exp(-np.sum((paths[i] - fut[i]) ** 2, -1) / (2 * s2)) / (2 * np.pi * s2), axis=-1
+        )
+        assert out[i] == pytest.approx(-np.log(np.sum(w[i] / w[i].sum() * dens)) / 5)
+
+
+def test_nll_errors():
+    paths = np.zeros((2, 3, 2))
+    fut = np.zeros((3, 2))
+    with pytest.raises(ValueError, match="std has shape"):
+        mixture_nll(paths, np.ones((2, 2)), [1.0, 1.0], fut)
+    with pytest.raises(ValueError, match="std must be non-negative"):
+        mixture_nll(paths, -np.ones((2, 3)), [1.0, 1.0], fut)
+    with pytest.raises(ValueError, match="std contains NaN"):
+        mixture_nll(paths, np.full((2, 3), np.nan), [1.0, 1.0], fut)
+    with pytest.raises(ValueError, match="future"):
+        mixture_nll(paths, np.ones((2, 3)), [1.0, 1.0], np.zeros((4, 2)))
+    with pytest.raises(ValueError, match="min_std"):
+        mixture_nll(paths, np.ones((2, 3)), [1.0, 1.0], fut, min_std=0.0)
+    with pytest.raises(ValueError, match="sum to 0"):
+        mixture_nll(paths, np.ones((2, 3)), [0.0, 0.0], fut)
+    with pytest.raises(ValueError, match="weights has shape"):
+        mixture_nll(paths, np.ones((2, 3)), [1.0], fut)
+
+
+# ----------------------------------------------------------------------------------------
+# correct candidate, Brier score, calibration
+# ----------------------------------------------------------------------------------------
+
+# true future east, 5 points along x to (4, 0)
+FUT5 = _straight(4.0)
+EAST_NEAR = _straight(4.0, y=0.5)  # MHD 0.5, heading atan(0.5 / 4) = 7.1 deg
+EAST_FAR = _straight(4.0, y=1.5)  # MHD 1.5, heading 20.6 deg
+NORTH = np.stack([np.zeros(5), np.linspace(0.0, 1.0, 5)], -1)  # heading 90 deg
+
+
+def test_correct_candidate_lowest_mhd_with_angle_gate():
+    paths = np.stack([EAST_FAR, EAST_NEAR, NORTH])
+    assert correct_candidate(paths, [1.0, 1.0, 1.0], P0, FUT5) == 1
+    assert isinstance(correct_candidate(paths, [1.0, 1.0, 1.0], P0, FUT5), int)
+    # a zero-weight candidate is never correct
+    assert correct_candidate(paths, [1.0, 0.0, 1.0], P0, FUT5) == 0
+    # a short true future (slow walker): a candidate heading north is closer to it (MHD
+    # about 0.16 m) than one heading east (1.8 m), but it fails the 40 deg gate
+    short = np.array([[0.1, 0.0], [0.2, 0.0]])
+    near_north = np.array([[[0.0, 0.05], [0.0, 0.1]], [[1.0, 0.0], [3.0, 0.0]]])
+    assert modified_hausdorff(near_north[0], short) < modified_hausdorff(near_north[1], short)
+    assert correct_candidate(near_north, [1.0, 1.0], P0, short) == 1
+    # no candidate heads the right way -> -1
+    assert correct_candidate(NORTH[None], [1.0], P0, FUT5) == -1
+    # the gate is the strict angle test of classification_accuracy (39 vs 41 deg)
+    paths = np.array([[_unit(41.0)], [_unit(39.0)]]) * 4.0
+    fut = np.array([[4.0, 0.0]])
+    assert correct_candidate(paths, [1.0, 1.0], P0, fut) == 1
+    assert correct_candidate(paths[:1], [1.0], P0, fut) == -1
+    assert correct_candidate(paths[:1], [1.0], P0, fut, max_angle_deg=42.0) == 0
+
+
+def test_correct_candidate_ties_batch_and_errors():
+    paths = np.stack([EAST_NEAR, EAST_NEAR, NORTH])
+    assert correct_candidate(paths, [1.0, 1.0, 1.0], P0, FUT5) == 0  # first on ties
+    batch = np.stack([paths, paths[::-1]])  # (2, 3, 5, 2)
+    out = correct_candidate(batch, np.ones((2, 3)), np.zeros((2, 2)), np.stack([FUT5, FUT5]))
+    assert out.dtype == np.int64 and out.tolist() == [0, 1]
+    with pytest.raises(ValueError, match="max_angle_deg"):
+        correct_candidate(paths, [1.0, 1.0, 1.0], P0, FUT5, max_angle_deg=0.0)
+    with pytest.raises(ValueError, match="p0"):
+        correct_candidate(paths, [1.0, 1.0, 1.0], [0.0], FUT5)
+    with pytest.raises(ValueError, match="paths.*NaN"):
+        correct_candidate(np.full((1, 2, 2), np.nan), [1.0], P0, FUT5)
+
+
+def test_brier_score_by_hand():
+    # correct candidate 0 with weights (0.25, 0.75): 0.75^2 + 0.75^2 = 1.125
+    assert brier_score([0.25, 0.75], 0) == pytest.approx(1.125)
+    # correct candidate 1: 0.25^2 + 0.25^2 = 0.125
+    assert brier_score([0.25, 0.75], 1) == pytest.approx(0.125)
+    # none correct: 0.25^2 + 0.75^2 = 0.625
+    assert brier_score([0.25, 0.75], -1) == pytest.approx(0.625)
+    # unnormalised weights are normalised per case, as everywhere in this module
+    assert brier_score([1.0, 3.0], 1) == pytest.approx(0.125)
+    # a zero weight on the correct candidate: 1^2 + 0.5^2 + 0.5^2 = 1.5
+    assert brier_score([0.0, 0.5, 0.5], 0) == pytest.approx(1.5)
+    # extremes: 0 (all weight on the correct one), 2 (all on a wrong one)
+    assert brier_score([0.0, 1.0], 1) == 0.0
+    assert brier_score([0.0, 1.0], 0) == 2.0
+
+
+def test_brier_single_candidate_is_one_minus_hit():
+    assert brier_score([1.0], 0) == 0.0
+    assert brier_score([1.0], -1) == 1.0
+    # via correct_candidate: CV heading east (hit) / north (miss)
+    assert brier_score([1.0], correct_candidate(EAST_NEAR[None], [1.0], P0, FUT5)) == 0.0
+    assert brier_score([1.0], correct_candidate(NORTH[None], [1.0], P0, FUT5)) == 1.0
+
+
+def test_brier_and_hits_batched_and_errors():
+    w = np.array([[0.25, 0.75], [0.5, 0.5]])
+    assert brier_score(w, [0, -1]) == pytest.approx([1.125, 0.5])
+    assert candidate_hits(w, [1, -1]).tolist() == [[False, True], [False, False]]
+    assert candidate_hits([0.2, 0.3, 0.5], 2).tolist() == [False, False, True]
+    assert candidate_hits([0.2, 0.3, 0.5], np.int64(0)).dtype == bool
+    with pytest.raises(ValueError, match=r"correct must be in \[-1, 2\)"):
+        brier_score([0.5, 0.5], 2)
+    with pytest.raises(ValueError, match="correct must be in"):
+        candidate_hits([0.5, 0.5], -2)
+    with pytest.raises(ValueError, match="correct has shape"):
+        brier_score(w, 0)
+    with pytest.raises(ValueError, match="integer"):
+        brier_score([0.5, 0.5], 0.5)
+    with pytest.raises(ValueError, match="integer"):
+        brier_score([0.5, 0.5], "a")
+    with pytest.raises(ValueError, match="weights contains NaN"):
+        brier_score([0.5, np.nan], 0)
+    with pytest.raises(ValueError, match="sum to 0"):
+        brier_score([0.0, 0.0], 0)
+    with pytest.raises(ValueError, match="non-negative"):
+        candidate_hits([-0.5, 1.5], 0)
+
+
+def test_calibration_bins_by_hand():
+    conf = [0.05, 0.15, 0.12, 0.95, 1.0, 0.5]
+    hits = [False, True, False, True, True, False]
+    b = calibration_bins(conf, hits, n_bins=10)
+    assert isinstance(b, CalibrationBins)
+    assert b.count.tolist() == [1, 2, 0, 0, 0, 1, 0, 0, 0, 2]  # 1.0 in the last bin
+    assert b.confidence[0] == pytest.approx(0.05)
+    assert b.confidence[1] == pytest.approx(0.135)
+    assert b.accuracy[1] == pytest.approx(0.5)
+    assert b.confidence[9] == pytest.approx(0.975) and b.accuracy[9] == 1.0
+    assert b.accuracy[5] == 0.0
+    assert np.isnan(b.confidence[2]) and np.isnan(b.accuracy[2])
+    # bin edges: 0.1 goes up into bin 1, 0.0 into bin 0
+    assert calibration_bins([0.0, 0.1], [0, 0], 10).count.tolist()[:2] == [1, 1]
+    mean_conf, acc, count = calibration_bins([0.3], [1], n_bins=2)  # unpacks
+    assert count.tolist() == [1, 0] and acc[0] == 1.0 and mean_conf[0] == pytest.approx(0.3)
+
+
+def test_ece_by_hand():
+    conf = [0.05, 0.15, 0.12, 0.95, 1.0, 0.5]
+    hits = [0, 1, 0, 1, 1, 0]
+    # bin 0: 1/6 * |0 - 0.05|; bin 1: 2/6 * |0.5 - 0.135|; bin 5: 1/6 * 0.5;
+    # bin 9: 2/6 * |1 - 0.975|
+    want = (0.05 + 2 * 0.365 + 0.5 + 2 * 0.025) / 6
+    assert expected_calibration_error(conf, hits) == pytest.approx(want)
+    # perfectly calibrated: 10 pairs at 0.3 with 3 hits
+    assert expected_calibration_error([0.3] * 10, [1] * 3 + [0] * 7) == pytest.approx(0.0)
+    # a single-candidate method: all at confidence 1, ECE = 1 - hit rate
+    assert expected_calibration_error([1.0] * 4, [1, 1, 1, 0]) == pytest.approx(0.25)
+    # one bin: |mean hit - mean confidence|
+    assert expected_calibration_error([0.2, 0.8], [1, 1], n_bins=1) == pytest.approx(0.5)
+
+
+def test_calibration_pooled_from_cases():
+    # two cases pooled through candidate_hits
+    w = np.array([[0.8, 0.2], [0.4, 0.6]])
+    hits = candidate_hits(w, [0, 0])
+    b = calibration_bins(w.ravel(), hits.ravel(), n_bins=5)
+    # pairs (0.8,1), (0.2,0), (0.4,1), (0.6,0): bins 4, 1, 2, 3
+    assert b.count.tolist() == [0, 1, 1, 1, 1]
+    assert expected_calibration_error(w, hits, n_bins=5) == pytest.approx(
+        (0.2 + 0.2 + 0.6 + 0.6) / 4
+    )
+
+
+def test_calibration_errors():
+    with pytest.raises(ValueError, match="empty"):
+        calibration_bins([], [])
+    with pytest.raises(ValueError, match="hits has 1 values"):
+        calibration_bins([0.5, 0.5], [1])
+    with pytest.raises(ValueError, match=r"\[0, 1\]; flat index 1 is 1.5"):
+        calibration_bins([0.5, 1.5], [1, 0])
+    with pytest.raises(ValueError, match="hits must be 0/1"):
+        expected_calibration_error([0.5, 0.5], [1, 2])
+    with pytest.raises(ValueError, match="NaN"):
+        expected_calibration_error([0.5, np.nan], [1, 0])
+    with pytest.raises(ValueError, match="n_bins"):
+        calibration_bins([0.5], [1], n_bins=0)
+
+
+def test_brier_min_fde_by_hand():
+    # FDE: candidate 0 ends at (4, 0.5) -> 0.5; candidate 1 at (4, 1.5) -> 1.5
+    paths = np.stack([EAST_NEAR, EAST_FAR])
+    # p = 0.25: 0.5 + 0.75^2 = 1.0625
+    assert brier_min_fde(paths, [0.25, 0.75], FUT5) == pytest.approx(1.0625)
+    assert brier_min_fde(paths, [1.0, 3.0], FUT5) == pytest.approx(1.0625)  # normalised
+    # the best candidate padded away: 1.5 + 0^2
+    assert brier_min_fde(paths, [0.0, 1.0], FUT5) == pytest.approx(1.5)
+    # J = 1: exactly its FDE
+    assert brier_min_fde(EAST_FAR[None], [1.0], FUT5) == pytest.approx(1.5)
+    # chosen by FDE, not ADE: cand 0 has ADE 0 but FDE 2; cand 1 ADE 1, FDE 0
+    a = FUT5.copy()
+    a[-1] = [4.0, 2.0]
+    b = np.stack([FUT5[:, 0], np.r_[1.0, 1.0, 1.0, 1.0, 0.0]], -1)
+    assert brier_min_fde(np.stack([a, b]), [0.5, 0.5], FUT5) == pytest.approx(0.25)
+    batch = brier_min_fde(np.stack([paths, paths]), [[0.25, 0.75], [0.0, 1.0]], [FUT5, FUT5])
+    assert batch == pytest.approx([1.0625, 1.5])
+    with pytest.raises(ValueError, match="future"):
+        brier_min_fde(paths, [0.5, 0.5], FUT5[:3])
+
+
+# ----------------------------------------------------------------------------------------
 # bootstrap / summary
 # ----------------------------------------------------------------------------------------
 
@@ -519,3 +806,33 @@ def test_accuracy_and_min_properties(cands, p0, future, threshold):
     min_ade, _ = min_ade_fde(paths, w, future)
     ml_ade, _ = most_likely_ade_fde(paths, w, future)
     assert min_ade <= ml_ade + 1e-12
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(1, 4).flatmap(
+        lambda j: st.tuples(
+            arrays(np.float64, (j, 3, 2), elements=_coord),
+            arrays(np.float64, (j,), elements=st.floats(0.0, 10.0)),
+            arrays(np.float64, (j, 3), elements=st.floats(0.0, 5.0)),
+        )
+    ),
+    arrays(np.float64, (2,), elements=_coord),
+    arrays(np.float64, (3, 2), elements=_coord),
+)
+def test_probabilistic_metric_properties(cands, p0, future):
+    paths, w, std = cands
+    w = w.copy()
+    w[0] += 0.5  # positive sum
+    j = correct_candidate(paths, w, p0, future)
+    assert -1 <= j < len(w) and (j == -1 or w[j] > 0)
+    assert 0.0 <= brier_score(w, j) <= 2.0
+    hits = candidate_hits(w, j)
+    assert hits.sum() == (j >= 0)
+    assert 0.0 <= expected_calibration_error(w / w.sum(), hits) <= 1.0
+    assert np.isfinite(mixture_nll(paths, std, w, future))
+    # the mixture is at least as likely as its least likely component
+    per = [mixture_nll(paths[k : k + 1], std[k : k + 1], [1.0], future) for k in np.flatnonzero(w)]
+    assert mixture_nll(paths, std, w, future) <= max(per) + 1e-9
+    min_fde = np.linalg.norm(paths[w > 0, -1] - future[-1], axis=-1).min()
+    assert min_fde - 1e-12 <= brier_min_fde(paths, w, future) <= min_fde + 1.0

@@ -23,6 +23,7 @@ from bayes_casnsc.data.synthetic import (
     SignalPlan,
     SyntheticDataset,
     choice_probabilities,
+    classify_first_route,
     make_dataset,
     second_choice_probabilities,
     segment_name,
@@ -631,6 +632,139 @@ def test_speed_of_simulation():
     tracks, _ = simulate_intersection(273, seed=5)
     assert time.perf_counter() - t0 < 2.0
     assert len(tracks) == 273
+
+
+# ------------------------------------------------------------------------------ route classification
+def _decision_futures(tracks, future_s: float = 5.0):
+    """(track, true future (H, 2)) at the first decision of every track that covers it."""
+    out = []
+    for tr in tracks:
+        try:
+            w = tr.window(tr.info["decision_time"], future_s=future_s)
+        except ValueError:
+            continue
+        out.append((tr, w.future.xy))
+    return out
+
+
+def _rate(pairs, geometry=DEFAULT_GEOMETRY):
+    got = [classify_first_route(fut, tr, geometry) for tr, fut in pairs]
+    truth = [tr.info["route"] for tr, _ in pairs]
+    return np.mean([g == t for g, t in zip(got, truth)]), got, truth
+
+
+def test_classify_first_route_recovers_true_routes(dataset, big):
+    # the true 5 s futures from the decision instant on are classified as the true route;
+    # measured 100 % on both sets (1000 tracks of seed 11 and the 273 of make_dataset(0)),
+    # 99.8 % over 10 000 tracks of seeds 20-29
+    for tracks in (big[0], _all_tracks(dataset)):
+        pairs = _decision_futures(tracks)
+        assert len(pairs) >= 0.95 * len(tracks)
+        rate, got, truth = _rate(pairs)
+        assert rate >= 0.95
+        for route in ROUTES:  # no route is sacrificed for the others
+            sel = [g for g, t in zip(got, truth) if t == route]
+            assert len(sel) > 20 and np.mean([g == route for g in sel]) >= 0.9
+    # the waiting pedestrians (standing at the curb for the whole 5 s) included
+    waiting = [(tr, f) for tr, f in _decision_futures(big[0]) if tr.info["waited_s"] > 8.0]
+    assert len(waiting) > 20 and _rate(waiting)[0] >= 0.95
+
+
+def test_classify_first_route_transfer_geometry(transfer):
+    # narrow sidewalks and wide corner arcs: cross_straight first walks up the other arm
+    # like walk_on, so 5 s futures are more ambiguous (179 / 200 here), 8 s futures much
+    # less (196 / 200)
+    rate5 = _rate(_decision_futures(transfer[0]), TRANSFER_GEOMETRY)[0]
+    rate8 = _rate(_decision_futures(transfer[0], 8.0), TRANSFER_GEOMETRY)[0]
+    assert rate5 >= 0.85 and rate8 >= 0.95
+    # the wrong geometry gives a different (worse) answer
+    assert _rate(_decision_futures(transfer[0], 8.0), DEFAULT_GEOMETRY)[0] < rate8
+
+
+def test_classify_first_route_batch_and_route_probabilities(big):
+    tracks = big[0]
+    pairs = _decision_futures(tracks)[:30]
+    tr, fut = pairs[0]
+    # the futures of other tracks that started at the same corner and arm, as candidates
+    same = [f for t, f in pairs if (t.info["start_corner"], t.info["start_arm"]) ==
+            (tr.info["start_corner"], tr.info["start_arm"])]
+    h = min(len(f) for f in same)
+    cands = np.stack([f[:h] for f in same])
+    routes = classify_first_route(cands, tr)
+    assert isinstance(routes, list) and len(routes) == len(same)
+    assert routes == [classify_first_route(c, tr) for c in cands]
+    assert routes[0] == tr.info["route"]
+    # predicted route probabilities: the candidate weights summed per route
+    w = np.full(len(same), 1.0 / len(same))
+    probs = {r: float(sum(wi for wi, ri in zip(w, routes) if ri == r)) for r in ROUTES}
+    assert sum(probs.values()) == pytest.approx(1.0)
+    assert set(probs) == set(tr.info["choice_probs"])
+    # a single point, a list input and a torch tensor work
+    assert classify_first_route(fut[:1].tolist(), tr) in ROUTES
+    torch = pytest.importorskip("torch")
+    assert classify_first_route(torch.tensor(fut, dtype=torch.float32), tr) == tr.info["route"]
+
+
+def test_classify_first_route_hand_made_paths(big):
+    tracks, scene = big
+    tr = tracks[0]
+    g = DEFAULT_GEOMETRY
+    c = scene.map.corners[tr.info["start_corner"]]
+    e_u, e_v = (c.e_l, c.e_r) if tr.info["start_arm"] == "l" else (c.e_r, c.e_l)
+
+    def world(uv):
+        uv = np.asarray(uv, dtype=float)
+        return c.point + uv[..., :1] * e_u + uv[..., 1:] * e_v
+
+    q0 = tr.xy[int(np.argmin(np.abs(tr.t - tr.info["decision_time"])))]
+    d = float((q0 - c.point) @ e_v)  # the approach lane
+    u0 = float((q0 - c.point) @ e_u)
+    assert u0 == pytest.approx(g.zone_size, abs=0.3)
+    line = np.linspace(0.0, 1.0, 20)[:, None]
+
+    def towards(p):
+        return world((1 - line) * [u0, d] + line * np.asarray(p))
+
+    m = g.crosswalk_center
+    cases = {
+        "cross_straight": [towards([-3.0, d]), towards([-1.0, m]), towards([0.5, d])],
+        "cross_turn": [towards([m, -3.0]), towards([m, 0.5])],
+        "walk_on": [towards([d, g.zone_size + 1.0]), towards([d, 4.0])],
+    }
+    for route, paths in cases.items():
+        for p in paths:
+            assert classify_first_route(p, tr) == route
+    # standing still at the decision position: a tie, resolved to the first route
+    assert classify_first_route(np.repeat(q0[None], 10, axis=0), tr) == ROUTES[0]
+    # only the first exit from the block counts: crossing ahead, then turning right round
+    ahead_then_turn = np.vstack([towards([-3.0, d]), world(np.stack(
+        [np.full(20, -3.0), np.linspace(d, -20.0, 20)], -1))])
+    assert classify_first_route(ahead_then_turn, tr) == "cross_straight"
+
+
+def test_classify_first_route_bad_input(big):
+    tracks, _ = big
+    tr = tracks[0]
+    fut = tr.window(tr.info["decision_time"]).future.xy
+    for bad in (fut[0], fut[:, :1], fut[None, None], np.zeros((0, 2)), np.zeros((3, 0, 2))):
+        with pytest.raises(ValueError, match="shape"):
+            classify_first_route(bad, tr)
+    nan = fut.copy()
+    nan[3, 1] = np.nan
+    with pytest.raises(ValueError, match=r"NaN or inf \(first at index \(3, 1\)"):
+        classify_first_route(nan, tr)
+    with pytest.raises(ValueError, match="numeric"):
+        classify_first_route([["a", "b"]], tr)
+    with pytest.raises(ValueError, match="track must be a Track"):
+        classify_first_route(fut, tr.xy)
+    with pytest.raises(ValueError, match="info lacks"):
+        classify_first_route(fut, tr.replace(info={}))
+    with pytest.raises(ValueError, match="start corner"):
+        classify_first_route(fut, tr.replace(info={**tr.info, "start_arm": "x"}))
+    with pytest.raises(ValueError, match="outside the track"):
+        classify_first_route(fut, tr.replace(info={**tr.info, "decision_time": 1e6}))
+    with pytest.raises(ValueError, match="geometry"):
+        classify_first_route(fut, tr, geometry="default")
 
 
 # ------------------------------------------------------------------------------ errors
