@@ -4,6 +4,7 @@
 ``fit``        fit one model on a data spec and save it.
 ``predict``    load a model and predict one track's future at a given time.
 ``simulate``   write the synthetic intersection to ``tracks.csv`` + ``scene.json``.
+``bench``      the speed benchmark (fixed seeded inputs), printed as JSON.
 """
 
 from __future__ import annotations
@@ -216,6 +217,19 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def cmd_bench(args) -> int:
+    from .bench import run_benchmark
+
+    res = run_benchmark(quick=args.quick, seed=args.seed, device=args.device, dtype=args.dtype,
+                        threads=args.threads, progress=not args.no_progress)
+    text = json.dumps(res, indent=1)
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(text)
+    print(text)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="bayes-casnsc", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -270,6 +284,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--n-train", type=int, default=218)
     s.add_argument("--n-test", type=int, default=55)
     s.set_defaults(func=cmd_simulate)
+
+    b = sub.add_parser("bench", help="speed benchmark on fixed synthetic inputs (JSON)")
+    b.add_argument("--json", default=None, help="also write the JSON to this file")
+    b.add_argument("--quick", action="store_true", help="small sizes (a smoke run, ~1 min)")
+    b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--device", default="cpu")
+    b.add_argument("--dtype", choices=["float64", "float32"], default="float64")
+    b.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
+    b.add_argument("--no-progress", action="store_true")
+    b.set_defaults(func=cmd_bench)
     return p
 
 

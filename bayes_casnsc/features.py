@@ -85,6 +85,12 @@ class FeatureSet:
         the GP motion patterns of this feature set express velocities, ``v_local = R v``.
         ``None`` means the world frame. Scene-relative features with a scene-relative
         velocity frame make the whole model invariant to rigid motions of the scene.
+    batch : callable ``(scene, t_now (P,), dtype, device) -> program``, optional
+        The same features as torch code for the batched rollout
+        (:mod:`bayes_casnsc.rollout`): ``program(xy (M, 2) tensor, ped (M,) long tensor)``
+        returns ``X (M, d)`` and ``R (M, 2, 2)`` (or None), evaluated with the signals at
+        each row's pedestrian's prediction time ``t_now[ped]``. Without it the rollout
+        calls ``fn`` and ``frame`` on all rows at once (numpy, slower).
     """
 
     name: str
@@ -93,6 +99,7 @@ class FeatureSet:
     needs_scene: bool = False
     description: str = ""
     frame: Callable[[np.ndarray, Scene | None], np.ndarray] | None = None
+    batch: Callable[..., Callable] | None = None
 
     def rotations(self, xy: np.ndarray, scene: Scene | None = None) -> np.ndarray | None:
         """The velocity frames ``(n, 2, 2)`` at ``xy : (n, 2)``, or None for the world frame."""
@@ -156,10 +163,6 @@ def available_feature_sets() -> list[str]:
 
 def _position(xy: np.ndarray, t: np.ndarray, scene: Scene | None) -> np.ndarray:
     return xy
-
-
-register_feature_set(FeatureSet("asnsc", ("x", "y"), _position, needs_scene=False,
-                                description="position in the scene frame (ASNSC)"))
 
 
 _LEVEL = np.array([0.0, 1.0, 0.5, 0.5])  # indexed by SignalState: red, green, yellow, unknown
@@ -278,11 +281,93 @@ def _casnsc3(xy, t, scene):
     return np.c_[curb_distance_features(xy, scene), _tr(xy, t, scene, "casnsc3")]
 
 
+# ---------------------------------------------------------------------- batched programs
+# Torch versions of the built-in feature sets for the batched rollout. Position-dependent
+# parts use per-corner tables; the signal part is constant during a rollout (signals are read
+# at the prediction time), so it is a table ``tr (P, C)`` per pedestrian and corner.
+
+
+def _torch_tables(scene: Scene, t_now: np.ndarray, name: str, dtype, device) -> dict:
+    import torch
+
+    scene = _need_corners(scene, name)
+    corners = scene.map.corner_list()
+    P, C = t_now.shape[0], len(corners)
+    tr = np.empty((P, C))
+    for ci in range(C):
+        tr[:, ci] = traffic_light_feature(corner_signal_levels(scene, np.full(P, ci), t_now))
+    pts = np.stack([c.point for c in corners])  # (C, 2)
+    normals = np.stack([np.stack(c.normals) for c in corners])  # (C, 2, 2): rows n_l, n_r
+    ang = np.array([np.arctan2(c.e_l[1], c.e_l[0]) for c in corners])
+    rot = _rotation_rows(ang)  # (C, 2, 2)
+    t = {k: torch.as_tensor(v, dtype=dtype, device=device)
+         for k, v in (("tr", tr), ("pts", pts), ("normals", normals), ("rot", rot))}
+    t["pts_sq"] = (t["pts"] ** 2).sum(-1)  # (C,)
+    return t
+
+
+def _nearest(tab: dict, xy):
+    """Nearest corner of each row, as in :meth:`SceneMap.nearest_corner`: ``(M,)``."""
+    d2 = tab["pts_sq"][None, :] - 2.0 * xy @ tab["pts"].T  # (M, C), |xy|^2 is common
+    return d2.argmin(-1)
+
+
+def _batch_asnsc(scene, t_now, dtype, device):
+    return lambda xy, ped: (xy, None)
+
+
+def _batch_casnsc1(scene, t_now, dtype, device):
+    import torch
+
+    tab = _torch_tables(scene, t_now, "casnsc1", dtype, device)
+
+    def program(xy, ped):
+        ci = _nearest(tab, xy)
+        return torch.cat([xy, tab["tr"][ped, ci][:, None]], -1), None
+
+    return program
+
+
+def _batch_casnsc2(scene, t_now, dtype, device):
+    import torch
+
+    tab = _torch_tables(scene, t_now, "casnsc2", dtype, device)
+    centre = tab["pts"].mean(0)
+    R = torch.as_tensor(_rotation_rows(np.array([scene.map.orientation]))[0], dtype=dtype,
+                        device=device)  # (2, 2)
+
+    def program(xy, ped):
+        ci = _nearest(tab, xy)
+        X = torch.cat([(xy - centre) @ R.T, tab["tr"][ped, ci][:, None]], -1)
+        return X, R.expand(xy.shape[0], 2, 2)
+
+    return program
+
+
+def _batch_casnsc3(scene, t_now, dtype, device):
+    import torch
+
+    tab = _torch_tables(scene, t_now, "casnsc3", dtype, device)
+
+    def program(xy, ped):
+        ci = _nearest(tab, xy)
+        d = xy - tab["pts"][ci]  # (M, 2)
+        c = (tab["normals"][ci] @ d[:, :, None])[:, :, 0]  # (M, 2): c_l, c_r
+        return torch.cat([c, tab["tr"][ped, ci][:, None]], -1), tab["rot"][ci]
+
+    return program
+
+
+register_feature_set(FeatureSet("asnsc", ("x", "y"), _position, needs_scene=False,
+                                description="position in the scene frame (ASNSC)",
+                                batch=_batch_asnsc))
 register_feature_set(FeatureSet("casnsc1", ("x", "y", "tr"), _casnsc1, needs_scene=True,
-                                description="position and pedestrian traffic light (CASNSC-1)"))
+                                description="position and pedestrian traffic light (CASNSC-1)",
+                                batch=_batch_casnsc1))
 register_feature_set(FeatureSet("casnsc2", ("x'", "y'", "tr"), _casnsc2, needs_scene=True,
                                 description="curbside orientation and traffic light (CASNSC-2)",
-                                frame=_curb_aligned_frame))
+                                frame=_curb_aligned_frame, batch=_batch_casnsc2))
 register_feature_set(FeatureSet("casnsc3", ("c_l", "c_r", "tr"), _casnsc3, needs_scene=True,
                                 description="relative distance to curbside and traffic light "
-                                            "(CASNSC-3)", frame=_corner_frame))
+                                            "(CASNSC-3)", frame=_corner_frame,
+                                batch=_batch_casnsc3))

@@ -17,12 +17,12 @@ def smoothed_velocity(xy: np.ndarray, dt: float, half_window: int = 3) -> np.nda
 
     Parameters
     ----------
-    xy : (T, 2) array, uniformly sampled positions
+    xy : (..., T, 2) array, uniformly sampled positions (leading batch dimensions allowed)
     dt : float, sampling step in seconds
     half_window : int
     """
     xy = np.asarray(xy, dtype=np.float64)
-    T = xy.shape[0]
+    T = xy.shape[-2]
     if T < 2:
         raise ValueError(f"need at least 2 samples for a velocity, got {T}")
     idx = np.arange(T)
@@ -34,7 +34,7 @@ def smoothed_velocity(xy: np.ndarray, dt: float, half_window: int = 3) -> np.nda
     hi[one_sided & (idx == 0)] = 1
     lo[one_sided & (idx == T - 1)] = T - 2
     hi[one_sided & (idx == T - 1)] = T - 1
-    return (xy[hi] - xy[lo]) / ((hi - lo)[:, None] * dt)
+    return (xy[..., hi, :] - xy[..., lo, :]) / ((hi - lo)[:, None] * dt)
 
 
 def unit_velocity(
@@ -42,15 +42,17 @@ def unit_velocity(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Unit headings, speeds and the moving mask of a uniformly sampled path.
 
+    ``xy : (..., T, 2)``; leading batch dimensions carry through.
+
     Returns
     -------
-    u : (T, 2) unit velocity (zero where not moving)
-    speed : (T,) m/s
-    moving : (T,) bool, ``speed >= min_speed``
+    u : (..., T, 2) unit velocity (zero where not moving)
+    speed : (..., T) m/s
+    moving : (..., T) bool, ``speed >= min_speed``
     """
     v = smoothed_velocity(xy, dt, half_window)
-    speed = np.linalg.norm(v, axis=1)
+    speed = np.linalg.norm(v, axis=-1)
     moving = speed >= min_speed
     u = np.zeros_like(v)
-    u[moving] = v[moving] / speed[moving, None]
+    u[moving] = v[moving] / speed[moving][:, None]
     return u, speed, moving

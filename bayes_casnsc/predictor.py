@@ -24,7 +24,9 @@ Prediction (Algorithm 1, lines 11-13)
 
 from __future__ import annotations
 
+import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +40,7 @@ from .grid import GridSpec, encode_tracks
 from .kinematics import unit_velocity
 from .motion_gp import GPConfig, GPPosterior, fit_motion_gps
 from .prediction import PredictionSet
+from .rollout import BatchPrediction, GPBank, entry_layout, rollout_entries
 from .scene.scene import Scene
 from .segmentation import Segmentation, runs, segment_tracks
 
@@ -222,6 +225,7 @@ class CASNSC:
         self.transitions_ = seg.transitions
         self.ends_ = seg.ends
         self.gps_ = self._fit_gps(tracks, scene, seg)
+        self.__dict__.pop("_bank_cache", None)
         self.n_train_tracks_ = len(tracks)
         self.fit_time_s_ = time.perf_counter() - t0
         return self
@@ -378,6 +382,8 @@ class CASNSC:
                 t_now: float | None = None) -> PredictionSet:
         """Predict the set of futures of an observed track (Algorithm 1).
 
+        The batch of one of :meth:`predict_batch` (the batched tensor path).
+
         Parameters
         ----------
         observed : Track, at least ``obs_s`` long (the last ``obs_s`` seconds are used)
@@ -389,41 +395,235 @@ class CASNSC:
         -------
         PredictionSet with ``paths (J, H, 2)``, ``std (J, H)``, ``weights (J,)``, ``atoms (J,)``.
         """
-        self._check_fitted()
-        tr = self._observed(observed)
-        t_now = float(tr.t[-1]) if t_now is None else float(t_now)
-        X, U = self._observed_features(tr, scene)
-        ll_src = self._source_ll(X, U)
-        if not np.isfinite(ll_src).any():
-            raise RuntimeError("the fitted model has no unitary GP pattern")
-        k_hat = int(np.argmax(ll_src))
+        b = self.predict_batch([observed], scene, None if t_now is None else [t_now])
+        return self._as_prediction_set(b, 0)
+
+    def _as_prediction_set(self, b, i: int) -> PredictionSet:
+        m = b.mask[i].cpu().numpy()
+        ll_src = b.source_log_likelihoods[i].cpu().double().numpy()
         post = np.exp(ll_src - ll_src.max())
         post /= post.sum()
-        cands = self.candidates(k_hat)
-        _, speed, moving = unit_velocity(tr.xy, self.dt, self.min_speed)
-        mean_speed = float(speed[moving].mean()) if moving.any() else float(speed.mean())
-        disp = tr.xy[-1] - tr.xy[-min(len(tr), 6)]
-        init_dir = disp / max(np.linalg.norm(disp), 1e-9)
-        paths, stds, lls, prior = [], [], [], []
-        for j in cands:
-            gp = self.gps_[(k_hat, j)]
-            lls.append(float(gp.log_likelihood(X, U)))
-            path, std = self.rollout(gp, tr.xy[-1], mean_speed, t_now, scene, init_dir)
-            paths.append(path)
-            stds.append(std)
-            prior.append(self.ends_[k_hat] if j == k_hat else self.transitions_[k_hat, j])
-        lls_arr = np.array(lls)
-        logw = lls_arr.copy()
-        if self.count_prior:
-            logw = logw + np.log(np.maximum(np.array(prior, dtype=np.float64), 0.5))
-        w = np.exp(logw - logw.max())
-        w /= w.sum()
-        H = int(round(self.horizon_s / self.dt))
+        w = b.weights[i].cpu().double().numpy()[m]
         return PredictionSet(
-            paths=np.stack(paths), std=np.stack(stds), weights=w, atoms=np.array(cands),
-            t=self.dt * np.arange(1, H + 1), t_now=t_now, p0=tr.xy[-1], method=self.method,
-            source_atom=k_hat, source_posterior=post, log_likelihoods=lls_arr,
+            paths=b.paths[i].cpu().double().numpy()[m], std=b.std[i].cpu().double().numpy()[m],
+            weights=w / w.sum(), atoms=b.atoms[i].cpu().numpy()[m],
+            t=b.t.cpu().double().numpy(), t_now=float(b.t_now[i]),
+            p0=b.p0[i].cpu().double().numpy(), method=self.method,
+            source_atom=int(b.source_atom[i]), source_posterior=post,
+            log_likelihoods=b.log_likelihoods[i].cpu().double().numpy()[m],
         )
+
+    def predict_sets(self, observed_tracks: Sequence[Track], scene: Scene | None = None,
+                     t_now: Sequence[float] | float | None = None, **kw) -> list[PredictionSet]:
+        """:meth:`predict_batch` unpacked into one :class:`PredictionSet` per track."""
+        b = self.predict_batch(observed_tracks, scene, t_now, **kw)
+        return [self._as_prediction_set(b, i) for i in range(len(b))]
+
+    # ------------------------------------------------------------------ batched path
+    def gp_bank(self, dtype: torch.dtype = torch.float64,
+                device: str | torch.device = "cpu") -> GPBank:
+        """The fitted GP patterns as one padded :class:`~bayes_casnsc.rollout.GPBank`
+        (built once per dtype and device, then cached)."""
+        self._check_fitted()
+        cache = self.__dict__.setdefault("_bank_cache", {})
+        key = (dtype, str(torch.device(device)))
+        if key not in cache:
+            keys = sorted(self.gps_)
+            cache[key] = (GPBank([self.gps_[k] for k in keys], dtype=dtype, device=device),
+                          {k: g for g, k in enumerate(keys)})
+        return cache[key][0]
+
+    def _unitary_entries(self, bank: GPBank, dtype, uni_k: list[int]):
+        """The unitary patterns' parameters gathered once (cached beside the bank)."""
+        cache = self.__dict__["_bank_cache"]
+        key = ("unitary", dtype, str(bank.device))
+        if key not in cache:
+            gidx = self._gp_index()
+            cache[key] = (bank.subset([gidx[(k, k)] for k in uni_k]), None)
+        return cache[key][0]
+
+    def _gp_index(self) -> dict:
+        self.gp_bank()
+        return next(v[1] for v in self.__dict__["_bank_cache"].values() if v[1] is not None)
+
+    def predict_batch(self, observed_tracks: Sequence[Track], scene: Scene | None = None,
+                      t_now: Sequence[float] | float | None = None, *,
+                      device: str | torch.device = "cpu", dtype: torch.dtype = torch.float64,
+                      memory_mb: float = 64.0) -> BatchPrediction:
+        """Predict many pedestrians at once: one tensor program for all candidates.
+
+        Source likelihoods under every unitary pattern, candidate likelihoods and the
+        rollouts of every candidate of every pedestrian run as batched tensor algebra on
+        the cached GP posteriors (:mod:`bayes_casnsc.rollout`); the result equals
+        :meth:`predict` track by track.
+
+        Parameters
+        ----------
+        observed_tracks : sequence of ``P`` Tracks, each at least ``obs_s`` long
+        scene : Scene, required by context feature sets (one scene for the batch)
+        t_now : prediction times ``(P,)`` or one float (default: each track's last time)
+        device : torch device of the computation (``"cuda"`` when available)
+        dtype : float64 (default) or float32
+        memory_mb : budget for the largest intermediate of the likelihood stages
+
+        Returns
+        -------
+        BatchPrediction with ``paths (P, J, H, 2)``, ``std (P, J, H)``, ``weights (P, J)``
+        and ``mask (P, J)``, ``J`` the largest number of candidates in the batch.
+        """
+        import time
+
+        t_start = time.perf_counter()
+        timing: dict[str, float] = {}
+        self._check_fitted()
+        fs = get_feature_set(self.feature_set)
+        if fs.needs_scene and scene is None:
+            raise ValueError(f"feature set {fs.name!r} needs a scene to predict; got None")
+        if isinstance(observed_tracks, Track):
+            raise TypeError("predict_batch takes a sequence of Tracks; use predict for one")
+        obs = [self._observed(o) for o in observed_tracks]
+        P = len(obs)
+        if P == 0:
+            raise ValueError("predict_batch needs at least one observed track")
+        last = np.array([tr.t[-1] for tr in obs], dtype=np.float64)
+        if t_now is None:
+            tn = last
+        else:
+            tn = np.broadcast_to(np.asarray(t_now, dtype=np.float64), (P,)).copy() \
+                if np.ndim(t_now) == 0 or len(t_now) == P else None
+            if tn is None:
+                raise ValueError(f"t_now must be one time or {P} times, got {len(t_now)}")
+            if not np.all(np.isfinite(tn)):
+                raise ValueError(f"t_now must be finite, got {tn}")
+        bank = self.gp_bank(dtype, device)
+        gidx = self._gp_index()
+        kw = dict(dtype=dtype, device=bank.device)
+        H = int(round(self.horizon_s / self.dt))
+        K = int(self.atoms_.shape[0])
+
+        # observed features of all pedestrians at once: (P, n, d), (P, n, 2), (P, n)
+        xy = np.stack([tr.xy for tr in obs])  # (P, n, 2)
+        ts = np.stack([tr.t for tr in obs])  # (P, n)
+        n = xy.shape[1]
+        u, speed, moving = unit_velocity(xy, self.dt, self.min_speed)
+        still = moving.sum(1) < 2  # (nearly) standing still: use all samples
+        mask = moving.copy()
+        mask[still] = True
+        Xo = fs(xy.reshape(-1, 2), ts.reshape(-1), scene)  # (P*n, d)
+        Uo = _to_frame(fs.rotations(xy.reshape(-1, 2), scene), u.reshape(-1, 2))
+        Xo = torch.as_tensor(Xo, **kw).reshape(P, n, -1)
+        Uo = torch.as_tensor(Uo, **kw).reshape(P, n, 2)
+        mask_t = torch.as_tensor(mask, device=bank.device)
+        has_moving = moving.any(1)
+        mean_speed = np.where(
+            has_moving, (speed * moving).sum(1) / np.maximum(moving.sum(1), 1), speed.mean(1))
+        k6 = min(n, 6)
+        disp = xy[:, -1] - xy[:, -k6]
+        init_dir = disp / np.maximum(np.linalg.norm(disp, axis=1, keepdims=True), 1e-9)
+
+        timing["observed_s"] = time.perf_counter() - t_start
+        # 1. source likelihoods under all unitary patterns: (P, K)
+        uni_k = [k for k in range(K) if (k, k) in self.gps_]
+        if not uni_k:
+            raise RuntimeError("the fitted model has no unitary GP pattern")
+        uni = self._unitary_entries(bank, dtype, uni_k)
+        step_p = max(1, uni.rows_per_chunk(n, memory_mb) // len(uni_k))
+        ll_src = torch.full((P, K), -math.inf, **kw)
+        cols = torch.as_tensor(uni_k, device=bank.device)
+        for a in range(0, P, step_p):
+            b = min(P, a + step_p)
+            m = (b - a) * n
+            ll = uni.log_likelihood(Xo[a:b].reshape(1, m, -1).expand(len(uni_k), m, -1),
+                                    Uo[a:b].reshape(1, m, 2).expand(len(uni_k), m, 2),
+                                    mask_t[a:b].reshape(1, m).expand(len(uni_k), m))
+            ll_src[a:b, cols] = ll.reshape(len(uni_k), b - a, n).sum(-1).T
+        k_hat = ll_src.argmax(1).cpu().numpy()
+        timing["source_s"] = time.perf_counter() - t_start - sum(timing.values())
+
+        # 2. candidate rows (pedestrian, next atom), the GP of each, the count prior
+        cand = {k: self.candidates(int(k)) for k in np.unique(k_hat)}
+        row_ped = np.concatenate([np.full(len(cand[k]), i) for i, k in enumerate(k_hat)])
+        row_j = np.concatenate([cand[k] for k in k_hat]).astype(np.int64)
+        row_k = k_hat[row_ped]
+        row_slot = np.concatenate([np.arange(len(cand[k])) for k in k_hat])
+        row_gp = np.array([gidx[(int(k), int(j))] for k, j in zip(row_k, row_j)])
+        prior = np.where(row_j == row_k, self.ends_[row_k], self.transitions_[row_k, row_j])
+        entry_gp, slot = entry_layout(row_gp)
+        E, c = slot.shape
+        valid = slot >= 0
+        srow = np.where(valid, slot, 0)
+        sped = row_ped[srow]  # (E, c) pedestrian of each slot
+        ent = bank.subset(entry_gp)
+
+        # 3. candidate likelihoods in the entry layout: (E, c)
+        step_e = ent.rows_per_chunk(c * n, memory_mb)
+        ll_rows = torch.empty(E, c, **kw)
+        ped_t = torch.as_tensor(sped, device=bank.device)
+        valid_t = torch.as_tensor(valid, device=bank.device)
+        for a in range(0, E, step_e):
+            b = min(E, a + step_e)
+            sub = ent[a:b]
+            pe = ped_t[a:b]
+            msk = mask_t[pe] & valid_t[a:b, :, None]  # (e, c, n)
+            ll = sub.log_likelihood(Xo[pe].reshape(b - a, c * n, -1),
+                                    Uo[pe].reshape(b - a, c * n, 2), msk.reshape(b - a, c * n))
+            ll_rows[a:b] = ll.reshape(b - a, c, n).sum(-1)
+
+        timing["candidates_s"] = time.perf_counter() - t_start - sum(timing.values())
+        # 4. rollouts of every row, all together
+        program = self._batch_program(fs, scene, tn, dtype, bank.device)
+        paths_e, std_e = rollout_entries(
+            ent, program, torch.as_tensor(xy[:, -1][sped], **kw), ped_t,
+            torch.as_tensor(mean_speed[sped], **kw), torch.as_tensor(init_dir[sped], **kw),
+            H, self.dt, memory_mb)
+
+        timing["rollout_s"] = time.perf_counter() - t_start - sum(timing.values())
+        # 5. back to (P, J): weights = softmax(ll + log prior) over each pedestrian's rows
+        J = int(row_slot.max()) + 1
+        e_idx, c_idx = np.nonzero(valid)
+        rows = slot[e_idx, c_idx]
+        pi = torch.as_tensor(row_ped[rows], device=bank.device)
+        pj = torch.as_tensor(row_slot[rows], device=bank.device)
+        ei = torch.as_tensor(e_idx, device=bank.device)
+        ci = torch.as_tensor(c_idx, device=bank.device)
+        paths = torch.zeros(P, J, H, 2, **kw)
+        std = torch.zeros(P, J, H, **kw)
+        lls = torch.full((P, J), -math.inf, **kw)
+        paths[pi, pj] = paths_e[ei, ci]
+        std[pi, pj] = std_e[ei, ci]
+        lls[pi, pj] = ll_rows[ei, ci]
+        atoms = torch.full((P, J), -1, dtype=torch.long, device=bank.device)
+        atoms[pi, pj] = torch.as_tensor(row_j[rows], device=bank.device)
+        cmask = atoms >= 0
+        logw = lls.clone()
+        if self.count_prior:
+            lp = torch.zeros(P, J, **kw)
+            lp[pi, pj] = torch.as_tensor(np.log(np.maximum(prior[rows], 0.5)), **kw)
+            logw = logw + lp
+        logw = torch.where(cmask, logw, torch.full_like(logw, -math.inf))
+        weights = torch.softmax(logw, dim=1)
+        return BatchPrediction(
+            paths=paths, std=std, weights=weights, mask=cmask, atoms=atoms,
+            log_likelihoods=lls, source_atom=torch.as_tensor(k_hat), source_log_likelihoods=ll_src,
+            p0=torch.as_tensor(xy[:, -1], **kw), t_now=torch.as_tensor(tn, **kw),
+            t=torch.as_tensor(self.dt * np.arange(1, H + 1), **kw),
+            timing={**timing, "total_s": time.perf_counter() - t_start},
+        )
+
+    @staticmethod
+    def _batch_program(fs, scene, t_now: np.ndarray, dtype, device):
+        """The feature set's torch program, or its numpy functions on all rows at once."""
+        if fs.batch is not None:
+            return fs.batch(scene, t_now, dtype, device)
+
+        def program(xy, ped):
+            p = xy.detach().cpu().double().numpy()
+            X = fs(p, t_now[ped.cpu().numpy()], scene)
+            R = fs.rotations(p, scene)
+            return (torch.as_tensor(X, dtype=dtype, device=device),
+                    None if R is None else torch.as_tensor(R, dtype=dtype, device=device))
+
+        return program
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | os.PathLike) -> Path:

@@ -20,3 +20,11 @@ def fitted_asnsc(small_dataset):
 
     return CASNSC(feature_set="asnsc", n_atoms=12, gp_iters=20, max_points_per_gp=150,
                   dict_max_iter=80).fit(small_dataset.train, small_dataset.scene)
+
+
+@pytest.fixture(scope="session")
+def fitted_casnsc3(small_dataset):
+    from bayes_casnsc import CASNSC
+
+    return CASNSC(feature_set="casnsc3", n_atoms=12, gp_iters=20, max_points_per_gp=150,
+                  dict_max_iter=80).fit(small_dataset.train, small_dataset.scene)

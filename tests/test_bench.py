@@ -1,0 +1,31 @@
+"""The benchmark runs end to end (quick sizes) and reports every figure; it asserts no speed."""
+
+import json
+
+import pytest
+
+from bayes_casnsc.bench import run_benchmark
+from bayes_casnsc.cli import main
+
+
+@pytest.mark.slow
+def test_bench_quick_reports_all_figures(tmp_path, capsys):
+    path = tmp_path / "bench.json"
+    assert main(["bench", "--quick", "--no-progress", "--json", str(path)]) == 0
+    res = json.loads(path.read_text())
+    for key in ("predict_single_ms", "predict_batch_ms_per_ped", "speedup_vs_gpytorch_loop",
+                "fit_s", "fit_s_scaling", "peak_rss_mb", "device", "threads",
+                "predict_batch_stages_ms_per_ped", "max_abs_diff_vs_gpytorch_m"):
+        assert key in res
+    assert set(res["predict_batch_ms_per_ped"]) == {"1", "8", "32"}
+    assert set(res["fit_s_scaling"]) == {"1x", "2x", "4x"}
+    assert res["max_abs_diff_vs_gpytorch_m"] < 1e-6  # same numbers as the gpytorch loop
+    assert res["speedup_vs_gpytorch_loop"] > 1.0
+    assert json.loads(capsys.readouterr().out)["quick"] is True
+
+
+def test_bench_rejects_bad_options():
+    with pytest.raises(ValueError, match="dtype"):
+        run_benchmark(quick=True, dtype="float16", progress=False)
+    with pytest.raises(ValueError, match="threads"):
+        run_benchmark(quick=True, threads=0, progress=False)

@@ -1,0 +1,155 @@
+"""The batched tensor path against the step-by-step references (numpy loop and gpytorch)."""
+
+import numpy as np
+import pytest
+import torch
+
+from bayes_casnsc import CASNSC, Track
+from bayes_casnsc.features import FeatureSet, get_feature_set, register_feature_set
+from bayes_casnsc.rollout import GPBank, entry_layout, gpytorch_reference_predict
+
+
+def _windows(ds, n=6):
+    out = []
+    for tr in ds.test:
+        try:
+            out.append(tr.window(tr.info["decision_time"]))
+        except ValueError:
+            continue
+        if len(out) == n:
+            break
+    return out
+
+
+def _loop_predict(model, win, scene):
+    """Algorithm 1 with the numpy rollout loop and GPPosterior calls (the old path)."""
+    tr = model._observed(win.observed)
+    X, U = model._observed_features(tr, scene)
+    ll_src = model._source_ll(X, U)
+    k_hat = int(np.argmax(ll_src))
+    from bayes_casnsc.kinematics import unit_velocity
+
+    _, speed, moving = unit_velocity(tr.xy, model.dt, model.min_speed)
+    v = float(speed[moving].mean()) if moving.any() else float(speed.mean())
+    disp = tr.xy[-1] - tr.xy[-6]
+    d0 = disp / max(np.linalg.norm(disp), 1e-9)
+    out = []
+    for j in model.candidates(k_hat):
+        gp = model.gps_[(k_hat, j)]
+        out.append((j, float(gp.log_likelihood(X, U)),
+                    *model.rollout(gp, tr.xy[-1], v, win.t_now, scene, d0)))
+    return k_hat, out
+
+
+@pytest.mark.parametrize("fixture", ["fitted_asnsc", "fitted_casnsc3"])
+def test_batched_path_equals_numpy_loop(fixture, request, small_dataset):
+    model = request.getfixturevalue(fixture)
+    for win in _windows(small_dataset, 4):
+        pred = model.predict(win.observed, small_dataset.scene, win.t_now)
+        k_hat, ref = _loop_predict(model, win, small_dataset.scene)
+        assert pred.source_atom == k_hat
+        assert pred.atoms.tolist() == [r[0] for r in ref]
+        for j, (_, ll, path, std) in enumerate(ref):
+            np.testing.assert_allclose(pred.log_likelihoods[j], ll, rtol=1e-9, atol=1e-8)
+            np.testing.assert_allclose(pred.paths[j], path, atol=1e-9)
+            np.testing.assert_allclose(pred.std[j], std, rtol=1e-9, atol=1e-12)
+
+
+def test_batched_path_matches_gpytorch(fitted_casnsc3, small_dataset):
+    """Stated tolerance: 1e-6 m on paths and std, 1e-6 relative on log likelihoods."""
+    win = _windows(small_dataset, 1)[0]
+    pred = fitted_casnsc3.predict(win.observed, small_dataset.scene, win.t_now)
+    ref = gpytorch_reference_predict(fitted_casnsc3, win.observed, small_dataset.scene, win.t_now)
+    np.testing.assert_array_equal(pred.atoms, ref.atoms)
+    np.testing.assert_allclose(pred.paths, ref.paths, atol=1e-6)
+    np.testing.assert_allclose(pred.std, ref.std, atol=1e-6)
+    np.testing.assert_allclose(pred.log_likelihoods, ref.log_likelihoods, rtol=1e-6)
+    np.testing.assert_allclose(pred.weights, ref.weights, atol=1e-6)
+
+
+def test_bank_mean_and_variance_match_gpytorch(fitted_casnsc3):
+    import gpytorch
+
+    keys = sorted(fitted_casnsc3.gps_)[:5]
+    bank = GPBank([fitted_casnsc3.gps_[k] for k in keys])
+    for g, k in enumerate(keys):
+        gp = fitted_casnsc3.gps_[k]
+        Xs = gp.X[:7] + 0.3
+        mean, var = bank.predict(g, Xs)
+        m, _ = gp.gpytorch_model()
+        with torch.no_grad(), gpytorch.settings.fast_computations(False, False, False):
+            out = m(Xs.expand(1, 2, *Xs.shape))
+        torch.testing.assert_close(mean, out.mean[0].T, atol=1e-6, rtol=1e-6)
+        torch.testing.assert_close(var, out.variance[0].T, atol=1e-6, rtol=1e-5)
+
+
+def test_predict_batch_padded_and_equal_to_predict(fitted_casnsc3, small_dataset):
+    wins = _windows(small_dataset, 6)
+    b = fitted_casnsc3.predict_batch([w.observed for w in wins], small_dataset.scene,
+                                     [w.t_now for w in wins])
+    P, J = b.weights.shape
+    assert P == len(wins) and b.paths.shape == (P, J, 50, 2) and b.mask.shape == (P, J)
+    torch.testing.assert_close(b.weights.sum(1), torch.ones(P, dtype=b.weights.dtype))
+    assert torch.all(b.weights[~b.mask] == 0)
+    for i, w in enumerate(wins):
+        one = fitted_casnsc3.predict(w.observed, small_dataset.scene, w.t_now)
+        m = b.mask[i].numpy()
+        np.testing.assert_allclose(b.paths[i].numpy()[m], one.paths, atol=1e-9)
+        np.testing.assert_allclose(b.weights[i].numpy()[m], one.weights, atol=1e-9)
+    assert set(b.timing) >= {"source_s", "rollout_s", "total_s"}
+
+
+def test_float32_close_to_float64(fitted_casnsc3, small_dataset):
+    wins = _windows(small_dataset, 3)
+    args = ([w.observed for w in wins], small_dataset.scene, [w.t_now for w in wins])
+    b64 = fitted_casnsc3.predict_batch(*args)
+    b32 = fitted_casnsc3.predict_batch(*args, dtype=torch.float32)
+    assert b32.paths.dtype == torch.float32
+    np.testing.assert_allclose(b32.paths.double().numpy(), b64.paths.numpy(), atol=2e-3)
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device on this machine")
+def test_cuda_same_results(fitted_casnsc3, small_dataset):  # pragma: no cover - needs a GPU
+    wins = _windows(small_dataset, 3)
+    args = ([w.observed for w in wins], small_dataset.scene, [w.t_now for w in wins])
+    cpu = fitted_casnsc3.predict_batch(*args)
+    gpu = fitted_casnsc3.predict_batch(*args, device="cuda")
+    np.testing.assert_allclose(gpu.paths.cpu().numpy(), cpu.paths.numpy(), atol=1e-8)
+
+
+def test_custom_feature_set_without_batch_program(small_dataset):
+    """A registered feature set with only a numpy function uses the numpy fallback."""
+    fs = FeatureSet("test_shifted_xy", ("x", "y"), lambda xy, t, s: xy + 1.0)
+    register_feature_set(fs, overwrite=True)
+    model = CASNSC(feature_set="test_shifted_xy", n_atoms=8, gp_iters=5, max_points_per_gp=60,
+                   dict_max_iter=30).fit(small_dataset.train[:40])
+    win = _windows(small_dataset, 1)[0]
+    pred = model.predict(win.observed, None, win.t_now)
+    k_hat, ref = _loop_predict(model, win, None)
+    np.testing.assert_allclose(pred.paths[0], ref[0][2], atol=1e-9)
+    assert get_feature_set("test_shifted_xy").batch is None
+
+
+def test_entry_layout():
+    gp = np.array([3, 1, 3, 3, 1, 7])
+    entry_gp, slot = entry_layout(gp, max_rows=2)
+    assert entry_gp.tolist() == [1, 3, 3, 7]
+    covered = sorted(int(r) for r in slot.ravel() if r >= 0)
+    assert covered == list(range(6))
+    for g, rows in zip(entry_gp, slot):
+        assert all(gp[r] == g for r in rows if r >= 0)
+
+
+def test_predict_batch_bad_input(fitted_casnsc3, small_dataset):
+    win = _windows(small_dataset, 1)[0]
+    with pytest.raises(TypeError, match="sequence of Tracks"):
+        fitted_casnsc3.predict_batch(win.observed, small_dataset.scene)
+    with pytest.raises(ValueError, match="at least one"):
+        fitted_casnsc3.predict_batch([], small_dataset.scene)
+    with pytest.raises(ValueError, match="t_now"):
+        fitted_casnsc3.predict_batch([win.observed] * 2, small_dataset.scene, [1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match="needs a scene"):
+        fitted_casnsc3.predict_batch([win.observed], None)
+    short = Track("s", win.observed.t[:5], win.observed.xy[:5])
+    with pytest.raises(ValueError, match="observation window"):
+        fitted_casnsc3.predict_batch([short], small_dataset.scene)
