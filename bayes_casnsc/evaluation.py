@@ -36,7 +36,7 @@ __all__ = [
 
 PROTOCOLS = ("decision", "sliding")
 METRIC_KEYS = ("accuracy_pct", "mhd_m", "auc_m2", "time_s", "ade_m", "fde_m", "min_ade_m",
-               "min_fde_m")
+               "min_fde_m", "nll", "brier", "brier_min_fde_m")
 
 
 @dataclass(frozen=True)
@@ -134,13 +134,26 @@ def kfold_split(ids: Sequence[Any], k: int = 5, seed: int = 0) -> list[tuple[lis
     return out
 
 
-def evaluate_case(pred, case: Case) -> dict[str, float]:
-    """Per-case metrics of a :class:`~bayes_casnsc.prediction.PredictionSet`."""
+def evaluate_case(pred, case: Case) -> dict[str, Any]:
+    """Per-case metrics of a :class:`~bayes_casnsc.prediction.PredictionSet`.
+
+    Besides the paper's metrics: ``nll`` (per step, nats) of the true future under the
+    predicted Gaussian mixture (:func:`~bayes_casnsc.metrics.mixture_nll`, std floor
+    0.1 m), ``brier`` of the weights against the correct candidate
+    (:func:`~bayes_casnsc.metrics.correct_candidate`), ``brier_min_fde_m``, and the
+    ``(weight, hit)`` pairs of every candidate (``calib``) that ECE pools over cases.
+    """
     fut = case.window.future.xy
     p0 = case.window.observed.xy[-1]
     ade, fde = M.most_likely_ade_fde(pred.paths, pred.weights, fut)
     mn_ade, mn_fde = M.min_ade_fde(pred.paths, pred.weights, fut)
+    correct = int(M.correct_candidate(pred.paths, pred.weights, p0, fut))
+    hits = M.candidate_hits(pred.weights, correct)
     return {
+        "nll": float(M.mixture_nll(pred.paths, pred.std, pred.weights, fut)),
+        "brier": float(M.brier_score(pred.weights, correct)),
+        "brier_min_fde_m": float(M.brier_min_fde(pred.paths, pred.weights, fut)),
+        "calib": [(float(w), bool(h)) for w, h in zip(pred.weights, hits)],
         "accuracy_pct": float(M.classification_accuracy(pred.paths, pred.weights, p0, fut)),
         "mhd_m": float(M.weighted_mhd(pred.paths, pred.weights, fut)),
         "auc_m2": float(M.prediction_auc(pred.paths, pred.std, pred.weights)),
@@ -200,12 +213,35 @@ class EvaluationResult:
             s = M.summarize(vals, n_boot=n_boot, seed=self.seed)
             out[key] = s["mean"]
             ci[key] = s["ci95"]
-        for key in ("nll", "ece", "brier"):
-            out[key] = None
+        pairs = [r.get("calib", []) for r in rows]
+        if rows and all(pairs):
+            out["ece"], ci["ece"] = self._ece(pairs, n_boot)
+        else:
+            out["ece"] = None
         out["ci95"] = ci
         fits = self.fit_time_s.get(method, [])
         out["fit_time_s"] = float(np.mean(fits)) if fits else None
         return out
+
+    def _ece(self, pairs: list, n_boot: int) -> tuple[float, list[float]]:
+        """ECE over the pooled ``(weight, hit)`` pairs of all cases, with a case bootstrap."""
+        conf = [np.array([w for w, _ in p]) for p in pairs]
+        hit = [np.array([h for _, h in p], dtype=float) for p in pairs]
+        ece = M.expected_calibration_error(np.concatenate(conf), np.concatenate(hit))
+        rng = np.random.default_rng(self.seed)
+        boots = []
+        for _ in range(min(n_boot, 500)):
+            idx = rng.integers(0, len(pairs), len(pairs))
+            boots.append(M.expected_calibration_error(np.concatenate([conf[i] for i in idx]),
+                                                      np.concatenate([hit[i] for i in idx])))
+        return float(ece), [float(np.percentile(boots, 2.5)), float(np.percentile(boots, 97.5))]
+
+    def reliability(self, method: str, stratum: str | None = None):
+        """``(confidences, hits)`` pooled over the cases of one method (reliability diagram)."""
+        rows = [r for r in self.records if r["method"] == method
+                and (stratum is None or r["stratum"] == stratum)]
+        pairs = [p for r in rows for p in r.get("calib", [])]
+        return (np.array([w for w, _ in pairs]), np.array([h for _, h in pairs], dtype=bool))
 
     def table(self) -> dict:
         """The results-contract JSON (DESIGN sec. 12), strata as an extra field."""
@@ -310,7 +346,7 @@ def table_markdown(table: Mapping[str, Any]) -> str:
     """A Markdown rendering of :meth:`EvaluationResult.table` (means with 95% intervals)."""
     cols = [("accuracy_pct", "Accuracy (%)", 1), ("mhd_m", "MHD (m)", 2),
             ("auc_m2", "AUC (m²)", 1), ("ade_m", "ADE (m)", 2), ("fde_m", "FDE (m)", 2),
-            ("time_s", "Time (s)", 4)]
+            ("nll", "NLL", 2), ("brier", "Brier", 3), ("ece", "ECE", 3), ("time_s", "Time (s)", 4)]
 
     def fmt(row, key, nd):
         v = row.get(key)

@@ -74,3 +74,22 @@ def test_cross_validate_cvm_table_follows_the_contract(small_dataset):
     assert "| CVM |" in md and "stratum: turning" in md
     with pytest.raises(ValueError, match="unknown protocol"):
         cross_validate({"CVM": ConstantVelocity}, tracks, small_dataset.scene, protocol="x")
+
+
+def test_calibration_fields_for_a_single_candidate_method(small_dataset):
+    """CVM has one candidate of weight 1: Brier = 1 - hit, ECE = 1 - hit rate."""
+    res = cross_validate({"CVM": ConstantVelocity}, small_dataset.train, small_dataset.scene,
+                         folds=2, seed=0)
+    recs = [r for r in res.records if r["method"] == "CVM"]
+    hits = np.array([r["calib"][0][1] for r in recs], dtype=float)
+    for r in recs:
+        assert r["calib"][0][0] == pytest.approx(1.0)
+        assert r["brier"] == pytest.approx(1.0 - float(r["calib"][0][1]))
+        assert np.isfinite(r["nll"])
+    row = res.table()["rows"][0]
+    assert row["ece"] == pytest.approx(1.0 - hits.mean())
+    assert row["brier"] == pytest.approx(1.0 - hits.mean())
+    lo, hi = row["ci95"]["ece"]
+    assert lo <= row["ece"] <= hi
+    conf, hit = res.reliability("CVM")
+    assert conf.shape == hit.shape == (len(recs),)
