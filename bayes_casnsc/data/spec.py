@@ -1,4 +1,6 @@
-"""Data specs of the command line: ``synthetic``, ``synthetic:seed=N``, ``csv:FILE``.
+"""Data specs of the command line: ``synthetic``, ``synthetic:seed=N``, ``csv:FILE``,
+``sind:PATH`` (a SinD recording folder, the city's lanelet2 map in its parent folder; see
+:mod:`bayes_casnsc.data.sind`).
 
 For the synthetic intersection the evaluation pool is the simulator's training set (218
 tracks, as in the paper) plus its test set (55 tracks): with 5-fold track-level CV every fold
@@ -43,7 +45,8 @@ def load_data_spec(spec: str, scene_path: str | None = None, quick: bool = False
 
     Parameters
     ----------
-    spec : ``synthetic`` | ``synthetic:seed=N[,n_train=N,n_test=N]`` | ``csv:FILE``
+    spec : ``synthetic`` | ``synthetic:seed=N[,n_train=N,n_test=N]`` | ``csv:FILE`` |
+        ``sind:PATH`` (all pedestrian tracks of the recording; ``quick`` has no effect)
     scene_path : optional scene JSON for ``csv:`` data
     quick : smaller synthetic pool (90 + 30 tracks) for quick runs
     """
@@ -73,7 +76,13 @@ def load_data_spec(spec: str, scene_path: str | None = None, quick: bool = False
         scene = read_scene_json(scene_path) if scene_path else None
         return LoadedData(tracks, scene, f"csv:{Path(rest).name}")
     if kind == "sind":
-        raise ValueError("data spec 'sind:PATH' is not supported yet (SinD loader pending)")
+        if not rest:
+            raise ValueError("data spec 'sind:' needs a recording folder: sind:PATH")
+        from .sind import load_recording
+
+        rec = load_recording(rest)
+        return LoadedData(rec.tracks, rec.scene, f"sind:{rec.name}")
     raise ValueError(
-        f"unknown data spec {spec!r}; expected synthetic, synthetic:seed=N or csv:FILE"
+        f"unknown data spec {spec!r}; expected synthetic, synthetic:seed=N, csv:FILE or "
+        "sind:PATH"
     )
