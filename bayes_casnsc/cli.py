@@ -42,6 +42,9 @@ def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool =
             skipped.append(f"{row}: feature set {fs_name!r} needs a scene (map and signals)")
             continue
         methods[row] = (lambda name=fs_name: CASNSC(feature_set=name, **kw))
+    if "CASNSC-3" in methods:
+        methods["B-CASNSC-3"] = lambda: CASNSC(feature_set="casnsc3", transition_model="bayes",
+                                               **kw)
     return methods, skipped
 
 

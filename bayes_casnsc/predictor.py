@@ -91,6 +91,15 @@ class CASNSC:
     dict_max_iter : int, outer iterations of dictionary learning
     init_pieces : int, the dictionary is seeded (k-means++) from the encodings of every
         training track cut into this many equal pieces; ``1`` seeds from whole tracks
+    transition_model : ``"counts"`` (the paper: weights ``T[k_hat, j] x GP likelihood``) or
+        ``"bayes"`` (B-CASNSC: the Pyro posterior predictive ``p(j | k_hat, c)`` of
+        :class:`~bayes_casnsc.transition_model.BayesianTransitionModel` times the GP
+        likelihood raised to a temperature ``beta``)
+    transition_features : context groups of the Bayesian model (``("signals",)``,
+        ``("signals", "curbs")``, see :func:`~bayes_casnsc.transition_model.transition_context`)
+    transition_config : TransitionModelConfig or None (its defaults; SVI), Bayesian model only
+    temper : bool, fit ``beta`` on an inner split of the training tracks (Bayesian model
+        only; otherwise ``beta = 1``), see :meth:`_fit_temperature`
     seed : int
     progress : bool, show tqdm progress bars while fitting
 
@@ -103,6 +112,9 @@ class CASNSC:
     transitions_ : (K, K) int array, T
     ends_ : (K,) int array
     gps_ : dict ``(i, j) -> GPPosterior`` (``(k, k)`` are the unitary patterns)
+    transition_model_ : BayesianTransitionModel or None
+    temperature_ : float, ``beta`` (1 for the count model)
+    temperature_scores_ : dict ``beta -> mean Brier`` on the inner split (Bayesian, tempered)
     fit_time_s_ : float
     """
 
@@ -123,6 +135,10 @@ class CASNSC:
         count_prior: bool = True,
         dict_max_iter: int = 150,
         init_pieces: int = 3,
+        transition_model: str = "counts",
+        transition_features: tuple[str, ...] = ("signals",),
+        transition_config: Any = None,
+        temper: bool = True,
         seed: int = 0,
         progress: bool = False,
     ):
@@ -141,13 +157,18 @@ class CASNSC:
         self.count_prior = count_prior
         self.dict_max_iter = dict_max_iter
         self.init_pieces = init_pieces
+        self.transition_model = transition_model
+        self.transition_features = transition_features
+        self.transition_config = transition_config
+        self.temper = temper
         self.seed = seed
         self.progress = progress
 
     # ------------------------------------------------------------------ params
     _PARAMS = ("feature_set", "n_atoms", "lam", "cell_size", "activeness", "min_segment",
                "max_points_per_gp", "gp_iters", "dt", "obs_s", "horizon_s", "min_speed",
-               "count_prior", "dict_max_iter", "init_pieces", "seed", "progress")
+               "count_prior", "dict_max_iter", "init_pieces", "transition_model",
+               "transition_features", "transition_config", "temper", "seed", "progress")
 
     def get_params(self) -> dict:
         return {k: getattr(self, k) for k in self._PARAMS}
@@ -157,8 +178,9 @@ class CASNSC:
 
     @property
     def method(self) -> str:
-        """Row name in result tables (``ASNSC``, ``CASNSC-1``, ...)."""
-        return _METHOD_NAMES.get(self.feature_set, str(self.feature_set))
+        """Row name in result tables (``ASNSC``, ``CASNSC-1``, ..., ``B-CASNSC-3``)."""
+        name = _METHOD_NAMES.get(self.feature_set, str(self.feature_set))
+        return "B-" + name if self.transition_model == "bayes" else name
 
     def _validate_params(self) -> None:
         get_feature_set(self.feature_set)
@@ -172,6 +194,17 @@ class CASNSC:
         _check_number("dict_max_iter", self.dict_max_iter, 0, integer=True)
         _check_number("init_pieces", self.init_pieces, 0, integer=True)
         _check_number("min_speed", self.min_speed, 0, strict=False)
+        if self.transition_model not in ("counts", "bayes"):
+            raise ValueError(f"transition_model must be 'counts' or 'bayes', got "
+                             f"{self.transition_model!r}")
+        if self.transition_model == "bayes":
+            from .transition_model import TransitionModelConfig, context_feature_names
+
+            context_feature_names(self.transition_features)  # raises on unknown groups
+            if not (self.transition_config is None
+                    or isinstance(self.transition_config, TransitionModelConfig)):
+                raise TypeError("transition_config must be a TransitionModelConfig or None, got "
+                                f"{type(self.transition_config).__name__}")
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "gps_"):
@@ -216,6 +249,9 @@ class CASNSC:
             raise TypeError(f"scene must be a Scene or None, got {type(scene).__name__}")
         if fs.needs_scene and scene is None:
             raise ValueError(f"feature set {fs.name!r} needs a scene; pass fit(tracks, scene)")
+        if self.transition_model == "bayes" and scene is None:
+            raise ValueError("transition_model='bayes' needs a scene (its context features "
+                             "read the signals and the corners)")
         tracks, grid, dic, seg = self.learn_dictionary(tracks, scene)
         self.grid_ = grid
         self.atoms_ = dic.atoms_
@@ -226,6 +262,13 @@ class CASNSC:
         self.ends_ = seg.ends
         self.gps_ = self._fit_gps(tracks, scene, seg)
         self.__dict__.pop("_bank_cache", None)
+        self.transition_model_ = None
+        self.temperature_ = 1.0
+        self.temperature_scores_ = {}
+        if self.transition_model == "bayes":
+            self.transition_model_ = self._fit_transition_model(tracks, seg, scene)
+            if self.temper:
+                self.temperature_, self.temperature_scores_ = self._fit_temperature(tracks, scene)
         self.n_train_tracks_ = len(tracks)
         self.fit_time_s_ = time.perf_counter() - t0
         return self
@@ -304,6 +347,73 @@ class CASNSC:
         posts = fit_motion_gps([data[k] for k in keys], cfg, progress=self.progress,
                                desc=f"GP patterns ({self.feature_set})")
         return dict(zip(keys, posts))
+
+    def _fit_transition_model(self, tracks: TrackSet, seg: Segmentation, scene: Scene):
+        """The Pyro transition model on this segmentation, over the predictor's candidates."""
+        from .transition_model import (
+            BayesianTransitionModel,
+            TransitionModelConfig,
+            transition_dataset,
+        )
+
+        cfg = self.transition_config or TransitionModelConfig(seed=int(self.seed))
+        data = transition_dataset(tracks, seg.labels, scene, features=self.transition_features)
+        K = int(self.atoms_.shape[0])
+        support = {k: self.candidates(k) for k in range(K) if (k, k) in self.gps_}
+        return BayesianTransitionModel(cfg).fit(data, support, unsupported="drop")
+
+    _TEMPERATURES = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0)
+
+    def _fit_temperature(self, tracks: TrackSet, scene: Scene) -> tuple[float, dict]:
+        """Choose ``beta`` in ``w_j ∝ p(j | k_hat, c) P(t' | GP_{k_hat j})^beta`` on training
+        data only.
+
+        The training tracks are split by track (seeded, 80/20); a copy of this estimator
+        (``temper=False``) is fitted on the 80 % and predicts the ``decision`` cases of the
+        20 % (``sliding`` cases when the scene has no corner zones). Each ``beta`` of
+        ``_TEMPERATURES`` re-weights the same candidates; the one with the lowest mean Brier
+        score of the weights against the correct candidate
+        (:func:`~bayes_casnsc.metrics.correct_candidate`) is kept (ties: the larger ``beta``).
+        The GP likelihood of a 2.5 s observation sums ~25 per-sample terms, so it is far
+        sharper than its evidence about the *next* atom warrants; ``beta`` measures how much
+        of it to trust.
+        """
+        from . import metrics as M
+        from .evaluation import decision_cases, sliding_cases
+
+        ids = list(tracks.ids)
+        rng = np.random.default_rng(int(self.seed) + 7)
+        perm = rng.permutation(len(ids))
+        n_val = max(1, len(ids) // 5)
+        val = tracks.subset([ids[i] for i in perm[:n_val]])
+        inner = tracks.subset([ids[i] for i in perm[n_val:]])
+        try:
+            cases = decision_cases(val, scene)
+        except ValueError:
+            cases = []
+        if len(cases) < 5:
+            cases += sliding_cases(val)
+        if not cases or len(inner) < max(2, int(self.n_atoms)):
+            return 1.0, {}
+        params = {**self.get_params(), "temper": False, "progress": False}
+        sub = CASNSC(**params).fit(inner, scene)
+        b = sub.predict_batch([c.window.observed for c in cases], scene,
+                              [c.window.t_now for c in cases])
+        correct = []
+        for i, c in enumerate(cases):
+            m = b.mask[i].numpy()
+            correct.append(int(M.correct_candidate(b.paths[i].numpy()[m], np.ones(m.sum()),
+                                                   c.window.observed.xy[-1], c.window.future.xy)))
+        scores = {}
+        for beta in self._TEMPERATURES:
+            w = torch.softmax(beta * b.log_likelihoods.nan_to_num(neginf=0.0) + b.log_prior,
+                              dim=1).numpy()
+            briers = [float(M.brier_score(w[i][b.mask[i].numpy()], correct[i]))
+                      for i in range(len(cases))]
+            scores[beta] = float(np.mean(briers))
+        best = min(scores.values())
+        beta = max(bt for bt, v in scores.items() if v <= best + 1e-12)
+        return float(beta), scores
 
     # ------------------------------------------------------------------ predict
     def _observed(self, observed: Any) -> Track:
@@ -595,16 +705,24 @@ class CASNSC:
         atoms = torch.full((P, J), -1, dtype=torch.long, device=bank.device)
         atoms[pi, pj] = torch.as_tensor(row_j[rows], device=bank.device)
         cmask = atoms >= 0
-        logw = lls.clone()
-        if self.count_prior:
-            lp = torch.zeros(P, J, **kw)
+        lp = torch.zeros(P, J, **kw)
+        if self.transition_model_ is not None:
+            from .transition_model import transition_context
+
+            phi, _ = transition_context(xy[:, -1], tn, scene, self.transition_features)
+            for k in np.unique(k_hat):
+                peds = np.flatnonzero(k_hat == k)
+                pr = self.transition_model_.predict_proba(int(k), phi[peds])  # (m, J_k)
+                lp[torch.as_tensor(peds)[:, None], torch.arange(pr.shape[1])[None, :]] = \
+                    torch.as_tensor(np.log(np.maximum(pr, 1e-300)), **kw)
+        elif self.count_prior:
             lp[pi, pj] = torch.as_tensor(np.log(np.maximum(prior[rows], 0.5)), **kw)
-            logw = logw + lp
-        logw = torch.where(cmask, logw, torch.full_like(logw, -math.inf))
+        lp = torch.where(cmask, lp, torch.full_like(lp, -math.inf))
+        logw = float(self.temperature_) * lls.nan_to_num(neginf=0.0) + lp
         weights = torch.softmax(logw, dim=1)
         return BatchPrediction(
             paths=paths, std=std, weights=weights, mask=cmask, atoms=atoms,
-            log_likelihoods=lls, source_atom=torch.as_tensor(k_hat), source_log_likelihoods=ll_src,
+            log_likelihoods=lls, log_prior=lp, source_atom=torch.as_tensor(k_hat), source_log_likelihoods=ll_src,
             p0=torch.as_tensor(xy[:, -1], **kw), t_now=torch.as_tensor(tn, **kw),
             t=torch.as_tensor(self.dt * np.arange(1, H + 1), **kw),
             timing={**timing, "total_s": time.perf_counter() - t_start},
@@ -631,9 +749,15 @@ class CASNSC:
         self._check_fitted()
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
+        params = self.get_params()
+        if params["transition_config"] is not None:
+            from dataclasses import asdict
+
+            params["transition_config"] = asdict(params["transition_config"])
+        params["transition_features"] = list(params["transition_features"])
         state = {
             "format": MODEL_FORMAT,
-            "params": self.get_params(),
+            "params": params,
             "grid": self.grid_.to_dict(),
             "atoms": self.atoms_,
             "codes": self.codes_,
@@ -643,6 +767,10 @@ class CASNSC:
             "gps": {f"{i},{j}": gp.to_state() for (i, j), gp in self.gps_.items()},
             "n_train_tracks": self.n_train_tracks_,
             "fit_time_s": self.fit_time_s_,
+            "temperature": float(self.temperature_),
+            "temperature_scores": {str(k): float(v) for k, v in self.temperature_scores_.items()},
+            "transition_model": (None if self.transition_model_ is None
+                                 else _tm_state(self.transition_model_)),
         }
         torch.save(state, path)
         return path
@@ -659,7 +787,14 @@ class CASNSC:
             raise ValueError(f"{path} is not a bayes_casnsc model file ({type(exc).__name__})") from None
         if not isinstance(state, dict) or state.get("format") != MODEL_FORMAT:
             raise ValueError(f"{path} is not a bayes_casnsc model file (format {MODEL_FORMAT!r} expected)")
-        model = cls(**state["params"])
+        params = dict(state["params"])
+        if params.get("transition_config") is not None:
+            from .transition_model import TransitionModelConfig
+
+            params["transition_config"] = TransitionModelConfig(**params["transition_config"])
+        if "transition_features" in params:
+            params["transition_features"] = tuple(params["transition_features"])
+        model = cls(**params)
         model._validate_params()
         model.grid_ = GridSpec(**state["grid"])
         model.atoms_ = state["atoms"]
@@ -673,5 +808,42 @@ class CASNSC:
             model.gps_[(i, j)] = GPPosterior.from_state(st)
         model.n_train_tracks_ = state["n_train_tracks"]
         model.fit_time_s_ = state["fit_time_s"]
+        model.temperature_ = float(state.get("temperature", 1.0))
+        model.temperature_scores_ = {float(k): v for k, v in
+                                     state.get("temperature_scores", {}).items()}
+        tm = state.get("transition_model")
+        model.transition_model_ = None if tm is None else _tm_from_state(tm, model)
         return model
+
+
+_TM_ATTRS = ("b_samples_", "w_samples_", "tau_samples_", "pairs_", "_flat", "feature_names_",
+             "source_rows_", "n_rows_", "n_dropped_", "fit_time_s_")
+
+
+def _tm_state(tm) -> dict:
+    """A fitted BayesianTransitionModel as tensors and plain values (weights_only-safe)."""
+    from dataclasses import asdict
+
+    out = {a: getattr(tm, a) for a in _TM_ATTRS}
+    out["pairs_"] = [list(p) for p in tm.pairs_]
+    out["feature_names_"] = list(tm.feature_names_)
+    out["support_"] = {int(k): [int(j) for j in v] for k, v in tm.support_.items()}
+    out["counts_"] = {int(k): torch.as_tensor(np.asarray(v)) for k, v in tm.counts_.items()}
+    out["config"] = asdict(tm._config)
+    return out
+
+
+def _tm_from_state(state: dict, model: CASNSC):
+    from .transition_model import BayesianTransitionModel, TransitionModelConfig
+
+    tm = BayesianTransitionModel(TransitionModelConfig(**state["config"]))
+    for a in _TM_ATTRS:
+        setattr(tm, a, state[a])
+    tm.pairs_ = [tuple(p) for p in state["pairs_"]]
+    tm.feature_names_ = tuple(state["feature_names_"])
+    tm.support_ = {k: tuple(v) for k, v in state["support_"].items()}
+    tm.counts_ = {k: v.numpy() for k, v in state["counts_"].items()}
+    tm.phi_mean_ = {}
+    tm.losses_, tm.diagnostics_ = [], {}
+    return tm
 

@@ -178,6 +178,8 @@ class BatchPrediction:
     mask : (P, J) bool tensor, real candidates
     atoms : (P, J) long tensor, next atom of each candidate (``-1`` padding)
     log_likelihoods : (P, J) tensor, GP log likelihood of the observed track per candidate
+    log_prior : (P, J) tensor, the log transition prior of each candidate (counts or the
+        Bayesian posterior predictive; ``-inf`` padding): ``weights = softmax(beta * ll + lp)``
     source_atom : (P,) long tensor, ``k_hat``
     source_log_likelihoods : (P, K) tensor (``-inf`` for atoms without a unitary pattern)
     p0 : (P, 2) tensor, last observed positions
@@ -193,6 +195,7 @@ class BatchPrediction:
     mask: torch.Tensor
     atoms: torch.Tensor
     log_likelihoods: torch.Tensor
+    log_prior: torch.Tensor
     source_atom: torch.Tensor
     source_log_likelihoods: torch.Tensor
     p0: torch.Tensor

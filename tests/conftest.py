@@ -28,3 +28,14 @@ def fitted_casnsc3(small_dataset):
 
     return CASNSC(feature_set="casnsc3", n_atoms=12, gp_iters=20, max_points_per_gp=150,
                   dict_max_iter=80).fit(small_dataset.train, small_dataset.scene)
+
+
+@pytest.fixture(scope="session")
+def fitted_bcasnsc3(small_dataset):
+    from bayes_casnsc import CASNSC
+    from bayes_casnsc.transition_model import TransitionModelConfig
+
+    return CASNSC(feature_set="casnsc3", transition_model="bayes", n_atoms=12, gp_iters=20,
+                  max_points_per_gp=150, dict_max_iter=80,
+                  transition_config=TransitionModelConfig(svi_steps=400, num_samples=200)
+                  ).fit(small_dataset.train, small_dataset.scene)

@@ -1,0 +1,73 @@
+"""B-CASNSC: the Pyro transition model inside the estimator (weights, temperature, I/O)."""
+
+import numpy as np
+import pytest
+import torch
+
+from bayes_casnsc import CASNSC
+from bayes_casnsc.transition_model import transition_context
+
+
+def _window(ds, i=0):
+    for tr in ds.test[i:]:
+        try:
+            return tr.window(tr.info["decision_time"])
+        except ValueError:
+            continue
+    raise RuntimeError("no decision window")
+
+
+def test_method_name_and_fitted_state(fitted_bcasnsc3):
+    m = fitted_bcasnsc3
+    assert m.method == "B-CASNSC-3"
+    tm = m.transition_model_
+    for k, sup in tm.support_.items():
+        assert tuple(sup) == tuple(m.candidates(k))  # output columns = the candidates
+    assert m.temperature_ in m._TEMPERATURES
+    assert set(m.temperature_scores_) == set(m._TEMPERATURES)
+    # the chosen temperature has the lowest inner-split Brier score
+    assert m.temperature_scores_[m.temperature_] == min(m.temperature_scores_.values())
+
+
+def test_weights_are_posterior_predictive_times_tempered_likelihood(fitted_bcasnsc3,
+                                                                    small_dataset):
+    m, ds = fitted_bcasnsc3, small_dataset
+    win = _window(ds)
+    pred = m.predict(win.observed, ds.scene, win.t_now)
+    phi, _ = transition_context(win.observed.xy[-1:], np.array([win.t_now]), ds.scene,
+                                m.transition_features)
+    prior = m.transition_model_.predict_proba(pred.source_atom, phi)[0]
+    logw = m.temperature_ * pred.log_likelihoods + np.log(prior)
+    w = np.exp(logw - logw.max())
+    np.testing.assert_allclose(pred.weights, w / w.sum(), atol=1e-9)
+
+
+def test_save_load_roundtrip(fitted_bcasnsc3, small_dataset, tmp_path):
+    m, ds = fitted_bcasnsc3, small_dataset
+    win = _window(ds, 3)
+    path = m.save(tmp_path / "b.pt")
+    m2 = CASNSC.load(path)
+    assert m2.method == "B-CASNSC-3" and m2.temperature_ == m.temperature_
+    a = m.predict(win.observed, ds.scene, win.t_now)
+    b = m2.predict(win.observed, ds.scene, win.t_now)
+    np.testing.assert_allclose(a.weights, b.weights, atol=1e-12)
+    assert m2.transition_model_.w_summary() == m.transition_model_.w_summary()
+
+
+def test_batch_log_prior_is_exposed(fitted_bcasnsc3, small_dataset):
+    ds = small_dataset
+    wins = [_window(ds, i) for i in range(3)]
+    b = fitted_bcasnsc3.predict_batch([w.observed for w in wins], ds.scene,
+                                      [w.t_now for w in wins])
+    probs = torch.exp(b.log_prior).where(b.mask, torch.zeros_like(b.log_prior))
+    torch.testing.assert_close(probs.sum(1), torch.ones(3, dtype=probs.dtype))
+
+
+def test_bad_transition_options(small_dataset):
+    with pytest.raises(ValueError, match="transition_model"):
+        CASNSC(transition_model="magic").fit(small_dataset.train, small_dataset.scene)
+    with pytest.raises(TypeError, match="transition_config"):
+        CASNSC(feature_set="casnsc3", transition_model="bayes",
+               transition_config={"svi_steps": 3}).fit(small_dataset.train, small_dataset.scene)
+    with pytest.raises(ValueError, match="needs a scene"):
+        CASNSC(transition_model="bayes", n_atoms=8).fit(small_dataset.train)
