@@ -115,6 +115,8 @@ class CASNSC:
     transition_model_ : BayesianTransitionModel or None
     temperature_ : float, ``beta`` (1 for the count model)
     temperature_scores_ : dict ``beta -> mean Brier`` on the inner split (Bayesian, tempered)
+    std_scale_ : float, factor on the positional std (1 unless fitted with ``beta``)
+    std_scale_scores_ : dict ``s -> mean NLL`` on the inner split
     fit_time_s_ : float
     """
 
@@ -265,10 +267,13 @@ class CASNSC:
         self.transition_model_ = None
         self.temperature_ = 1.0
         self.temperature_scores_ = {}
+        self.std_scale_ = 1.0
+        self.std_scale_scores_ = {}
         if self.transition_model == "bayes":
             self.transition_model_ = self._fit_transition_model(tracks, seg, scene)
             if self.temper:
-                self.temperature_, self.temperature_scores_ = self._fit_temperature(tracks, scene)
+                (self.temperature_, self.temperature_scores_, self.std_scale_,
+                 self.std_scale_scores_) = self._fit_temperature(tracks, scene)
         self.n_train_tracks_ = len(tracks)
         self.fit_time_s_ = time.perf_counter() - t0
         return self
@@ -363,8 +368,9 @@ class CASNSC:
         return BayesianTransitionModel(cfg).fit(data, support, unsupported="drop")
 
     _TEMPERATURES = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0)
+    _STD_SCALES = (1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0)
 
-    def _fit_temperature(self, tracks: TrackSet, scene: Scene) -> tuple[float, dict]:
+    def _fit_temperature(self, tracks: TrackSet, scene: Scene) -> tuple[float, dict, float, dict]:
         """Choose ``beta`` in ``w_j ∝ p(j | k_hat, c) P(t' | GP_{k_hat j})^beta`` on training
         data only.
 
@@ -377,6 +383,15 @@ class CASNSC:
         The GP likelihood of a 2.5 s observation sums ~25 per-sample terms, so it is far
         sharper than its evidence about the *next* atom warrants; ``beta`` measures how much
         of it to trust.
+
+        With ``beta`` fixed, a factor ``s`` of ``_STD_SCALES`` on the positional std is chosen
+        the same way, by the mean mixture NLL of the true futures
+        (:func:`~bayes_casnsc.metrics.mixture_nll`): the rolled-out GP variance describes
+        heading noise along one pattern, not the spread of real futures.
+
+        Returns
+        -------
+        beta, {beta: mean Brier}, s, {s: mean NLL}
         """
         from . import metrics as M
         from .evaluation import decision_cases, sliding_cases
@@ -394,7 +409,7 @@ class CASNSC:
         if len(cases) < 5:
             cases += sliding_cases(val)
         if not cases or len(inner) < max(2, int(self.n_atoms)):
-            return 1.0, {}
+            return 1.0, {}, 1.0, {}
         params = {**self.get_params(), "temper": False, "progress": False}
         sub = CASNSC(**params).fit(inner, scene)
         b = sub.predict_batch([c.window.observed for c in cases], scene,
@@ -413,7 +428,18 @@ class CASNSC:
             scores[beta] = float(np.mean(briers))
         best = min(scores.values())
         beta = max(bt for bt, v in scores.items() if v <= best + 1e-12)
-        return float(beta), scores
+        w = torch.softmax(beta * b.log_likelihoods.nan_to_num(neginf=0.0) + b.log_prior,
+                          dim=1).numpy()
+        nll = {}
+        for sc in self._STD_SCALES:
+            vals = []
+            for i, c in enumerate(cases):
+                m = b.mask[i].numpy()
+                vals.append(float(M.mixture_nll(b.paths[i].numpy()[m], sc * b.std[i].numpy()[m],
+                                                w[i][m], c.window.future.xy)))
+            nll[sc] = float(np.mean(vals))
+        scale = min(nll, key=nll.get)
+        return float(beta), scores, float(scale), nll
 
     # ------------------------------------------------------------------ predict
     def _observed(self, observed: Any) -> Track:
@@ -721,7 +747,7 @@ class CASNSC:
         logw = float(self.temperature_) * lls.nan_to_num(neginf=0.0) + lp
         weights = torch.softmax(logw, dim=1)
         return BatchPrediction(
-            paths=paths, std=std, weights=weights, mask=cmask, atoms=atoms,
+            paths=paths, std=float(getattr(self, "std_scale_", 1.0)) * std, weights=weights, mask=cmask, atoms=atoms,
             log_likelihoods=lls, log_prior=lp, source_atom=torch.as_tensor(k_hat), source_log_likelihoods=ll_src,
             p0=torch.as_tensor(xy[:, -1], **kw), t_now=torch.as_tensor(tn, **kw),
             t=torch.as_tensor(self.dt * np.arange(1, H + 1), **kw),
@@ -768,6 +794,8 @@ class CASNSC:
             "n_train_tracks": self.n_train_tracks_,
             "fit_time_s": self.fit_time_s_,
             "temperature": float(self.temperature_),
+            "std_scale": float(self.std_scale_),
+            "std_scale_scores": {str(k): float(v) for k, v in self.std_scale_scores_.items()},
             "temperature_scores": {str(k): float(v) for k, v in self.temperature_scores_.items()},
             "transition_model": (None if self.transition_model_ is None
                                  else _tm_state(self.transition_model_)),
@@ -811,6 +839,9 @@ class CASNSC:
         model.temperature_ = float(state.get("temperature", 1.0))
         model.temperature_scores_ = {float(k): v for k, v in
                                      state.get("temperature_scores", {}).items()}
+        model.std_scale_ = float(state.get("std_scale", 1.0))
+        model.std_scale_scores_ = {float(k): v for k, v in
+                                   state.get("std_scale_scores", {}).items()}
         tm = state.get("transition_model")
         model.transition_model_ = None if tm is None else _tm_from_state(tm, model)
         return model

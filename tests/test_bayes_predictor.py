@@ -71,3 +71,14 @@ def test_bad_transition_options(small_dataset):
                transition_config={"svi_steps": 3}).fit(small_dataset.train, small_dataset.scene)
     with pytest.raises(ValueError, match="needs a scene"):
         CASNSC(transition_model="bayes", n_atoms=8).fit(small_dataset.train)
+
+
+def test_std_scale_fitted_on_inner_split(fitted_bcasnsc3, small_dataset):
+    m = fitted_bcasnsc3
+    assert m.std_scale_ in m._STD_SCALES
+    assert m.std_scale_scores_[m.std_scale_] == min(m.std_scale_scores_.values())
+    win = _window(small_dataset)
+    pred = m.predict(win.observed, small_dataset.scene, win.t_now)
+    raw = CASNSC.predict_batch(m, [win.observed], small_dataset.scene, [win.t_now])
+    np.testing.assert_allclose(pred.std, raw.std[0].numpy()[raw.mask[0].numpy()])
+    assert CASNSC(feature_set="casnsc3").get_params()["temper"] is True

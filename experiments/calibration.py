@@ -1,0 +1,132 @@
+"""Calibration of the candidate weights: NLL, Brier, ECE, reliability diagrams, and the gap to
+the simulator's true route probabilities (synthetic intersection, decision protocol).
+
+Every method is fitted per fold (5-fold track-level CV, seed 0) on the same pool as Table I
+(218 + 55 synthetic tracks) and predicts the decision cases of its test fold. For each case the
+predicted probability of each first-decision route is the sum of the weights of the
+candidates that :func:`~bayes_casnsc.data.synthetic.classify_first_route` assigns to it; the
+gap is ``|p_pred(r) - p_true(r)|`` over the three routes of every case, against the
+simulator's ``choice_probs`` (mean and 90th percentile).
+
+    python experiments/calibration.py [OUT_DIR]          (CI=1: a small smoke run)
+    python experiments/calibration.py OUT --data sind:PATH   (no ground-truth gap on SinD)
+"""
+
+import json
+import os
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from tqdm.auto import tqdm  # noqa: E402
+
+from bayes_casnsc import metrics as M  # noqa: E402
+from bayes_casnsc.cli import standard_methods  # noqa: E402
+from bayes_casnsc.data.spec import load_data_spec  # noqa: E402
+from bayes_casnsc.data.synthetic import DEFAULT_GEOMETRY, ROUTES, classify_first_route  # noqa: E402
+from bayes_casnsc.evaluation import (  # noqa: E402
+    EvaluationResult,
+    decision_cases,
+    evaluate_case,
+    kfold_split,
+)
+from bayes_casnsc.plotting import plot_reliability  # noqa: E402
+
+SMOKE = "CI" in os.environ
+METHODS = ("CVM", "ASNSC", "CASNSC-3", "B-CASNSC-3")
+
+
+def route_gaps(pred, track, geometry) -> np.ndarray:
+    """``|p_pred(r) - p_true(r)|`` for the routes of ``track``'s first decision: ``(3,)``."""
+    names = classify_first_route(pred.paths, track, geometry)
+    p_pred = {r: 0.0 for r in ROUTES}
+    for name, w in zip(names, pred.weights):
+        p_pred[name] += float(w)
+    true = track.info["choice_probs"]
+    return np.array([abs(p_pred[r] - float(true[r])) for r in ROUTES])
+
+
+def main(out: Path, data_spec: str = "synthetic", folds: int = 5, seed: int = 0) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    data = load_data_spec(data_spec, quick=SMOKE)
+    tracks, scene = data.tracks, data.scene
+    if SMOKE:
+        tracks = tracks.subset(tracks.ids[:60])
+        folds = 2
+    geometry = DEFAULT_GEOMETRY if data_spec.startswith("synthetic") else None
+    methods, _ = standard_methods(quick=SMOKE, seed=seed)
+    methods = {k: methods[k] for k in METHODS}
+    cases = decision_cases(tracks, scene)
+    by_track = {}
+    for c in cases:
+        by_track.setdefault(c.track_id, []).append(c)
+    res = EvaluationResult(dataset=data.name, protocol="decision", folds=folds, seed=seed,
+                           methods=list(methods))
+    gaps = {m: [] for m in methods}
+    bar = tqdm(total=folds * len(methods), desc="calibration CV")
+    for f, (train_ids, test_ids) in enumerate(kfold_split(tracks.ids, folds, seed)):
+        train = tracks.subset(train_ids)
+        fold_cases = [c for t in test_ids for c in by_track.get(t, [])]
+        for name, factory in methods.items():
+            model = factory().fit(train, scene)
+            for c in fold_cases:
+                pred = model.predict(c.window.observed, scene, c.window.t_now)
+                rec = {"method": name, "fold": f, "case_id": c.case_id, "track_id": c.track_id,
+                       "stratum": c.stratum, "time_s": 0.0}
+                rec.update(evaluate_case(pred, c))
+                res.records.append(rec)
+                if geometry is not None:
+                    gaps[name].append(route_gaps(pred, tracks.by_id(c.track_id), geometry))
+            if name == "B-CASNSC-3":
+                rec_beta = res.first_fold.setdefault("beta", [])
+                rec_beta.append(model.temperature_)
+            bar.update(1)
+    bar.close()
+    table = res.table()
+    summary = {"dataset": data.name, "protocol": "decision", "folds": folds, "seed": seed,
+               "n_cases": res.n_cases, "beta_per_fold": res.first_fold.get("beta", []),
+               "rows": []}
+    for row in table["rows"]:
+        m = row["method"]
+        entry = {k: row[k] for k in ("method", "n_cases", "accuracy_pct", "nll", "brier",
+                                     "brier_min_fde_m", "ece", "fde_m")}
+        entry["ci95"] = {k: row["ci95"].get(k) for k in ("nll", "brier", "ece", "accuracy_pct")}
+        if gaps[m]:
+            g = np.concatenate(gaps[m])
+            entry["route_gap_mean"] = float(g.mean())
+            entry["route_gap_p90"] = float(np.percentile(g, 90))
+            entry["route_gap_ci95"] = M.summarize(np.stack(gaps[m]).mean(1))["ci95"]
+        summary["rows"].append(entry)
+    (out / "calibration.json").write_text(json.dumps(summary, indent=1))
+    curves = {m: res.reliability(m) for m in methods}
+    ax = plot_reliability(curves)
+    ax.set_title(f"Reliability of candidate weights ({data.name}, decision cases)")
+    ax.figure.savefig(out / "reliability.png", dpi=120, bbox_inches="tight")
+    plt.close(ax.figure)
+    lines = ["| Method | NLL | Brier | ECE | route gap mean | route gap p90 |",
+             "|---|---|---|---|---|---|"]
+    for e in summary["rows"]:
+        def ci(k, nd=3, e=e):
+            lo, hi = e["ci95"].get(k) or (None, None)
+            return f"{e[k]:.{nd}f}" + (f" [{lo:.{nd}f}, {hi:.{nd}f}]" if lo is not None else "")
+        gap = (f"{e['route_gap_mean']:.3f} | {e['route_gap_p90']:.3f}" if "route_gap_mean" in e
+               else "– | –")
+        lines.append(f"| {e['method']} | {ci('nll', 2)} | {ci('brier')} | {ci('ece')} | {gap} |")
+    md = "\n".join(lines) + "\n"
+    (out / "calibration.md").write_text(md)
+    print(md)
+    print("beta per fold:", summary["beta_per_fold"])
+    return summary
+
+
+if __name__ == "__main__":
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    spec = "synthetic"
+    if "--data" in sys.argv:
+        spec = sys.argv[sys.argv.index("--data") + 1]
+        args = [a for a in args if a != spec]
+    main(Path(args[0] if args else "out/calibration"), spec)
