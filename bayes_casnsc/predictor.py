@@ -847,34 +847,11 @@ class CASNSC:
         return model
 
 
-_TM_ATTRS = ("b_samples_", "w_samples_", "tau_samples_", "pairs_", "_flat", "feature_names_",
-             "source_rows_", "n_rows_", "n_dropped_", "fit_time_s_")
-
-
 def _tm_state(tm) -> dict:
-    """A fitted BayesianTransitionModel as tensors and plain values (weights_only-safe)."""
-    from dataclasses import asdict
-
-    out = {a: getattr(tm, a) for a in _TM_ATTRS}
-    out["pairs_"] = [list(p) for p in tm.pairs_]
-    out["feature_names_"] = list(tm.feature_names_)
-    out["support_"] = {int(k): [int(j) for j in v] for k, v in tm.support_.items()}
-    out["counts_"] = {int(k): torch.as_tensor(np.asarray(v)) for k, v in tm.counts_.items()}
-    out["config"] = asdict(tm._config)
-    return out
+    return tm.to_state()
 
 
 def _tm_from_state(state: dict, model: CASNSC):
-    from .transition_model import BayesianTransitionModel, TransitionModelConfig
+    from .transition_model import BayesianTransitionModel
 
-    tm = BayesianTransitionModel(TransitionModelConfig(**state["config"]))
-    for a in _TM_ATTRS:
-        setattr(tm, a, state[a])
-    tm.pairs_ = [tuple(p) for p in state["pairs_"]]
-    tm.feature_names_ = tuple(state["feature_names_"])
-    tm.support_ = {k: tuple(v) for k, v in state["support_"].items()}
-    tm.counts_ = {k: v.numpy() for k, v in state["counts_"].items()}
-    tm.phi_mean_ = {}
-    tm.losses_, tm.diagnostics_ = [], {}
-    return tm
-
+    return BayesianTransitionModel.from_state(state)

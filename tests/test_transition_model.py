@@ -1,0 +1,254 @@
+"""Bayesian transition model: data rows, shrinkage limit, effect recovery, determinism, errors."""
+
+import numpy as np
+import pyro
+import pytest
+import torch
+
+from bayes_casnsc import NotFittedError
+from bayes_casnsc.transition_model import (
+    BayesianTransitionModel,
+    TransitionData,
+    TransitionModelConfig,
+    plot_context_effect,
+    support_from_counts,
+    support_from_data,
+    transition_context,
+    transition_dataset,
+)
+
+FAST = dict(svi_steps=500, svi_lr=0.05, num_samples=200)
+
+
+def simulated(n=400, seed=0, effect=2.0):
+    """Rows from known logits.
+
+    Source 0, support (0, 1, 2): logits ``(0, effect * phi_0, -effect * phi_0)``;
+    source 3, support (3, 4): logits ``(0, 0.5)``, no context effect; source 5 has a single
+    candidate. Features ``phi_0 in {-1, 1}`` and ``phi_1 ~ N(0, 1)`` (irrelevant).
+    """
+    rng = np.random.default_rng(seed)
+    n0, n3 = int(0.7 * n), n - int(0.7 * n) - 10
+    phi = np.c_[rng.choice([-1.0, 1.0], size=n), rng.normal(size=n)]
+    src = np.r_[np.zeros(n0, int), np.full(n3, 3), np.full(10, 5)]
+    tgt = np.empty(n, int)
+    eta0 = np.c_[np.zeros(n0), effect * phi[:n0, 0], -effect * phi[:n0, 0]]
+    p0 = np.exp(eta0) / np.exp(eta0).sum(1, keepdims=True)
+    tgt[:n0] = [rng.choice([0, 1, 2], p=p) for p in p0]
+    p3 = np.exp([0.0, 0.5]) / np.exp([0.0, 0.5]).sum()
+    tgt[n0:n0 + n3] = rng.choice([3, 4], size=n3, p=p3)
+    tgt[n0 + n3:] = 5
+    data = TransitionData(src, tgt, phi, ("sig", "noise"))
+    support = {0: [0, 1, 2], 3: [3, 4], 5: [5]}
+    return data, support
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return simulated()
+
+
+@pytest.fixture(scope="module")
+def fitted(sim):
+    data, support = sim
+    return BayesianTransitionModel(TransitionModelConfig(**FAST)).fit(data, support)
+
+
+# ---------------------------------------------------------------------------- data
+def test_rows_match_segmentation_counts_on_synthetic_pipeline(small_dataset):
+    from bayes_casnsc import CASNSC
+
+    ds = small_dataset
+    tracks, _, _, seg = CASNSC(n_atoms=12, dict_max_iter=80).learn_dictionary(ds.train, ds.scene)
+    data = transition_dataset(tracks, seg.labels, ds.scene, ("signals", "curbs"))
+    K = seg.transitions.shape[0]
+    T, ends = data.counts(K)
+    off = seg.transitions.copy()
+    np.fill_diagonal(off, 0)
+    np.testing.assert_array_equal(T, off)
+    np.testing.assert_array_equal(ends, seg.ends)
+    assert len(data) == off.sum() + len(tracks)
+    assert data.feature_names == ("sig_l", "sig_r", "curb_l", "curb_r")
+    assert set(np.unique(data.phi[:, :2])) <= {-1.0, 0.0, 1.0}
+    assert np.abs(data.phi[:, 2:]).max() <= 2.0
+    # phi of each transition row is the context at the last sample of the source run
+    i = int(data.track[0])
+    phi0, _ = transition_context(tracks[i].xy, tracks[i].t, ds.scene, ("signals", "curbs"))
+    stop = int(np.flatnonzero(np.diff(seg.labels[i]) != 0)[0]) if data.source[0] != data.target[0] \
+        else len(tracks[i]) - 1
+    np.testing.assert_allclose(data.phi[0], phi0[stop])
+    # read 1 s earlier: same rows, context 1 s before the end of the run (10 samples at 0.1 s)
+    lead = transition_dataset(tracks, seg.labels, ds.scene, ("signals", "curbs"), lead_s=1.0)
+    np.testing.assert_array_equal(lead.source, data.source)
+    np.testing.assert_array_equal(lead.target, data.target)
+    np.testing.assert_allclose(lead.phi[0], phi0[max(stop - 10, 0)], atol=1e-12)  # first run
+    with pytest.raises(ValueError, match="lead_s must be a finite number >= 0, got -1"):
+        transition_dataset(tracks, seg.labels, ds.scene, lead_s=-1)
+    # the predictor's candidate rule, fitted end to end
+    support = support_from_counts(seg.transitions, seg.ends)
+    sig = transition_dataset(tracks, seg.labels, ds.scene)
+    m = BayesianTransitionModel(TransitionModelConfig(svi_steps=100, num_samples=50)).fit(sig, support)
+    for k, js in support.items():
+        P = m.predict_proba(k, [[1.0, -1.0], [-1.0, 1.0]])
+        assert P.shape == (2, len(js))
+        np.testing.assert_allclose(P.sum(1), 1.0)
+
+
+def test_transition_context_encoding(small_dataset):
+    scene = small_dataset.scene
+    tr = small_dataset.train[0]
+    phi, names = transition_context(tr.xy, tr.t, scene, "signals")
+    assert names == ("sig_l", "sig_r") and phi.shape == (len(tr), 2)
+    from bayes_casnsc.features import corner_signal_levels
+
+    g = corner_signal_levels(scene, scene.map.nearest_corner(tr.xy), tr.t)
+    np.testing.assert_allclose(phi, 2 * g - 1)
+    with pytest.raises(ValueError, match="unknown context feature 'speed'"):
+        transition_context(tr.xy, tr.t, scene, ("speed",))
+
+
+def test_transition_data_validation():
+    with pytest.raises(ValueError, match="non-finite value nan"):
+        TransitionData(np.array([0]), np.array([1]), np.array([[np.nan]]), ("a",))
+    with pytest.raises(ValueError, match=r"phi must have shape \(2, 1\)"):
+        TransitionData(np.array([0, 0]), np.array([1, 0]), np.zeros((2, 2)), ("a",))
+    with pytest.raises(ValueError, match="negative atom index: -1"):
+        TransitionData(np.array([-1]), np.array([1]), np.zeros((1, 1)), ("a",))
+
+
+# ---------------------------------------------------------------------------- model
+def test_strong_shrinkage_gives_smoothed_counts(sim):
+    data, support = sim
+    cfg = TransitionModelConfig(sigma_b=1e-3, tau=1e-3, pooling=False, pseudo_count=0.5, **FAST)
+    m = BayesianTransitionModel(cfg).fit(data, support)
+    phi = np.array([[-1.0, 0.0], [1.0, 2.0], [0.0, -3.0]])
+    for k in support:
+        counts = np.array([np.sum((data.source == k) & (data.target == j)) for j in support[k]])
+        smoothed = (counts + 0.5) / (counts + 0.5).sum()
+        np.testing.assert_allclose(np.exp(m.log_count_proba(k)), smoothed)
+        np.testing.assert_allclose(m.predict_proba(k, phi), np.repeat(smoothed[None], 3, 0),
+                                   atol=5e-3)
+
+
+def test_recovers_signal_effect(fitted, sim):
+    data, support = sim
+    m = fitted
+    rows = {(r["source"], r["target"], r["feature"]): r for r in m.w_summary()}
+    assert len(rows) == len(m.pairs_) * 2 == (3 + 2) * 2  # the single-candidate source has no w
+    assert rows[(0, 1, "sig")]["q05"] > 0 and rows[(0, 1, "sig")]["p_pos"] > 0.99
+    assert rows[(0, 2, "sig")]["q95"] < 0
+    assert abs(rows[(0, 1, "noise")]["mean"]) < 0.5
+    # the pooled scale separates the relevant feature from the noise feature
+    tau = m.tau_samples_.mean(0)
+    assert tau[0] > 2 * tau[1]
+    P = m.predict_proba(0, [[-1.0, 0.0], [1.0, 0.0]])
+    truth = np.exp([[0, -2, 2], [0, 2, -2]]) / np.exp([[0, -2, 2], [0, 2, -2]]).sum(1, keepdims=True)
+    np.testing.assert_allclose(P, truth, atol=0.08)
+    assert P[1, 1] - P[0, 1] > 0.6
+    # no true context effect for source 3: a small weight (the sample's own logistic MLE of
+    # the log-odds slope is -0.19 +- 0.22, i.e. w = -0.1)
+    assert abs(rows[(3, 4, "sig")]["mean"]) < 0.3
+    # w sums to zero over each source's candidates (contrast parametrisation)
+    assert abs(sum(rows[(0, j, "sig")]["mean"] for j in (0, 1, 2))) < 1e-9
+    # a single candidate has probability one
+    np.testing.assert_array_equal(m.predict_proba(5, [[1.0, 0.0]]), [[1.0]])
+    S = m.predict_proba_samples(0, np.zeros((4, 2)))
+    assert S.shape == (200, 4, 3)
+    np.testing.assert_allclose(S.sum(-1), 1.0)
+
+
+def test_seeded_fits_are_identical_and_do_not_leak(sim):
+    data, support = sim
+    cfg = TransitionModelConfig(svi_steps=60, num_samples=30, seed=3)
+    store_before = dict(pyro.get_param_store().items())
+    torch.manual_seed(123)
+    ref = torch.rand(3)
+    torch.manual_seed(123)
+    a = BayesianTransitionModel(cfg).fit(data, support)
+    np.testing.assert_array_equal(torch.rand(3), ref)  # the caller's RNG stream is untouched
+    other, osup = simulated(n=100, seed=5, effect=-1.0)
+    BayesianTransitionModel(TransitionModelConfig(svi_steps=40, num_samples=10, seed=9)).fit(other, osup)
+    b = BayesianTransitionModel(cfg).fit(data, support)
+    torch.testing.assert_close(a.b_samples_, b.b_samples_, rtol=0, atol=0)
+    torch.testing.assert_close(a.w_samples_, b.w_samples_, rtol=0, atol=0)
+    assert a.losses_ == b.losses_
+    assert dict(pyro.get_param_store().items()).keys() == store_before.keys()
+    c = BayesianTransitionModel(TransitionModelConfig(svi_steps=60, num_samples=30, seed=4)).fit(
+        data, support)
+    assert not torch.equal(a.w_samples_, c.w_samples_)
+
+
+def test_nuts_and_lowrank_paths_run_on_a_tiny_problem():
+    data, support = simulated(n=60, seed=2)
+    cfg = TransitionModelConfig(inference="nuts", nuts_warmup=40, nuts_samples=40, seed=1)
+    m = BayesianTransitionModel(cfg).fit(data, support)
+    assert m.w_samples_.shape == (40, 5, 2)
+    assert set(m.diagnostics_) >= {"z", "zeta", "tau_f", "divergences"}
+    assert m.diagnostics_["z"]["ess_min"] > 0
+    np.testing.assert_allclose(m.predict_proba(0, [[1.0, 0.0]]).sum(), 1.0)
+    low = BayesianTransitionModel(TransitionModelConfig(guide="lowrank", svi_steps=50,
+                                                        num_samples=20)).fit(data, support)
+    assert low.b_samples_.shape == (20, 5)
+
+
+def test_unsupported_rows_and_default_support(sim):
+    data, support = sim
+    small = {0: [1, 2], 3: [3, 4], 5: [5]}
+    with pytest.raises(ValueError, match="transition 0 -> 0 is outside support"):
+        BayesianTransitionModel(TransitionModelConfig(svi_steps=5, num_samples=5)).fit(data, small)
+    m = BayesianTransitionModel(TransitionModelConfig(svi_steps=5, num_samples=5)).fit(
+        data, small, unsupported="drop")
+    assert m.n_dropped_ == int(np.sum((data.source == 0) & (data.target == 0)))
+    assert m.n_rows_ + m.n_dropped_ == len(data)
+    assert support_from_data(data) == support
+    with pytest.raises(ValueError, match="source atom 3 is not in the support"):
+        BayesianTransitionModel(TransitionModelConfig(svi_steps=5, num_samples=5)).fit(
+            data, {0: [0, 1, 2], 5: [5]})
+
+
+def test_bad_inputs(fitted):
+    with pytest.raises(NotFittedError, match="call fit"):
+        BayesianTransitionModel().predict_proba(0, [[0.0, 0.0]])
+    with pytest.raises(ValueError, match="unknown source atom 7"):
+        fitted.predict_proba(7, [[0.0, 0.0]])
+    with pytest.raises(ValueError, match=r"phi must have shape \(m, 2\).*got \(1, 3\)"):
+        fitted.predict_proba(0, [[0.0, 0.0, 1.0]])
+    with pytest.raises(ValueError, match="non-finite value nan"):
+        fitted.predict_proba(0, [[0.0, np.nan]])
+    with pytest.raises(ValueError, match="inference must be 'svi' or 'nuts', got 'mcmc'"):
+        TransitionModelConfig(inference="mcmc")
+    with pytest.raises(ValueError, match="tau must be a finite number > 0, got -1"):
+        TransitionModelConfig(tau=-1)
+    with pytest.raises(ValueError, match="svi_steps must be an integer >= 1"):
+        TransitionModelConfig(svi_steps=0)
+    with pytest.raises(TypeError, match="TransitionData"):
+        BayesianTransitionModel().fit({"source": [0]}, {0: [0]})
+
+
+def test_summaries_and_plot(fitted):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    md = fitted.summary_markdown(only_credible=True)
+    assert md.startswith("| source | target |") and "| 0 | 1 |" in md and "tau_f" in md
+    table = fitted.summary_markdown(max_rows=2).split("Pooled")[0]
+    assert table.count("| sig |") == 2 and "noise" not in table
+    ax = plot_context_effect(fitted, 0, "sig", values=[-1, 0, 1], link={"noise": 0.0})
+    assert len(ax.get_lines()) == 2 * 3  # a curve and a count line per candidate
+    plt.close(ax.figure)
+    with pytest.raises(ValueError, match="unknown feature 'speed'"):
+        plot_context_effect(fitted, 0, "speed")
+
+
+def test_state_round_trip(fitted, tmp_path):
+    path = tmp_path / "tm.pt"
+    torch.save(fitted.to_state(), path)
+    back = BayesianTransitionModel.from_state(torch.load(path, weights_only=True))
+    phi = np.array([[1.0, 0.3], [-1.0, 0.0]])
+    for k in fitted.support_:
+        np.testing.assert_array_equal(back.predict_proba(k, phi), fitted.predict_proba(k, phi))
+        np.testing.assert_array_equal(back.log_count_proba(k), fitted.log_count_proba(k))
+    assert back.w_summary() == fitted.w_summary()
+    assert back.config == fitted.config
