@@ -15,6 +15,7 @@ simulator's ``choice_probs`` (mean and 90th percentile).
 import json
 import os
 import sys
+import time
 from pathlib import Path
 
 import matplotlib
@@ -33,6 +34,7 @@ from bayes_casnsc.evaluation import (  # noqa: E402
     decision_cases,
     evaluate_case,
     kfold_split,
+    table_markdown,
 )
 from bayes_casnsc.plotting import plot_reliability  # noqa: E402
 
@@ -72,11 +74,14 @@ def main(out: Path, data_spec: str = "synthetic", folds: int = 5, seed: int = 0)
         train = tracks.subset(train_ids)
         fold_cases = [c for t in test_ids for c in by_track.get(t, [])]
         for name, factory in methods.items():
+            t0 = time.perf_counter()
             model = factory().fit(train, scene)
+            res.fit_time_s.setdefault(name, []).append(time.perf_counter() - t0)
             for c in fold_cases:
+                t0 = time.perf_counter()
                 pred = model.predict(c.window.observed, scene, c.window.t_now)
                 rec = {"method": name, "fold": f, "case_id": c.case_id, "track_id": c.track_id,
-                       "stratum": c.stratum, "time_s": 0.0}
+                       "stratum": c.stratum, "time_s": time.perf_counter() - t0}
                 rec.update(evaluate_case(pred, c))
                 res.records.append(rec)
                 if geometry is not None:
@@ -87,6 +92,8 @@ def main(out: Path, data_spec: str = "synthetic", folds: int = 5, seed: int = 0)
             bar.update(1)
     bar.close()
     table = res.table()
+    (out / "table1.json").write_text(json.dumps(table, indent=1))
+    (out / "table1.md").write_text(table_markdown(table))
     summary = {"dataset": data.name, "protocol": "decision", "folds": folds, "seed": seed,
                "n_cases": res.n_cases, "beta_per_fold": res.first_fold.get("beta", []),
                "rows": []}
