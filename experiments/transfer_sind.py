@@ -1,0 +1,68 @@
+"""Across SinD recordings: fit on one city's intersection, predict the other's pedestrians.
+
+The two recordings cannot be pooled into one model as the design stands: the ASNSC
+dictionary is a grid over one scene's world coordinates, so atoms (and the transition counts
+between them) of two intersections do not line up. CASNSC-3 predicts from scene-relative
+features only (curb distances to the nearest corner, its signals, corner-frame velocities),
+so a model fitted on one intersection can be *applied* to the other; this script measures
+how well that carries over, beside constant velocity (which needs no training).
+
+    python experiments/transfer_sind.py [OUT_DIR] [--protocol sliding|decision]
+
+Data root: ``$BAYES_CASNSC_SIND`` or ``../shared/data/sind`` beside the repository; the
+script says so and exits 0 when the data or lanelet2 is missing. ``CI=1``: one direction,
+light fits.
+"""
+
+import json
+import os
+import sys
+from pathlib import Path
+
+from bayes_casnsc.cli import standard_methods
+from bayes_casnsc.evaluation import evaluate_transfer, table_markdown
+
+SMOKE = "CI" in os.environ
+REPO = Path(__file__).resolve().parents[1]
+RECORDINGS = ("Chongqing/6_22_NR_1", "Changchun/changchun_pudong_507_009")
+
+
+def main(argv: list[str]) -> int:
+    protocol = "sliding"
+    if "--protocol" in argv:
+        protocol = argv[argv.index("--protocol") + 1]
+        argv = [a for a in argv if a not in ("--protocol", protocol)]
+    out = Path(argv[0]) if argv else REPO / "out" / "transfer_sind"
+    root = Path(os.environ.get("BAYES_CASNSC_SIND", REPO.parent / "shared" / "data" / "sind"))
+    if not all((root / r).is_dir() for r in RECORDINGS):
+        print(f"SinD recordings not found under {root}; nothing to do")
+        return 0
+    try:
+        from bayes_casnsc.data.sind import load_recording
+
+        recs = [load_recording(root / r) for r in RECORDINGS]
+    except ImportError as exc:
+        print(f"skipped: {exc}")
+        return 0
+    out.mkdir(parents=True, exist_ok=True)
+    methods, _ = standard_methods(quick=SMOKE)
+    names = ("CVM", "CASNSC-3") if SMOKE else ("CVM", "CASNSC-3", "B-CASNSC-3")
+    methods = {k: methods[k] for k in names}
+    pairs = [(0, 1)] if SMOKE else [(0, 1), (1, 0)]
+    md = []
+    for a, b in pairs:
+        src, dst = recs[a], recs[b]
+        res = evaluate_transfer(methods, src.tracks, src.scene, dst.tracks, dst.scene,
+                                protocol=protocol, dataset=f"SinD {src.name} -> {dst.name}")
+        table = res.table()
+        (out / f"transfer_{src.name}_to_{dst.name}_{protocol}.json").write_text(
+            json.dumps(table, indent=1))
+        md.append(table_markdown(table))
+    text = "\n\n".join(md)
+    (out / f"transfer_sind_{protocol}.md").write_text(text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
