@@ -121,6 +121,11 @@ class _Entries:
     outputscale: torch.Tensor  # (E, 2)
     noise: torch.Tensor  # (E, 2)
 
+    def __post_init__(self) -> None:
+        # alpha as its own contiguous tensor: a product with the strided view C[..., :1]
+        # would copy all of C at every rollout step
+        object.__setattr__(self, "alpha", self.C[..., :1].contiguous())  # (E, 2, N, 1)
+
     def __getitem__(self, sl: slice) -> _Entries:
         return _Entries(self.B[sl], self.C[sl], self.inv_ls[sl], self.outputscale[sl],
                         self.noise[sl])
@@ -136,7 +141,7 @@ class _Entries:
 
     def mean(self, X: torch.Tensor) -> torch.Tensor:
         """Posterior mean at ``X (E, m, d)``: ``(E, m, 2)`` (``O(N d)`` per point)."""
-        return (self.kernel(X) @ self.C[..., :1])[..., 0].transpose(1, 2)
+        return (self.kernel(X) @ self.alpha)[..., 0].transpose(1, 2)
 
     def predict(self, X: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Mean and latent variance at ``X : (E, m, d)`` (entry ``e`` under its GP).
