@@ -368,7 +368,7 @@ class CASNSC:
         return BayesianTransitionModel(cfg).fit(data, support, unsupported="drop")
 
     _TEMPERATURES = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0)
-    _STD_SCALES = (1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0)
+    _STD_SCALES = (1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0)
 
     def _fit_temperature(self, tracks: TrackSet, scene: Scene) -> tuple[float, dict, float, dict]:
         """Choose ``beta`` in ``w_j ∝ p(j | k_hat, c) P(t' | GP_{k_hat j})^beta`` on training
