@@ -196,6 +196,8 @@ class CASNSC:
         _check_number("dict_max_iter", self.dict_max_iter, 0, integer=True)
         _check_number("init_pieces", self.init_pieces, 0, integer=True)
         _check_number("min_speed", self.min_speed, 0, strict=False)
+        if not isinstance(self.temper, (bool, np.bool_)):
+            raise TypeError(f"temper must be a bool, got {self.temper!r}")
         if self.transition_model not in ("counts", "bayes"):
             raise ValueError(f"transition_model must be 'counts' or 'bayes', got "
                              f"{self.transition_model!r}")
