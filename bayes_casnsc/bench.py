@@ -140,6 +140,10 @@ def run_benchmark(quick: bool = False, seed: int = 0, device: str = "cpu",
         stages = {k: 1e3 * v / P for k, v in b.timing.items()}
     out["predict_batch_ms_per_ped"] = per_ped
     out["predict_batch_stages_ms_per_ped"] = stages
+    if tdt == torch.float64:  # the same largest batch in float32, for comparison
+        t0 = time.perf_counter()
+        model.predict_batch(obs, ds.scene, tn, device=device, dtype=torch.float32)
+        out["predict_batch_ms_per_ped_float32"] = {str(P): 1e3 * (time.perf_counter() - t0) / P}
     bar.update(1)
 
     # the step-by-step gpytorch loop on the same model and cases
