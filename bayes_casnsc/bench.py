@@ -141,6 +141,7 @@ def run_benchmark(quick: bool = False, seed: int = 0, device: str = "cpu",
     out["predict_batch_ms_per_ped"] = per_ped
     out["predict_batch_stages_ms_per_ped"] = stages
     if tdt == torch.float64:  # the same largest batch in float32, for comparison
+        model.predict_batch(obs[:4], ds.scene, tn[:4], device=device, dtype=torch.float32)
         t0 = time.perf_counter()
         model.predict_batch(obs, ds.scene, tn, device=device, dtype=torch.float32)
         out["predict_batch_ms_per_ped_float32"] = {str(P): 1e3 * (time.perf_counter() - t0) / P}
