@@ -348,12 +348,15 @@ def _batch_casnsc3(scene, t_now, dtype, device):
     import torch
 
     tab = _torch_tables(scene, t_now, "casnsc3", dtype, device)
+    # X = A[c] xy + b[ped, c]: A (C, 3, 2) rows n_l, n_r, 0; b (P, C, 3) = (-n_l.p, -n_r.p, tr)
+    A = torch.cat([tab["normals"], torch.zeros_like(tab["normals"][:, :1])], 1)
+    off = -(tab["normals"] @ tab["pts"][:, :, None])[:, :, 0]  # (C, 2)
+    b = torch.cat([off[None].expand(tab["tr"].shape[0], -1, -1), tab["tr"][:, :, None]], -1)
 
     def program(xy, ped):
         ci = _nearest(tab, xy)
-        d = xy - tab["pts"][ci]  # (M, 2)
-        c = (tab["normals"][ci] @ d[:, :, None])[:, :, 0]  # (M, 2): c_l, c_r
-        return torch.cat([c, tab["tr"][ped, ci][:, None]], -1), tab["rot"][ci]
+        X = (A[ci] @ xy[:, :, None])[:, :, 0] + b[ped, ci]  # (M, 3): c_l, c_r, tr
+        return X, tab["rot"][ci]
 
     return program
 

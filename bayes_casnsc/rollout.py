@@ -133,15 +133,19 @@ class _Entries:
     def __len__(self) -> int:
         return int(self.B.shape[0])
 
-    def kernel(self, X: torch.Tensor) -> torch.Tensor:
-        """``k(X, X_train)`` of each entry's GP: ``X (E, m, d)`` -> ``(E, 2, m, N)``."""
-        ones = torch.ones(X.shape[:-1] + (1,), dtype=X.dtype, device=X.device)
+    def kernel(self, X: torch.Tensor, ones: torch.Tensor | None = None) -> torch.Tensor:
+        """``k(X, X_train)`` of each entry's GP: ``X (E, m, d)`` -> ``(E, 2, m, N)``.
+
+        ``ones``: an optional ``(E, m, 1)`` tensor of ones (reused by the rollout loop).
+        """
+        if ones is None:
+            ones = torch.ones(X.shape[:-1] + (1,), dtype=X.dtype, device=X.device)
         z = torch.cat([X, ones, X * X], -1)[:, None] @ self.B  # (E, 2, m, N)
         return torch.exp(z.clamp_min_(_CLAMP))
 
-    def mean(self, X: torch.Tensor) -> torch.Tensor:
+    def mean(self, X: torch.Tensor, ones: torch.Tensor | None = None) -> torch.Tensor:
         """Posterior mean at ``X (E, m, d)``: ``(E, m, 2)`` (``O(N d)`` per point)."""
-        return (self.kernel(X) @ self.alpha)[..., 0].transpose(1, 2)
+        return (self.kernel(X, ones) @ self.alpha)[..., 0].transpose(1, 2)
 
     def predict(self, X: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Mean and latent variance at ``X : (E, m, d)`` (entry ``e`` under its GP).
@@ -274,13 +278,14 @@ def rollout_entries(entries: _Entries, program, p0: torch.Tensor, ped: torch.Ten
     paths = torch.empty(E, c, H, 2, dtype=p.dtype, device=p.device)
     feats = None
     flat_ped = ped.reshape(-1)
+    ones = torch.ones(E, c, 1, dtype=p.dtype, device=p.device)
     for h in range(H):
         X, R = program(p.reshape(-1, 2), flat_ped)
         if feats is None:
             feats = torch.empty(E, c, H, X.shape[-1], dtype=p.dtype, device=p.device)
         X = X.reshape(E, c, -1)
         feats[:, :, h] = X
-        mean = entries.mean(X)  # (E, c, 2)
+        mean = entries.mean(X, ones)  # (E, c, 2)
         if R is not None:  # back from the velocity frame: mu_world = R^T mu
             mean = (mean.reshape(-1, 1, 2) @ R).reshape(E, c, 2)
         nrm = mean.norm(dim=-1, keepdim=True)

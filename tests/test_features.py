@@ -149,3 +149,25 @@ def test_casnsc3_predictions_follow_a_rigid_motion_of_the_scene(small_dataset):
     a = asnsc.predict(win.observed, ds.scene, win.t_now)
     b = asnsc.predict(win.observed.replace(xy=tf(win.observed.xy)), moved, win.t_now)
     assert not np.allclose(b.paths[b.best], tf(a.paths[a.best]), atol=0.5)
+
+
+@pytest.mark.parametrize("name", ["asnsc", "casnsc1", "casnsc2", "casnsc3"])
+def test_batch_program_equals_numpy_features(name, small_dataset):
+    """The torch programs of the rollout give the numpy features and frames exactly."""
+    import torch
+
+    scene = small_dataset.scene
+    fs = get_feature_set(name)
+    rng = np.random.default_rng(0)
+    xmin, ymin, xmax, ymax = scene.map.roi
+    xy = np.c_[rng.uniform(xmin, xmax, 40), rng.uniform(ymin, ymax, 40)]
+    t_now = np.array([3.0, 31.0, 47.5])  # three pedestrians, different signal phases
+    ped = rng.integers(0, 3, 40)
+    X, R = fs.batch(scene, t_now, torch.float64, "cpu")(torch.from_numpy(xy),
+                                                         torch.from_numpy(ped))
+    np.testing.assert_allclose(X.numpy(), fs(xy, t_now[ped], scene), atol=1e-12)
+    R_ref = fs.rotations(xy, scene)
+    if R_ref is None:
+        assert R is None
+    else:
+        np.testing.assert_allclose(R.numpy(), R_ref, atol=1e-12)
