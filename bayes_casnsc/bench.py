@@ -9,7 +9,8 @@ Everything is measured in one process on the same fitted model and the same inpu
   ``predict_batch_stages`` splits the largest batch into its stages (a profile);
 * ``speedup_vs_gpytorch_loop``: the median time of the step-by-step gpytorch evaluation of
   Algorithm 1 (:func:`~bayes_casnsc.rollout.gpytorch_reference_predict`) over the median
-  of the fast path, on the same cases; ``max_abs_diff_vs_gpytorch_m`` checks they agree;
+  of the fast path, on the same single cases (``..._batched``: over the per-pedestrian time
+  of the largest batch); ``max_abs_diff_vs_gpytorch_m`` checks they agree;
 * ``fit_s``: :meth:`CASNSC.fit` per feature set on the default synthetic dataset (218
   training tracks); ``fit_s_scaling``: CASNSC-3 fits on 1x, 4x and 16x as many tracks, and
   their ratio to 1x;
@@ -21,6 +22,7 @@ on the same machine (the JSON records the device, thread count and versions).
 
 from __future__ import annotations
 
+import gc
 import platform
 import resource
 import time
@@ -159,10 +161,16 @@ def run_benchmark(quick: bool = False, seed: int = 0, device: str = "cpu",
         diff = max(diff, float(np.abs(ref.paths - fast.paths).max()))
     out["gpytorch_loop_ms"] = 1e3 * float(np.median(ref_t))
     out["speedup_vs_gpytorch_loop"] = float(np.median(ref_t) / np.median(fast_t))
+    # the same loop against the per-pedestrian cost of the largest batch
+    out["speedup_vs_gpytorch_loop_batched"] = float(
+        1e3 * np.median(ref_t) / per_ped[str(batch_sizes[-1])])
     out["max_abs_diff_vs_gpytorch_m"] = diff
     bar.update(1)
 
-    # fit-time scaling with the number of training tracks
+    # fit-time scaling with the number of training tracks (the prediction models are freed
+    # first, so peak_rss_mb is the larger of the two phases, not their sum)
+    del models, model
+    gc.collect()
     scaling = {}
     for s in scales:
         big = make_dataset(seed=seed + 1000, n_train=scale_base * s, n_test=1)

@@ -317,8 +317,15 @@ class CASNSC:
                              min_length=int(self.min_segment), min_speed=self.min_speed)
         return tracks, grid, dic, seg
 
+    _MAX_SEED_PIECES = 2048
+
     def _pieces(self, tracks: TrackSet) -> list[Track]:
-        """Each track cut into ``init_pieces`` equal consecutive pieces (dictionary seeds)."""
+        """Each track cut into ``init_pieces`` equal consecutive pieces (dictionary seeds).
+
+        k-means++ needs candidates, not all of them: beyond ``_MAX_SEED_PIECES`` (2048, i.e.
+        682 tracks at 3 pieces) a seeded subset of the pieces is kept, which bounds the
+        memory of the seeding step on thousands of tracks.
+        """
         out = []
         n = int(self.init_pieces)
         for tr in tracks:
@@ -326,6 +333,10 @@ class CASNSC:
             for a, b in zip(edges[:-1], edges[1:]):
                 if b - a >= 2:
                     out.append(tr.replace(t=tr.t[a:b], xy=tr.xy[a:b], labels=None))
+        if len(out) > self._MAX_SEED_PIECES:
+            keep = np.random.default_rng(int(self.seed)).choice(
+                len(out), self._MAX_SEED_PIECES, replace=False)
+            out = [out[i] for i in np.sort(keep)]
         return out
 
     def _pattern_data(self, tracks: TrackSet, scene: Scene | None, seg: Segmentation):
