@@ -348,14 +348,23 @@ def _batch_casnsc3(scene, t_now, dtype, device):
     import torch
 
     tab = _torch_tables(scene, t_now, "casnsc3", dtype, device)
-    # X = A[c] xy + b[ped, c]: A (C, 3, 2) rows n_l, n_r, 0; b (P, C, 3) = (-n_l.p, -n_r.p, tr)
-    A = torch.cat([tab["normals"], torch.zeros_like(tab["normals"][:, :1])], 1)
-    off = -(tab["normals"] @ tab["pts"][:, :, None])[:, :, 0]  # (C, 2)
-    b = torch.cat([off[None].expand(tab["tr"].shape[0], -1, -1), tab["tr"][:, :, None]], -1)
+    P, C = tab["tr"].shape
+    # one product gives, for every corner, [c_l, c_r, tr, |xy - p|^2 - |xy|^2]:
+    # Y = xy W + bias[ped] with W (2, 4C) and bias (P, 4C)
+    nrm, pts = tab["normals"], tab["pts"]  # (C, 2, 2), (C, 2)
+    W = torch.zeros(2, C, 4, dtype=dtype, device=device)
+    W[:, :, 0], W[:, :, 1], W[:, :, 3] = nrm[:, 0].T, nrm[:, 1].T, -2.0 * pts.T
+    bias = torch.zeros(P, C, 4, dtype=dtype, device=device)
+    bias[:, :, :2] = -(nrm @ pts[:, :, None])[:, :, 0]
+    bias[:, :, 2] = tab["tr"]
+    bias[:, :, 3] = tab["pts_sq"]
+    W, bias = W.reshape(2, 4 * C), bias.reshape(P, 4 * C)
+    single = P == 1
 
     def program(xy, ped):
-        ci = _nearest(tab, xy)
-        X = (A[ci] @ xy[:, :, None])[:, :, 0] + b[ped, ci]  # (M, 3): c_l, c_r, tr
+        Y = (xy @ W + (bias if single else bias[ped])).view(-1, C, 4)  # (M, C, 4)
+        ci = Y[:, :, 3].argmin(-1)  # nearest corner, as SceneMap.nearest_corner
+        X = Y[torch.arange(Y.shape[0], device=Y.device), ci, :3]  # (M, 3): c_l, c_r, tr
         return X, tab["rot"][ci]
 
     return program

@@ -595,6 +595,7 @@ class CASNSC:
         self.gp_bank()
         return next(v[1] for v in self.__dict__["_bank_cache"].values() if v[1] is not None)
 
+    @torch.inference_mode()
     def predict_batch(self, observed_tracks: Sequence[Track], scene: Scene | None = None,
                       t_now: Sequence[float] | float | None = None, *,
                       device: str | torch.device = "cpu", dtype: torch.dtype = torch.float64,
@@ -618,7 +619,9 @@ class CASNSC:
         Returns
         -------
         BatchPrediction with ``paths (P, J, H, 2)``, ``std (P, J, H)``, ``weights (P, J)``
-        and ``mask (P, J)``, ``J`` the largest number of candidates in the batch.
+        and ``mask (P, J)``, ``J`` the largest number of candidates in the batch. Runs under
+        ``torch.inference_mode()`` (about 20% less per-operation overhead); the returned
+        tensors are inference tensors (clone them to use them in autograd).
         """
         import time
 
