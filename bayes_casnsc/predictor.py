@@ -100,6 +100,9 @@ class CASNSC:
     transition_config : TransitionModelConfig or None (its defaults; SVI), Bayesian model only
     temper : bool, fit ``beta`` on an inner split of the training tracks (Bayesian model
         only; otherwise ``beta = 1``), see :meth:`_fit_temperature`
+    marginalize_source : bool, Bayesian model only: roll out the candidates of up to three
+        source atoms weighted by their tempered posterior instead of the argmax ``k_hat``
+        (see :meth:`_source_sets`)
     seed : int
     progress : bool, show tqdm progress bars while fitting
 
@@ -141,6 +144,7 @@ class CASNSC:
         transition_features: tuple[str, ...] = ("signals",),
         transition_config: Any = None,
         temper: bool = True,
+        marginalize_source: bool = False,
         seed: int = 0,
         progress: bool = False,
     ):
@@ -163,6 +167,7 @@ class CASNSC:
         self.transition_features = transition_features
         self.transition_config = transition_config
         self.temper = temper
+        self.marginalize_source = marginalize_source
         self.seed = seed
         self.progress = progress
 
@@ -170,7 +175,8 @@ class CASNSC:
     _PARAMS = ("feature_set", "n_atoms", "lam", "cell_size", "activeness", "min_segment",
                "max_points_per_gp", "gp_iters", "dt", "obs_s", "horizon_s", "min_speed",
                "count_prior", "dict_max_iter", "init_pieces", "transition_model",
-               "transition_features", "transition_config", "temper", "seed", "progress")
+               "transition_features", "transition_config", "temper", "marginalize_source",
+               "seed", "progress")
 
     def get_params(self) -> dict:
         return {k: getattr(self, k) for k in self._PARAMS}
@@ -196,8 +202,9 @@ class CASNSC:
         _check_number("dict_max_iter", self.dict_max_iter, 0, integer=True)
         _check_number("init_pieces", self.init_pieces, 0, integer=True)
         _check_number("min_speed", self.min_speed, 0, strict=False)
-        if not isinstance(self.temper, (bool, np.bool_)):
-            raise TypeError(f"temper must be a bool, got {self.temper!r}")
+        for name in ("temper", "marginalize_source"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise TypeError(f"{name} must be a bool, got {getattr(self, name)!r}")
         if self.transition_model not in ("counts", "bayes"):
             raise ValueError(f"transition_model must be 'counts' or 'bayes', got "
                              f"{self.transition_model!r}")
@@ -692,14 +699,22 @@ class CASNSC:
         k_hat = ll_src.argmax(1).cpu().numpy()
         timing["source_s"] = time.perf_counter() - t_start - sum(timing.values())
 
-        # 2. candidate rows (pedestrian, next atom), the GP of each, the count prior
-        cand = {k: self.candidates(int(k)) for k in np.unique(k_hat)}
-        row_ped = np.concatenate([np.full(len(cand[k]), i) for i, k in enumerate(k_hat)])
-        row_j = np.concatenate([cand[k] for k in k_hat]).astype(np.int64)
-        row_k = k_hat[row_ped]
-        row_slot = np.concatenate([np.arange(len(cand[k])) for k in k_hat])
+        # 2. candidate rows (pedestrian, source atom, next atom), the GP and log prior of each
+        sources = self._source_sets(k_hat, ll_src)
+        cand = {k: self.candidates(int(k)) for k in {k for src in sources for k, _ in src}}
+        rp, rk, rj, rc, rs = [], [], [], [], []
+        for i, src in enumerate(sources):
+            for k, lpk in src:
+                rp += [i] * len(cand[k])
+                rk += [k] * len(cand[k])
+                rj += cand[k]
+                rc += list(range(len(cand[k])))
+                rs += [lpk] * len(cand[k])
+        row_ped, row_k, row_j = np.array(rp), np.array(rk), np.array(rj, dtype=np.int64)
+        row_slot = np.concatenate([np.arange(n) for n in np.bincount(row_ped, minlength=P)])
         row_gp = np.array([gidx[(int(k), int(j))] for k, j in zip(row_k, row_j)])
-        prior = np.where(row_j == row_k, self.ends_[row_k], self.transitions_[row_k, row_j])
+        row_lp = self._row_log_prior(row_ped, row_k, row_j, np.array(rc), np.array(rs),
+                                     xy[:, -1], tn, scene)
         entry_gp, slot = entry_layout(row_gp)
         E, c = slot.shape
         valid = slot >= 0
@@ -748,17 +763,7 @@ class CASNSC:
         atoms[pi, pj] = torch.as_tensor(row_j[rows], device=bank.device)
         cmask = atoms >= 0
         lp = torch.zeros(P, J, **kw)
-        if self.transition_model_ is not None:
-            from .transition_model import transition_context
-
-            phi, _ = transition_context(xy[:, -1], tn, scene, self.transition_features)
-            for k in np.unique(k_hat):
-                peds = np.flatnonzero(k_hat == k)
-                pr = self.transition_model_.predict_proba(int(k), phi[peds])  # (m, J_k)
-                lp[torch.as_tensor(peds)[:, None], torch.arange(pr.shape[1])[None, :]] = \
-                    torch.as_tensor(np.log(np.maximum(pr, 1e-300)), **kw)
-        elif self.count_prior:
-            lp[pi, pj] = torch.as_tensor(np.log(np.maximum(prior[rows], 0.5)), **kw)
+        lp[pi, pj] = torch.as_tensor(row_lp[rows], **kw)
         lp = torch.where(cmask, lp, torch.full_like(lp, -math.inf))
         logw = float(self.temperature_) * lls.nan_to_num(neginf=0.0) + lp
         weights = torch.softmax(logw, dim=1)
@@ -769,6 +774,43 @@ class CASNSC:
             t=torch.as_tensor(self.dt * np.arange(1, H + 1), **kw),
             timing={**timing, "total_s": time.perf_counter() - t_start},
         )
+
+    def _source_sets(self, k_hat: np.ndarray, ll_src: torch.Tensor) -> list[list]:
+        """Per pedestrian, the source atoms whose candidates are rolled out, with their log
+        posterior weight: ``[(k_hat, 0.0)]`` (the paper's argmax), or with
+        ``marginalize_source`` (Bayesian model) every atom of tempered posterior
+        ``softmax(beta log P(t' | GP^uni_k))`` at least ``1e-3``, at most the top 3, renormalised.
+        """
+        if self.transition_model_ is None or not self.marginalize_source:
+            return [[(int(k), 0.0)] for k in k_hat]
+        logp = torch.log_softmax(float(self.temperature_) * ll_src.double(), dim=1).cpu().numpy()
+        out = []
+        for i in range(logp.shape[0]):
+            top = [int(k) for k in np.argsort(-logp[i])[:3] if logp[i, k] >= np.log(1e-3)]
+            top = top or [int(k_hat[i])]
+            lz = np.logaddexp.reduce(logp[i, top])
+            out.append([(k, float(logp[i, k] - lz)) for k in top])
+        return out
+
+    def _row_log_prior(self, row_ped, row_k, row_j, row_c, row_lsrc, p_last, t_now, scene):
+        """Log prior of each candidate row: the count prior ``log max(T[k, j], 0.5)`` (or
+        ``ends[k]`` for staying; 0 without ``count_prior``), or with the Bayesian model
+        ``log p(k | t') + log p(j | k, c)``, the context read at the last observed position
+        and ``t_now``."""
+        if self.transition_model_ is None:
+            if not self.count_prior:
+                return np.zeros(row_k.shape[0])
+            prior = np.where(row_j == row_k, self.ends_[row_k], self.transitions_[row_k, row_j])
+            return np.log(np.maximum(prior.astype(np.float64), 0.5))
+        from .transition_model import transition_context
+
+        phi, _ = transition_context(p_last, t_now, scene, self.transition_features)
+        out = row_lsrc.astype(np.float64).copy()
+        for k in np.unique(row_k):
+            sel = np.flatnonzero(row_k == k)
+            pr = self.transition_model_.predict_proba(int(k), phi[row_ped[sel]])  # (m, J_k)
+            out[sel] += np.log(np.maximum(pr[np.arange(sel.size), row_c[sel]], 1e-300))
+        return out
 
     @staticmethod
     def _batch_program(fs, scene, t_now: np.ndarray, dtype, device):

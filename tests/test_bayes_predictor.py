@@ -82,3 +82,27 @@ def test_std_scale_fitted_on_inner_split(fitted_bcasnsc3, small_dataset):
     raw = CASNSC.predict_batch(m, [win.observed], small_dataset.scene, [win.t_now])
     np.testing.assert_allclose(pred.std, raw.std[0].numpy()[raw.mask[0].numpy()])
     assert CASNSC(feature_set="casnsc3").get_params()["temper"] is True
+
+
+def test_marginalized_source_atoms(fitted_bcasnsc3, small_dataset):
+    """With marginalize_source, candidates of several source atoms share the weight, each
+    source weighted by its tempered posterior; one kept source gives the argmax result."""
+    import copy
+
+    m, ds = fitted_bcasnsc3, small_dataset
+    marg = copy.copy(m)
+    marg.marginalize_source = True
+    wins = [_window(ds, i) for i in range(6)]
+    args = ([w.observed for w in wins], ds.scene, [w.t_now for w in wins])
+    a, b = m.predict_batch(*args), marg.predict_batch(*args)
+    torch.testing.assert_close(b.weights.sum(1), torch.ones(len(wins), dtype=b.weights.dtype))
+    logp = torch.log_softmax(m.temperature_ * a.source_log_likelihoods, dim=1)
+    for i in range(len(wins)):
+        kept = [k for k in torch.argsort(-logp[i])[:3].tolist() if logp[i, k] >= np.log(1e-3)]
+        n_rows = sum(len(m.candidates(k)) for k in kept)
+        assert int(b.mask[i].sum()) == n_rows
+        if len(kept) == 1:
+            np.testing.assert_allclose(b.weights[i][b.mask[i]].numpy(),
+                                       a.weights[i][a.mask[i]].numpy(), atol=1e-12)
+    with pytest.raises(TypeError, match="marginalize_source"):
+        CASNSC(marginalize_source="yes").fit(ds.train[:30])
