@@ -813,7 +813,10 @@ def test_accuracy_and_min_properties(cands, p0, future, threshold):
     st.integers(1, 4).flatmap(
         lambda j: st.tuples(
             arrays(np.float64, (j, 3, 2), elements=_coord),
-            arrays(np.float64, (j,), elements=st.floats(0.0, 10.0)),
+            # weights of 0 or at least 1e-100: a subnormal weight underflows to 0 when
+            # normalised, and then counts as a zero weight
+            arrays(np.float64, (j,), elements=st.floats(0.0, 10.0).filter(
+                lambda x: x == 0.0 or x >= 1e-100)),
             arrays(np.float64, (j, 3), elements=st.floats(0.0, 5.0)),
         )
     ),
