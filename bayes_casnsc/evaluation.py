@@ -31,6 +31,7 @@ from .scene.scene import Scene
 
 __all__ = [
     "Case", "decision_cases", "sliding_cases", "make_cases", "kfold_split", "evaluate_case",
+    "score_cases",
     "EvaluationResult", "cross_validate", "evaluate_transfer", "PROTOCOLS", "METRIC_KEYS",
 ]
 
@@ -162,8 +163,13 @@ def evaluate_case(pred, case: Case) -> dict[str, Any]:
     }
 
 
-def _score(model, name: str, fold: int, cases: Sequence[Case], scene: Scene | None) -> list[dict]:
-    """Predict every case with a fitted model: one record per case (metrics and time)."""
+def score_cases(model, name: str, fold: int, cases: Sequence[Case], scene: Scene | None,
+                on_prediction: Callable[[Case, Any], None] | None = None) -> list[dict]:
+    """Predict every case with a fitted model: one record per case (metrics and time).
+
+    ``on_prediction(case, prediction_set)``, optional, sees every prediction (for metrics
+    that need more than the records, e.g. the synthetic ground-truth route gap).
+    """
     records = []
     for c in cases:
         t1 = time.perf_counter()
@@ -172,6 +178,8 @@ def _score(model, name: str, fold: int, cases: Sequence[Case], scene: Scene | No
                "stratum": c.stratum, "time_s": time.perf_counter() - t1}
         rec.update(evaluate_case(pred, c))
         records.append(rec)
+        if on_prediction is not None:
+            on_prediction(c, pred)
     return records
 
 
@@ -309,7 +317,7 @@ def cross_validate(
             res.fit_time_s.setdefault(name, []).append(time.perf_counter() - t0)
             if f == 0:
                 res.first_fold[name] = model
-            res.records += _score(model, name, f, fold_cases, scene)
+            res.records += score_cases(model, name, f, fold_cases, scene)
             bar.update(1)
         if f == 0:
             res.first_fold["_train"] = train
@@ -338,7 +346,7 @@ def evaluate_transfer(
         t0 = time.perf_counter()
         model = factory().fit(as_trackset(train), train_scene)
         res.fit_time_s[name] = [time.perf_counter() - t0]
-        res.records += _score(model, name, 0, cases, test_scene)
+        res.records += score_cases(model, name, 0, cases, test_scene)
     return res
 
 

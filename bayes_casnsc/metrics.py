@@ -159,6 +159,16 @@ def _set_inputs(paths: Any, weights: Any) -> tuple[np.ndarray, np.ndarray]:
     return paths, _normalised_weights(weights)
 
 
+def _check_std(std: Any, paths: np.ndarray) -> np.ndarray:
+    """Positional std ``(..., J, H)`` matching ``paths (..., J, H, 2)``, non-negative."""
+    std = _to_numpy(std, "std")
+    _check_batch(std, "std", paths.shape[:-1], f"paths {paths.shape} as (..., J, H)")
+    if np.any(std < 0):
+        bad = tuple(int(i) for i in np.argwhere(std < 0)[0])
+        raise ValueError(f"std must be non-negative; std[{bad}] = {std[bad]!r}")
+    return std
+
+
 def _scalar(out: np.ndarray) -> Any:
     """0-d arrays become numpy scalars; others are returned unchanged."""
     return out[()]
@@ -400,11 +410,7 @@ def prediction_auc(
     # sitting exactly at the threshold; _set_inputs only validates them here
     raw_w = _to_numpy(weights, "weights")
     paths, _ = _set_inputs(paths, raw_w)
-    std = _to_numpy(std, "std")
-    _check_batch(std, "std", paths.shape[:-1], f"paths {paths.shape} as (..., J, H)")
-    if np.any(std < 0):
-        bad = tuple(int(i) for i in np.argwhere(std < 0)[0])
-        raise ValueError(f"std must be non-negative; std[{bad}] = {std[bad]!r}")
+    std = _check_std(std, paths)
     min_weight_frac = float(min_weight_frac)
     if not (np.isfinite(min_weight_frac) and 0.0 <= min_weight_frac <= 1.0):
         raise ValueError(f"min_weight_frac must be in [0, 1], got {min_weight_frac!r}")
@@ -613,11 +619,7 @@ def mixture_nll(paths: Any, std: Any, weights: Any, future: Any, min_std: float 
         ``min_std``.
     """
     paths, w = _set_inputs(paths, weights)
-    std = _to_numpy(std, "std")
-    _check_batch(std, "std", paths.shape[:-1], f"paths {paths.shape} as (..., J, H)")
-    if np.any(std < 0):
-        bad = tuple(int(i) for i in np.argwhere(std < 0)[0])
-        raise ValueError(f"std must be non-negative; std[{bad}] = {std[bad]!r}")
+    std = _check_std(std, paths)
     future = _to_numpy(future, "future")
     _check_batch(
         future,

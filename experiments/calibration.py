@@ -32,8 +32,8 @@ from bayes_casnsc.data.synthetic import DEFAULT_GEOMETRY, ROUTES, classify_first
 from bayes_casnsc.evaluation import (  # noqa: E402
     EvaluationResult,
     decision_cases,
-    evaluate_case,
     kfold_split,
+    score_cases,
     table_markdown,
 )
 from bayes_casnsc.plotting import plot_reliability  # noqa: E402
@@ -77,15 +77,11 @@ def main(out: Path, data_spec: str = "synthetic", folds: int = 5, seed: int = 0)
             t0 = time.perf_counter()
             model = factory().fit(train, scene)
             res.fit_time_s.setdefault(name, []).append(time.perf_counter() - t0)
-            for c in fold_cases:
-                t0 = time.perf_counter()
-                pred = model.predict(c.window.observed, scene, c.window.t_now)
-                rec = {"method": name, "fold": f, "case_id": c.case_id, "track_id": c.track_id,
-                       "stratum": c.stratum, "time_s": time.perf_counter() - t0}
-                rec.update(evaluate_case(pred, c))
-                res.records.append(rec)
+            def gap(c, pred, name=name):
                 if geometry is not None:
                     gaps[name].append(route_gaps(pred, tracks.by_id(c.track_id), geometry))
+
+            res.records += score_cases(model, name, f, fold_cases, scene, on_prediction=gap)
             if name == "B-CASNSC-3":
                 rec_beta = res.first_fold.setdefault("beta", [])
                 rec_beta.append(model.temperature_)
