@@ -64,8 +64,8 @@ def run_benchmark(quick: bool = False, seed: int = 0, device: str = "cpu",
     threads : torch intra-op threads (default: torch's default)
     """
     from .data.synthetic import make_dataset
-    from .evaluation import sliding_cases
-    from .predictor import CASNSC
+    from .evaluation.cross_validation import sliding_cases
+    from .casnsc.estimator import CASNSC
     from .rollout import gpytorch_reference_predict
 
     if dtype not in _DTYPES:

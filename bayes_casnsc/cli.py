@@ -25,7 +25,7 @@ def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool =
     """Factories of the Table I methods and the list of rows skipped (with why)."""
     from .baselines import ConstantVelocity
     from .features import get_feature_set
-    from .predictor import CASNSC
+    from .casnsc.estimator import CASNSC
 
     kw = dict(seed=seed, progress=progress)
     if quick:
@@ -85,7 +85,7 @@ def _figures(res, scene, out: Path) -> list[str]:
 
 def cmd_reproduce(args) -> int:
     from .data.spec import load_data_spec
-    from .evaluation import cross_validate, table_markdown
+    from .evaluation.cross_validation import cross_validate, table_markdown
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -128,7 +128,7 @@ def cmd_reproduce(args) -> int:
 
 def cmd_fit(args) -> int:
     from .data.spec import load_data_spec
-    from .predictor import CASNSC
+    from .casnsc.estimator import CASNSC
 
     data = load_data_spec(args.data, args.scene, quick=False)
     model = CASNSC(feature_set=args.feature_set, n_atoms=args.n_atoms, seed=args.seed,
@@ -141,7 +141,7 @@ def cmd_fit(args) -> int:
 
 def cmd_predict(args) -> int:
     from .data.spec import load_data_spec
-    from .predictor import CASNSC
+    from .casnsc.estimator import CASNSC
 
     model = CASNSC.load(args.model)
     data = load_data_spec(args.data, args.scene, quick=False)

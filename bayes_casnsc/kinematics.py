@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["smoothed_velocity", "unit_velocity"]
+__all__ = ["smoothed_velocity", "unit_velocity", "start_direction", "observed_speed",
+           "START_SAMPLES"]
+
+#: Samples whose chord gives the start direction of a rollout (0.5 s at 10 Hz).
+START_SAMPLES = 6
 
 
 def smoothed_velocity(xy: np.ndarray, dt: float, half_window: int = 3) -> np.ndarray:
@@ -56,3 +60,41 @@ def unit_velocity(
     u = np.zeros_like(v)
     u[moving] = v[moving] / speed[moving][:, None]
     return u, speed, moving
+
+
+def start_direction(xy: np.ndarray, n_last: int = START_SAMPLES) -> np.ndarray:
+    """Unit direction of the chord over the last ``n_last`` samples: the rollouts' start.
+
+    ``d = (p_T - p_{T - n + 1}) / |p_T - p_{T - n + 1}|`` with ``n = min(n_last, T)`` (zero
+    when the pedestrian has not moved over the chord).
+
+    Parameters
+    ----------
+    xy : (..., T, 2) positions
+
+    Returns
+    -------
+    (..., 2) array
+    """
+    xy = np.asarray(xy, dtype=np.float64)
+    n = min(xy.shape[-2], int(n_last))
+    disp = xy[..., -1, :] - xy[..., -n, :]
+    return disp / np.maximum(np.linalg.norm(disp, axis=-1, keepdims=True), 1e-9)
+
+
+def observed_speed(speed: np.ndarray, moving: np.ndarray) -> np.ndarray:
+    """The speed of a rollout: the mean speed of the moving samples (all samples when none
+    moves).
+
+    Parameters
+    ----------
+    speed, moving : (..., T) from :func:`unit_velocity`
+
+    Returns
+    -------
+    (...) array, m/s
+    """
+    speed = np.asarray(speed, dtype=np.float64)
+    moving = np.asarray(moving, dtype=bool)
+    n = moving.sum(-1)
+    return np.where(n > 0, (speed * moving).sum(-1) / np.maximum(n, 1), speed.mean(-1))

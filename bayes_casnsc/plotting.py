@@ -10,8 +10,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from .grid import GridSpec
-from .metrics import calibration_bins, expected_calibration_error
+from .dictionary.grid import GridSpec
+from .evaluation.metrics import calibration_bins, expected_calibration_error
 from .prediction import PredictionSet
 from .scene.scene import Scene
 

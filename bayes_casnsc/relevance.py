@@ -85,7 +85,7 @@ def ard_report(tracks, scene, feature_sets=("asnsc", "casnsc1", "casnsc2", "casn
     Returns ``(models, table)``: both keyed by method name (``ASNSC``, ``CASNSC-1``, ...),
     ``table[name]`` as returned by :func:`ard_relevance`.
     """
-    from .predictor import CASNSC
+    from .casnsc.estimator import CASNSC
 
     models, table = {}, {}
     for fs in feature_sets:

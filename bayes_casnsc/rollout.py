@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from .motion_gp import GPPosterior
+from .patterns.gp import GPPosterior
 
 __all__ = ["GPBank", "BatchPrediction", "gpytorch_reference_predict"]
 

@@ -29,7 +29,7 @@ from bayes_casnsc import metrics as M  # noqa: E402
 from bayes_casnsc.cli import standard_methods  # noqa: E402
 from bayes_casnsc.data.spec import load_data_spec  # noqa: E402
 from bayes_casnsc.data.synthetic import DEFAULT_GEOMETRY, ROUTES, classify_first_route  # noqa: E402
-from bayes_casnsc.evaluation import (  # noqa: E402
+from bayes_casnsc.evaluation.cross_validation import (  # noqa: E402
     EvaluationResult,
     decision_cases,
     kfold_split,

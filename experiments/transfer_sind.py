@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 from bayes_casnsc.cli import standard_methods
-from bayes_casnsc.evaluation import evaluate_transfer, table_markdown
+from bayes_casnsc.evaluation.cross_validation import evaluate_transfer, table_markdown
 
 SMOKE = "CI" in os.environ
 REPO = Path(__file__).resolve().parents[1]

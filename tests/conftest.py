@@ -33,7 +33,7 @@ def fitted_casnsc3(small_dataset):
 @pytest.fixture(scope="session")
 def fitted_bcasnsc3(small_dataset):
     from bayes_casnsc import CASNSC
-    from bayes_casnsc.transition_model import TransitionModelConfig
+    from bayes_casnsc.transitions.bayes import TransitionModelConfig
 
     return CASNSC(feature_set="casnsc3", transition_model="bayes", n_atoms=12, gp_iters=20,
                   max_points_per_gp=150, dict_max_iter=80,

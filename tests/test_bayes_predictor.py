@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from bayes_casnsc import CASNSC
-from bayes_casnsc.transition_model import transition_context
+from bayes_casnsc.transitions.bayes import transition_context
 
 
 def _window(ds, i=0):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from bayes_casnsc import ConstantVelocity
-from bayes_casnsc.evaluation import (
+from bayes_casnsc.evaluation.cross_validation import (
     cross_validate,
     decision_cases,
     kfold_split,

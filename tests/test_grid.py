@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from bayes_casnsc.data import Track
-from bayes_casnsc.grid import GridSpec, encode_tracks
+from bayes_casnsc.dictionary.grid import GridSpec, encode_tracks
 from bayes_casnsc.kinematics import smoothed_velocity, unit_velocity
 
 

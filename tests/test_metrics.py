@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from bayes_casnsc import metrics
-from bayes_casnsc.metrics import (
+from bayes_casnsc.evaluation.metrics import (
     CalibrationBins,
     ade_fde,
     bootstrap_ci,

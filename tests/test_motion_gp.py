@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from bayes_casnsc.motion_gp import (
+from bayes_casnsc.patterns.gp import (
     GPConfig,
     GPPosterior,
     fit_motion_gp,

@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from bayes_casnsc.metrics import candidate_hits, expected_calibration_error  # noqa: E402
+from bayes_casnsc.evaluation.metrics import candidate_hits, expected_calibration_error  # noqa: E402
 from bayes_casnsc.plotting import plot_reliability  # noqa: E402
 
 

@@ -3,8 +3,8 @@ import pytest
 
 from bayes_casnsc import CASNSC, NotFittedError, Track
 from bayes_casnsc.kinematics import unit_velocity
-from bayes_casnsc.metrics import modified_hausdorff
-from bayes_casnsc.segmentation import runs
+from bayes_casnsc.evaluation.metrics import modified_hausdorff
+from bayes_casnsc.dictionary.segmentation import runs
 
 
 def decision_window(track):

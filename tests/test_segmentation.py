@@ -3,11 +3,11 @@ import pytest
 import torch
 
 from bayes_casnsc.data import Track
-from bayes_casnsc.dictionary import DictionaryConfig, SparseDictionary
-from bayes_casnsc.grid import GridSpec, encode_tracks
+from bayes_casnsc.dictionary.sparse_coding import DictionaryConfig, SparseDictionary
+from bayes_casnsc.dictionary.grid import GridSpec, encode_tracks
 from bayes_casnsc.kinematics import unit_velocity
-from bayes_casnsc.predictor import CASNSC
-from bayes_casnsc.segmentation import _merge_short_runs, purity, runs, segment_tracks
+from bayes_casnsc.casnsc.estimator import CASNSC
+from bayes_casnsc.dictionary.segmentation import _merge_short_runs, purity, runs, segment_tracks
 
 
 def test_runs():

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from bayes_casnsc import NotFittedError
-from bayes_casnsc.transition_model import (
+from bayes_casnsc.transitions.bayes import (
     BayesianTransitionModel,
     TransitionData,
     TransitionModelConfig,

@@ -47,7 +47,7 @@ from linear_operator.utils.errors import NotPSDError
 from tqdm.auto import tqdm
 
 __all__ = ["GPConfig", "VelocityGP", "GPPosterior", "fit_motion_gp", "fit_motion_gps",
-           "subsample_indices"]
+           "subsample_indices", "velocity_log_likelihood"]
 
 _JITTERS = (0.0, 1e-8, 1e-6, 1e-4, 1e-2)
 
@@ -185,8 +185,7 @@ class GPPosterior:
         ``Xs : (m, d)``, ``U : (m, 2)``; returns a scalar tensor (Habibi et al., eq. 3).
         """
         mean, var = self.predict(Xs)
-        var = var + self.noise[None, :]
-        return (-0.5 * ((U - mean) ** 2 / var + torch.log(2 * math.pi * var))).sum()
+        return velocity_log_likelihood(U, mean, var, self.noise[None, :]).sum()
 
     def to_state(self) -> dict:
         return {k: getattr(self, k) for k in ("X", "Y", "lengthscale", "outputscale", "noise")}
@@ -208,6 +207,29 @@ class GPPosterior:
         model.eval()
         lik.eval()
         return model, lik
+
+
+def velocity_log_likelihood(U: torch.Tensor, mean: torch.Tensor, var: torch.Tensor,
+                            noise: torch.Tensor) -> torch.Tensor:
+    """Per-sample log likelihood of unit velocities under a GP pair (Habibi et al., eq. 3).
+
+    .. math:: \\log N(u_x; \\mu_x, s_x^2 + \\sigma_{n,x}^2)
+              + \\log N(u_y; \\mu_y, s_y^2 + \\sigma_{n,y}^2)
+
+    The one implementation of the rule: :class:`GPPosterior`, the GP bank and the gpytorch
+    reference all call it.
+
+    Parameters
+    ----------
+    U, mean, var : (..., m, 2) unit velocities, latent means and latent variances
+    noise : (..., 1, 2) or broadcastable noise variances
+
+    Returns
+    -------
+    (..., m) tensor
+    """
+    var = var + noise
+    return (-0.5 * ((U - mean) ** 2 / var + torch.log(2 * math.pi * var))).sum(-1)
 
 
 def _kernel(A: torch.Tensor, B: torch.Tensor, lengthscale: torch.Tensor,

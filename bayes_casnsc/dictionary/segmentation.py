@@ -26,9 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from .data.tracks import Track
+from ..data.tracks import Track
 from .grid import GridSpec
-from .kinematics import unit_velocity
+from ..kinematics import unit_velocity
 
 __all__ = ["Segmentation", "segment_tracks", "runs", "purity"]
 

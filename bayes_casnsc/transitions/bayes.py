@@ -124,10 +124,10 @@ from pyro.infer.autoguide import AutoLowRankMultivariateNormal, AutoMultivariate
 from pyro.infer.autoguide.initialization import init_to_median
 from pyro.optim import ClippedAdam
 
-from .features import corner_signal_levels, curb_distance_features
-from .predictor import NotFittedError
-from .scene.scene import Scene
-from .segmentation import runs
+from ..features import corner_signal_levels, curb_distance_features
+from ..exceptions import NotFittedError
+from ..scene.scene import Scene
+from ..dictionary.segmentation import runs
 
 __all__ = [
     "CONTEXT_FEATURES", "TransitionData", "transition_context", "transition_dataset",

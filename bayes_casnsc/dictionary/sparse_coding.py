@@ -28,20 +28,20 @@ Whole trajectories as seeds lead to whole-route atoms (the L1 term makes one ato
 cheaper than two or three parts when ``K`` allows it), which leaves no transitions to learn;
 pieces start the alternation among parts, which it then refines.
 
-Choosing ``K``: :func:`choose_n_atoms` fits a range of ``K`` and returns the objective per
-``K``; pick the elbow (the library default, 16 atoms at 2 m cells, is the elbow on the
-synthetic intersection; see the README).
+Choosing ``K``: the estimator's default is 24 atoms at 2 m cells;
+``experiments/dictionary_scan.py`` scans ``K`` and ``lambda`` on the synthetic intersection.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 
-__all__ = ["DictionaryConfig", "SparseDictionary", "choose_n_atoms", "nonnegative_lasso"]
+from ..exceptions import NotFittedError
+
+__all__ = ["DictionaryConfig", "SparseDictionary", "nonnegative_lasso"]
 
 
 @dataclass(frozen=True)
@@ -236,16 +236,6 @@ class SparseDictionary:
     def transform(self, Z: torch.Tensor) -> torch.Tensor:
         """Codes ``(n, K)`` of new rows ``Z : (n, p)`` under the learned atoms."""
         if not hasattr(self, "atoms_"):
-            raise RuntimeError("SparseDictionary is not fitted; call fit(Z) first")
+            raise NotFittedError("SparseDictionary is not fitted; call fit(Z) first")
         return nonnegative_lasso(Z.double(), self.atoms_, self.config.lam, 4 * self.config.inner_iter_s)
 
-
-def choose_n_atoms(
-    Z: torch.Tensor, candidates: Sequence[int], config: DictionaryConfig = DictionaryConfig()
-) -> dict[int, float]:
-    """Final objective for each candidate ``K`` (same lambda and seed): look for the elbow."""
-    out = {}
-    for K in candidates:
-        cfg = DictionaryConfig(**{**config.__dict__, "n_atoms": int(K)})
-        out[int(K)] = SparseDictionary(cfg).fit(Z).objective_[-1]
-    return out

@@ -33,16 +33,17 @@ from typing import Any
 import numpy as np
 import torch
 
-from .data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, DEFAULT_OBS_S, Track, TrackSet, as_trackset
-from .dictionary import DictionaryConfig, SparseDictionary
-from .features import get_feature_set
-from .grid import GridSpec, encode_tracks
-from .kinematics import unit_velocity
-from .motion_gp import GPConfig, GPPosterior, fit_motion_gps
-from .prediction import PredictionSet
-from .rollout import BatchPrediction, GPBank, entry_layout, rollout_entries
-from .scene.scene import Scene
-from .segmentation import Segmentation, runs, segment_tracks
+from ..data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, DEFAULT_OBS_S, Track, TrackSet, as_trackset
+from ..exceptions import NotFittedError
+from ..dictionary.sparse_coding import DictionaryConfig, SparseDictionary
+from ..features import get_feature_set
+from ..dictionary.grid import GridSpec, encode_tracks
+from ..kinematics import unit_velocity
+from ..patterns.gp import GPConfig, GPPosterior, fit_motion_gps
+from ..prediction import PredictionSet
+from ..rollout import BatchPrediction, GPBank, entry_layout, rollout_entries
+from ..scene.scene import Scene
+from ..dictionary.segmentation import Segmentation, runs, segment_tracks
 
 __all__ = ["CASNSC", "NotFittedError"]
 
@@ -55,10 +56,6 @@ _METHOD_NAMES = {"asnsc": "ASNSC", "casnsc1": "CASNSC-1", "casnsc2": "CASNSC-2",
 def _to_frame(R: np.ndarray | None, u: np.ndarray) -> np.ndarray:
     """Velocities ``u : (n, 2)`` in the frames ``R : (n, 2, 2)`` (unchanged when None)."""
     return u if R is None else np.einsum("nij,nj->ni", R, u)
-
-
-class NotFittedError(RuntimeError):
-    """Raised when an estimator is used before ``fit``."""
 
 
 def _check_number(name: str, value: Any, lo: float = 0.0, integer: bool = False,
@@ -209,7 +206,7 @@ class CASNSC:
             raise ValueError(f"transition_model must be 'counts' or 'bayes', got "
                              f"{self.transition_model!r}")
         if self.transition_model == "bayes":
-            from .transition_model import TransitionModelConfig, context_feature_names
+            from ..transitions.bayes import TransitionModelConfig, context_feature_names
 
             context_feature_names(self.transition_features)  # raises on unknown groups
             if not (self.transition_config is None
@@ -375,7 +372,7 @@ class CASNSC:
 
     def _fit_transition_model(self, tracks: TrackSet, seg: Segmentation, scene: Scene):
         """The Pyro transition model on this segmentation, over the predictor's candidates."""
-        from .transition_model import (
+        from ..transitions.bayes import (
             BayesianTransitionModel,
             TransitionModelConfig,
             transition_dataset,
@@ -413,8 +410,8 @@ class CASNSC:
         -------
         beta, {beta: mean Brier}, s, {s: mean NLL}
         """
-        from . import metrics as M
-        from .evaluation import decision_cases, sliding_cases
+        from ..evaluation import metrics as M
+        from ..evaluation.cross_validation import decision_cases, sliding_cases
 
         ids = list(tracks.ids)
         rng = np.random.default_rng(int(self.seed) + 7)
@@ -802,7 +799,7 @@ class CASNSC:
                 return np.zeros(row_k.shape[0])
             prior = np.where(row_j == row_k, self.ends_[row_k], self.transitions_[row_k, row_j])
             return np.log(np.maximum(prior.astype(np.float64), 0.5))
-        from .transition_model import transition_context
+        from ..transitions.bayes import transition_context
 
         phi, _ = transition_context(p_last, t_now, scene, self.transition_features)
         out = row_lsrc.astype(np.float64).copy()
@@ -875,7 +872,7 @@ class CASNSC:
             raise ValueError(f"{path} is not a bayes_casnsc model file (format {MODEL_FORMAT!r} expected)")
         params = dict(state["params"])
         if params.get("transition_config") is not None:
-            from .transition_model import TransitionModelConfig
+            from ..transitions.bayes import TransitionModelConfig
 
             params["transition_config"] = TransitionModelConfig(**params["transition_config"])
         if "transition_features" in params:
@@ -910,6 +907,6 @@ def _tm_state(tm) -> dict:
 
 
 def _tm_from_state(state: dict, model: CASNSC):
-    from .transition_model import BayesianTransitionModel
+    from ..transitions.bayes import BayesianTransitionModel
 
     return BayesianTransitionModel.from_state(state)

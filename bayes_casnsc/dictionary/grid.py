@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from .data.tracks import Track
-from .kinematics import unit_velocity
+from ..data.tracks import Track
+from ..kinematics import unit_velocity
 
 __all__ = ["GridSpec", "encode_tracks"]
 

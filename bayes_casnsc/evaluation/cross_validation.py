@@ -26,8 +26,8 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from . import metrics as M
-from .data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, DEFAULT_OBS_S, TrackSet, Window, as_trackset
-from .scene.scene import Scene
+from ..data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, DEFAULT_OBS_S, TrackSet, Window, as_trackset
+from ..scene.scene import Scene
 
 __all__ = [
     "Case", "decision_cases", "sliding_cases", "make_cases", "kfold_split", "evaluate_case",

@@ -1,0 +1,23 @@
+"""GP motion patterns: what they learn from, how they are fitted, how they are evaluated.
+
+``data``  the training samples of each pattern ``(i, j)`` from a segmentation
+``gp``    gpytorch ExactGP pairs with ARD-RBF kernels, fitted in batches; the cached
+          posterior :class:`GPPosterior`; the velocity log likelihood (eq. 3)
+``bank``  every pattern's cached posterior as padded tensors for the batched path
+"""
+
+from .bank import GPBank, GPEntries, entry_layout
+from .data import pattern_data
+from .gp import (
+    GPConfig,
+    GPPosterior,
+    VelocityGP,
+    fit_motion_gp,
+    fit_motion_gps,
+    subsample_indices,
+    velocity_log_likelihood,
+)
+
+__all__ = ["GPBank", "GPConfig", "GPEntries", "GPPosterior", "VelocityGP", "entry_layout",
+           "fit_motion_gp", "fit_motion_gps", "pattern_data", "subsample_indices",
+           "velocity_log_likelihood"]

@@ -1,0 +1,195 @@
+"""The GP bank: every fitted GP pair's prediction state as padded tensors.
+
+gpytorch's per-call overhead dominates for many small GPs evaluated at one point at a time
+(gpytorch issue #738), so after ``fit`` every GP pair's cached posterior is stacked into a
+:class:`GPBank` and evaluated as plain batched torch. Rows (candidates) that share a GP are
+grouped into *entries* (:func:`entry_layout`), so that one step of all rows is two batched
+matrix products ``(E, 2, c, d+1) @ (E, 2, d+1, N)`` and ``(E, 2, c, N) @ (E, 2, N, N+1)``
+whatever the number of distinct GPs.
+
+Kernel algebra
+--------------
+With ARD length scales ``l`` (per output),
+
+.. math:: \\log k(x, X_i) = \\log\\sigma_f^2 - \\tfrac12 |X_i / l|^2
+          + x \\cdot (X_i / l^2) - \\tfrac12 x^2 \\cdot l^{-2},
+
+so ``B = [X_i / l^2, \\log\\sigma_f^2 - |X_i / l|^2 / 2, -l^{-2} / 2]`` is cached and one
+product with ``[x, 1, x^2]`` gives the exponent. ``C = [\\alpha, L^{-T}]`` is cached as
+well, so ``k C`` gives the mean ``k \\alpha`` and ``v = L^{-1} k`` at once; the latent
+variance is ``\\sigma_f^2 - |v|^2``. Padded training points have a very negative exponent
+(zero kernel) and zero rows in ``C``. Exponents are clamped at ``-600`` (kernel values below
+``1e-260``, no subnormal floats, which are slow on CPUs).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from .gp import GPPosterior, velocity_log_likelihood
+
+__all__ = ["GPBank", "GPEntries", "entry_layout"]
+
+_PAD_LOGK = -1.0e4
+_CLAMP = -600.0
+
+
+class GPBank:
+    """Prediction state of many GP pairs as padded tensors.
+
+    Parameters
+    ----------
+    posteriors : sequence of GPPosterior (all with the same feature dimension ``d``)
+    dtype : torch dtype (float64 by default; float32 halves time and memory, ~1e-5 error)
+    device : torch device
+
+    Attributes
+    ----------
+    B : (G, 2, 2d+1, N) ``[X / l^2, log sf^2 - |X / l|^2 / 2, -1 / (2 l^2)]`` transposed,
+        padded to ``N`` (so that ``[x, 1, x^2] B`` is ``log k(x, X)``)
+    C : (G, 2, N, N+1) ``[alpha, L^{-T}]``
+    inv_ls : (G, 2, d), outputscale : (G, 2), noise : (G, 2)
+    """
+
+    def __init__(self, posteriors: Sequence[GPPosterior], dtype: torch.dtype = torch.float64,
+                 device: str | torch.device = "cpu"):
+        posteriors = list(posteriors)
+        if not posteriors:
+            raise ValueError("a GPBank needs at least one GP posterior")
+        dims = {p.dim for p in posteriors}
+        if len(dims) != 1:
+            raise ValueError(f"all GPs of a bank need the same feature dimension, got {sorted(dims)}")
+        d = dims.pop()
+        G, N = len(posteriors), max(p.n for p in posteriors)
+        B = torch.zeros(G, 2, N, 2 * d + 1, dtype=torch.float64)
+        B[..., d] = _PAD_LOGK
+        C = torch.zeros(G, 2, N, N + 1, dtype=torch.float64)
+        for g, p in enumerate(posteriors):
+            n = p.n
+            inv2 = p.lengthscale ** -2  # (2, d)
+            B[g, :, :n, :d] = p.X[None] * inv2[:, None, :]
+            B[g, :, :n, d] = (torch.log(p.outputscale)[:, None]
+                              - 0.5 * (p.X[None] ** 2 * inv2[:, None, :]).sum(-1))
+            B[g, :, :, d + 1:] = -0.5 * inv2[:, None, :]
+            eye = torch.eye(n, dtype=torch.float64).expand(2, n, n)
+            Linv = torch.linalg.solve_triangular(p.L, eye, upper=False)  # (2, n, n)
+            C[g, :, :n, 0] = p.alpha
+            C[g, :, :n, 1:n + 1] = Linv.transpose(-1, -2)
+        kw = dict(dtype=dtype, device=device)
+        self.d, self.G, self.N = d, G, N
+        self.dtype, self.device = dtype, torch.device(device)
+        self.B = B.transpose(-1, -2).contiguous().to(**kw)  # (G, 2, d+1, N)
+        self.C = C.to(**kw)
+        self.inv_ls = torch.stack([1.0 / p.lengthscale for p in posteriors]).to(**kw)
+        self.outputscale = torch.stack([p.outputscale for p in posteriors]).to(**kw)
+        self.noise = torch.stack([p.noise for p in posteriors]).to(**kw)
+
+    def subset(self, index: Sequence[int] | torch.Tensor) -> GPEntries:
+        """Parameters of the GPs ``index : (E,)`` (gathered copies), for the entry layout."""
+        idx = torch.as_tensor(index, dtype=torch.long, device=self.device)
+        return GPEntries(self.B[idx], self.C[idx], self.inv_ls[idx], self.outputscale[idx],
+                        self.noise[idx])
+
+    def predict(self, g: int, X: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Mean and latent variance of GP ``g`` at ``X : (m, d)``: each ``(m, 2)``."""
+        e = self.subset([g])
+        mean, var = e.predict(torch.as_tensor(X, dtype=self.dtype, device=self.device)[None])
+        return mean[0], var[0]
+
+
+@dataclass(frozen=True)
+class GPEntries:
+    """GP parameters of ``E`` entries (one GP each): see :class:`GPBank`."""
+
+    B: torch.Tensor  # (E, 2, 2d+1, N)
+    C: torch.Tensor  # (E, 2, N, N+1): [alpha, L^-T]
+    inv_ls: torch.Tensor  # (E, 2, d)
+    outputscale: torch.Tensor  # (E, 2)
+    noise: torch.Tensor  # (E, 2)
+
+    def __post_init__(self) -> None:
+        # alpha as its own contiguous tensor: a product with the strided view C[..., :1]
+        # would copy all of C at every rollout step
+        object.__setattr__(self, "alpha", self.C[..., :1].contiguous())  # (E, 2, N, 1)
+
+    def __getitem__(self, sl: slice) -> GPEntries:
+        return GPEntries(self.B[sl], self.C[sl], self.inv_ls[sl], self.outputscale[sl],
+                        self.noise[sl])
+
+    def __len__(self) -> int:
+        return int(self.B.shape[0])
+
+    def kernel(self, X: torch.Tensor, ones: torch.Tensor | None = None) -> torch.Tensor:
+        """``k(X, X_train)`` of each entry's GP: ``X (E, m, d)`` -> ``(E, 2, m, N)``.
+
+        ``ones``: an optional ``(E, m, 1)`` tensor of ones (reused by the rollout loop).
+        """
+        if ones is None:
+            ones = torch.ones(X.shape[:-1] + (1,), dtype=X.dtype, device=X.device)
+        z = torch.cat([X, ones, X * X], -1)[:, None] @ self.B  # (E, 2, m, N)
+        return torch.exp(z.clamp_min_(_CLAMP))
+
+    def mean(self, X: torch.Tensor, ones: torch.Tensor | None = None) -> torch.Tensor:
+        """Posterior mean at ``X (E, m, d)``: ``(E, m, 2)`` (``O(N d)`` per point)."""
+        return (self.kernel(X, ones) @ self.alpha)[..., 0].transpose(1, 2)
+
+    def predict(self, X: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Mean and latent variance at ``X : (E, m, d)`` (entry ``e`` under its GP).
+
+        Returns ``mean (E, m, 2)`` and ``var (E, m, 2)``; the variance costs ``O(N^2)``
+        per point, as one matrix product per entry.
+        """
+        out = self.kernel(X) @ self.C  # (E, 2, m, N+1)
+        mean = out[..., 0]
+        var = (self.outputscale[:, :, None] - out[..., 1:].square().sum(-1)).clamp_min_(1e-12)
+        return mean.transpose(1, 2), var.transpose(1, 2)
+
+    def log_likelihood(self, X: torch.Tensor, U: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """Per-sample terms of Habibi et al. eq. 3, zero where ``mask`` is false.
+
+        ``X (E, m, d)``, ``U (E, m, 2)``, ``mask (E, m)``; returns ``(E, m)``:
+        ``log N(u_x; mu_x, s_x^2 + noise_x) + log N(u_y; mu_y, s_y^2 + noise_y)``.
+        """
+        mean, var = self.predict(X)
+        return velocity_log_likelihood(U, mean, var, self.noise[:, None, :]) * mask
+
+    def rows_per_chunk(self, points_per_entry: int, memory_mb: float) -> int:
+        """Entries per chunk so that one ``(e, 2, m, N+1)`` product fits ``memory_mb``."""
+        per = 3 * 2 * points_per_entry * (self.C.shape[-1]) * self.C.element_size()
+        return max(1, int(memory_mb * 2**20 // max(per, 1)))
+
+
+def entry_layout(gp_of_row: np.ndarray, max_rows: int | None = None):
+    """Sort rows by GP and cut them into entries of at most ``c`` rows sharing one GP.
+
+    Parameters
+    ----------
+    gp_of_row : (M,) int array, the GP of each row
+    max_rows : entry size ``c``; default ``ceil(M / G_used)`` (so there are at most
+        ``2 G_used`` entries and at most ``M`` padding rows)
+
+    Returns
+    -------
+    entry_gp : (E,) int array
+    slot : (E, c) int array, the row in each slot (``-1`` padding)
+    """
+    gp_of_row = np.asarray(gp_of_row, dtype=np.int64)
+    M = gp_of_row.shape[0]
+    used, counts = np.unique(gp_of_row, return_counts=True)
+    c = int(max_rows) if max_rows else max(1, math.ceil(M / max(len(used), 1)))
+    order = np.argsort(gp_of_row, kind="stable")
+    entry_gp, slots = [], []
+    start = 0
+    for g, n in zip(used, counts):
+        rows = order[start:start + n]
+        start += n
+        for s in range(0, n, c):
+            chunk = rows[s:s + c]
+            entry_gp.append(g)
+            slots.append(np.pad(chunk, (0, c - chunk.size), constant_values=-1))
+    return np.array(entry_gp, dtype=np.int64), np.stack(slots)

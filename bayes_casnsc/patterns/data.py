@@ -1,0 +1,53 @@
+"""Training data of the GP motion patterns, from a segmentation (Habibi et al., Sec. III-B).
+
+A run of atom ``i`` gives the samples of the unitary pattern ``(i, i)``; a run of ``i``
+followed by a run of ``j`` gives the samples of both runs to the transition pattern
+``(i, j)``. Only moving samples (speed at least ``min_speed``) carry a heading and enter.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..dictionary.segmentation import runs
+from ..features import FeatureSet, to_velocity_frame
+from ..kinematics import unit_velocity
+from ..scene.scene import Scene
+
+__all__ = ["pattern_data"]
+
+
+def pattern_data(tracks: Sequence, labels: Sequence[np.ndarray], feature_set: FeatureSet,
+                 scene: Scene | None, dt: float, min_speed: float
+                 ) -> dict[tuple[int, int], tuple[np.ndarray, np.ndarray]]:
+    """Training samples ``(X (n, d), U (n, 2))`` per pattern key ``(i, j)``.
+
+    Parameters
+    ----------
+    tracks : sequence of Track, uniformly sampled at ``dt``
+    labels : the atom label of every sample of each track, ``(T_i,)`` each
+    feature_set : the GP input features ``X`` and the velocity frames of ``U``
+    scene : Scene or None (feature sets that need none)
+    dt : sampling step (s); min_speed : m/s
+
+    Returns
+    -------
+    dict ``(i, j) -> (X, U)``, ``U`` the unit velocities in the feature set's velocity frame
+    """
+    data: dict[tuple[int, int], list[tuple[np.ndarray, np.ndarray]]] = {}
+    for tr, lab in zip(tracks, labels):
+        u, _, moving = unit_velocity(tr.xy, dt, min_speed)
+        u = to_velocity_frame(feature_set.rotations(tr.xy, scene), u)
+        X = feature_set(tr.xy, tr.t, scene)  # (T, d)
+        rs = runs(lab)
+        for r, (atom, a, b) in enumerate(rs):
+            m = moving[a:b]
+            data.setdefault((atom, atom), []).append((X[a:b][m], u[a:b][m]))
+            if r + 1 < len(rs):
+                nxt, _, c = rs[r + 1]
+                m2 = moving[a:c]
+                data.setdefault((atom, nxt), []).append((X[a:c][m2], u[a:c][m2]))
+    return {k: (np.concatenate([x for x, _ in v]), np.concatenate([y for _, y in v]))
+            for k, v in data.items()}

@@ -1,0 +1,59 @@
+"""Shared checks of parameters and inputs: each raises :class:`~.exceptions.ParameterError`.
+
+One function per kind of check, so that the same bad value gets the same error (type and
+wording) wherever it is passed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+
+from .exceptions import ParameterError
+
+__all__ = ["check_number", "check_bool", "check_choice", "check_instance"]
+
+
+def check_number(name: str, value: Any, lo: float = 0.0, *, integer: bool = False,
+                 strict: bool = True, hi: float | None = None) -> None:
+    """Check that ``value`` is a finite number (an integer with ``integer``) above ``lo``.
+
+    ``strict``: ``value > lo`` (else ``value >= lo``); ``hi``: an inclusive upper bound.
+    Booleans are refused (``True`` is not a count).
+    """
+    ok_type = (isinstance(value, (int, np.integer)) if integer
+               else isinstance(value, (int, float, np.integer, np.floating)))
+    if isinstance(value, (bool, np.bool_)) or not ok_type:
+        kind = "an integer" if integer else "a number"
+        raise ParameterError(f"{name} must be {kind}, got {value!r}")
+    if not np.isfinite(value) or (value <= lo if strict else value < lo):
+        raise ParameterError(f"{name} must be {'>' if strict else '>='} {lo}, got {value!r}")
+    if hi is not None and value > hi:
+        raise ParameterError(f"{name} must be <= {hi}, got {value!r}")
+
+
+def check_bool(name: str, value: Any) -> None:
+    """Check that ``value`` is a bool."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ParameterError(f"{name} must be a bool, got {value!r}")
+
+
+def check_choice(name: str, value: Any, choices: Iterable[Any]) -> None:
+    """Check that ``value`` is one of ``choices``."""
+    choices = tuple(choices)
+    if value not in choices:
+        raise ParameterError(f"{name} must be one of {choices}, got {value!r}")
+
+
+def check_instance(name: str, value: Any, types: type | tuple[type, ...],
+                   allow_none: bool = False) -> None:
+    """Check that ``value`` is an instance of ``types`` (or None with ``allow_none``)."""
+    if value is None and allow_none:
+        return
+    if not isinstance(value, types):
+        names = (types.__name__ if isinstance(types, type)
+                 else " or ".join(t.__name__ for t in types))
+        raise ParameterError(f"{name} must be a {names}{' or None' if allow_none else ''}, "
+                             f"got {type(value).__name__}")
