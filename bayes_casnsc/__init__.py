@@ -20,7 +20,8 @@ from .baselines import ConstantVelocity
 from .data.tracks import Track, TrackSet, Window
 from .features import FeatureSet, available_feature_sets, get_feature_set, register_feature_set
 from .prediction import PredictionSet
-from .casnsc.estimator import CASNSC, NotFittedError
+from .casnsc import CASNSC
+from .exceptions import BayesCasnscError, DataError, NotFittedError, ParameterError
 from .scene import Scene, SceneMap, SignalState, SignalTimeline
 
 __version__ = "0.1.0"

@@ -3,6 +3,7 @@
 ``reproduce``  Table I: cross-validated comparison, ``table1.json`` / ``table1.md`` / figures.
 ``fit``        fit one model on a data spec and save it.
 ``predict``    load a model and predict one track's future at a given time.
+``ard``        ARD length-scale relevance of each feature set.
 ``simulate``   write the synthetic intersection to ``tracks.csv`` + ``scene.json``.
 ``bench``      the speed benchmark (fixed seeded inputs), printed as JSON.
 """
@@ -17,38 +18,20 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["main", "standard_methods"]
+from .exceptions import DataError, ParameterError
+
+__all__ = ["main", "build_parser"]
 
 
-def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool = True,
-                     progress: bool = False) -> tuple[dict, list[str]]:
-    """Factories of the Table I methods and the list of rows skipped (with why)."""
-    from .baselines import ConstantVelocity
-    from .features import get_feature_set
-    from .casnsc.estimator import CASNSC
-
-    kw = dict(seed=seed, progress=progress)
-    if quick:
-        kw.update(gp_iters=20, max_points_per_gp=100, dict_max_iter=60, n_atoms=16)
-    methods = {"CVM": ConstantVelocity}
-    skipped = []
-    for fs_name, row in (("asnsc", "ASNSC"), ("casnsc1", "CASNSC-1"), ("casnsc2", "CASNSC-2"),
-                         ("casnsc3", "CASNSC-3")):
-        try:
-            fs = get_feature_set(fs_name)
-        except ValueError:
-            continue  # feature set not available in this version
-        if fs.needs_scene and not scene_available:
-            skipped.append(f"{row}: feature set {fs_name!r} needs a scene (map and signals)")
-            continue
-        methods[row] = (lambda name=fs_name: CASNSC(feature_set=name, **kw))
-    if "CASNSC-3" in methods:
-        methods["B-CASNSC-3"] = lambda: CASNSC(feature_set="casnsc3", transition_model="bayes",
-                                               **kw)
-    return methods, skipped
+def _pick_cases(cases: list, n: int = 3) -> list:
+    """Up to ``n`` cases spread over the fold, preferring ones where the future turns."""
+    turning = [c for c in cases if c.stratum == "turning"] or cases
+    idx = np.linspace(0, len(turning) - 1, min(n, len(turning))).astype(int)
+    return [turning[i] for i in idx]
 
 
 def _figures(res, scene, out: Path) -> list[str]:
+    """``atoms.png`` (ASNSC's dictionary) and ``predictions.png`` from the first fold."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -56,40 +39,46 @@ def _figures(res, scene, out: Path) -> list[str]:
 
     from .plotting import plot_atoms, plot_comparison
 
+    fold = res.first_fold
+    if fold is None:
+        return []
     written = []
-    models = {k: v for k, v in res.first_fold.items() if not k.startswith("_")}
-    train = res.first_fold.get("_train")
-    cases = res.first_fold.get("_cases", [])
-    atom_model = models.get("ASNSC")
+    atom_model = fold.models.get("ASNSC")
     if atom_model is not None:
         fig, ax = plt.subplots(figsize=(7, 7))
         plot_atoms(atom_model.atoms_, atom_model.grid_, scene, ax=ax)
         fig.savefig(out / "atoms.png", dpi=120, bbox_inches="tight")
         plt.close(fig)
         written.append("atoms.png")
-    if cases:
-        # three cases: prefer ones where the future turns, spread over the fold
-        turning = [c for c in cases if c.stratum == "turning"] or cases
-        pick = [turning[i] for i in np.linspace(0, len(turning) - 1, min(3, len(turning))).astype(int)]
+    if fold.cases:
         rows = []
-        for c in pick:
+        for c in _pick_cases(fold.cases):
             preds = {name: m.predict(c.window.observed, scene, c.window.t_now)
-                     for name, m in models.items()}
+                     for name, m in fold.models.items()}
             rows.append((c.window.observed.xy, c.window.future.xy, preds))
-        fig = plot_comparison(rows, scene, train)
+        fig = plot_comparison(rows, scene, fold.train)
         fig.savefig(out / "predictions.png", dpi=110, bbox_inches="tight")
         plt.close(fig)
         written.append("predictions.png")
     return written
 
 
-def cmd_reproduce(args) -> int:
-    from .data.spec import load_data_spec
-    from .evaluation.cross_validation import cross_validate, table_markdown
+def _select_methods(methods: dict, spec: str | None) -> dict:
+    """The rows named in ``spec`` (comma-separated), in its order; all rows when None."""
+    if not spec:
+        return methods
+    wanted = [m.strip() for m in spec.split(",")]
+    unknown = [m for m in wanted if m not in methods]
+    if unknown:
+        raise ParameterError(f"unknown or unavailable method(s) {unknown}; "
+                             f"available: {list(methods)}")
+    return {m: methods[m] for m in wanted}
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    data = load_data_spec(args.data, args.scene, quick=args.quick)
+
+def _reproduce_setup(args, data) -> tuple[str, dict, list[str]]:
+    """The protocol, the methods and the skipped rows of ``reproduce`` on ``data``."""
+    from .methods import standard_methods
+
     protocol = args.protocol
     skipped = []
     if data.scene is None and protocol == "decision":
@@ -98,13 +87,17 @@ def cmd_reproduce(args) -> int:
         protocol = "sliding"
     methods, skipped_methods = standard_methods(args.quick, args.seed, data.scene is not None,
                                                 progress=not args.no_progress)
-    skipped += skipped_methods
-    if args.methods:
-        wanted = [m.strip() for m in args.methods.split(",")]
-        unknown = [m for m in wanted if m not in methods]
-        if unknown:
-            raise ValueError(f"unknown or unavailable method(s) {unknown}; available: {list(methods)}")
-        methods = {m: methods[m] for m in wanted}
+    return protocol, _select_methods(methods, args.methods), skipped + skipped_methods
+
+
+def cmd_reproduce(args) -> int:
+    from .data.spec import load_data_spec
+    from .evaluation import cross_validate, table_markdown
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    data = load_data_spec(args.data, args.scene, quick=args.quick)
+    protocol, methods, skipped = _reproduce_setup(args, data)
     for s in skipped:
         print(f"skipped: {s}", file=sys.stderr)
     folds = args.folds if args.folds is not None else (3 if args.quick else 5)
@@ -127,8 +120,8 @@ def cmd_reproduce(args) -> int:
 
 
 def cmd_fit(args) -> int:
+    from .casnsc import CASNSC
     from .data.spec import load_data_spec
-    from .casnsc.estimator import CASNSC
 
     data = load_data_spec(args.data, args.scene, quick=False)
     model = CASNSC(feature_set=args.feature_set, n_atoms=args.n_atoms, seed=args.seed,
@@ -139,16 +132,31 @@ def cmd_fit(args) -> int:
     return 0
 
 
+def _prediction_figure(path: str, model, pred, obs, tr, t_now: float, data) -> None:
+    """A PNG of one prediction with the observed and the true future positions."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .plotting import plot_prediction
+
+    fut = tr.xy[(tr.t > t_now) & (tr.t <= t_now + model.horizon_s + 1e-9)]
+    ax = plot_prediction(pred, obs.xy, fut, data.scene, data.tracks)
+    ax.figure.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(ax.figure)
+
+
 def cmd_predict(args) -> int:
+    from .casnsc import CASNSC
     from .data.spec import load_data_spec
-    from .casnsc.estimator import CASNSC
 
     model = CASNSC.load(args.model)
     data = load_data_spec(args.data, args.scene, quick=False)
     try:
         tr = data.tracks.by_id(args.track_id)
     except KeyError:
-        raise ValueError(f"track id {args.track_id!r} not found in {data.name}") from None
+        raise DataError(f"track id {args.track_id!r} not found in {data.name}") from None
     tr = tr if tr.is_uniform(model.dt) else tr.resample(model.dt)
     t_now = float(tr.t[0] + model.obs_s) if args.t_now is None else float(args.t_now)
     obs = tr.slice_time(t_now - model.obs_s, t_now)
@@ -162,17 +170,7 @@ def cmd_predict(args) -> int:
     summary = ", ".join(f"atom {a}: w={w:.3f}" for a, w in zip(pred.atoms, pred.weights))
     print(f"{pred.method} at t={t_now:.1f} s, source atom {pred.source_atom}; {summary}")
     if args.figure:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        from .plotting import plot_prediction
-
-        fut = tr.xy[(tr.t > t_now) & (tr.t <= t_now + model.horizon_s + 1e-9)]
-        ax = plot_prediction(pred, obs.xy, fut, data.scene, data.tracks)
-        ax.figure.savefig(args.figure, dpi=120, bbox_inches="tight")
-        plt.close(ax.figure)
+        _prediction_figure(args.figure, model, pred, obs, tr, t_now, data)
         print(f"wrote {args.figure}")
     return 0
 
@@ -184,14 +182,15 @@ def cmd_ard(args) -> int:
     import matplotlib.pyplot as plt
 
     from .data.spec import load_data_spec
+    from .methods import QUICK_ARD
     from .relevance import ard_markdown, ard_report, plot_ard
 
     data = load_data_spec(args.data, args.scene, quick=args.quick)
     if data.scene is None:
-        raise ValueError("ARD relevance of the context feature sets needs a scene (--scene)")
+        raise DataError("ARD relevance of the context feature sets needs a scene (--scene)")
     kw = dict(seed=args.seed)
     if args.quick:
-        kw.update(n_atoms=8, gp_iters=10, max_points_per_gp=60, dict_max_iter=30)
+        kw.update(QUICK_ARD)
     # where the data come with a training split (the simulator's), only those tracks are used
     tracks = data.tracks if data.train_ids is None else data.tracks.subset(data.train_ids)
     models, table = ard_report(tracks, data.scene, progress=not args.no_progress, **kw)
@@ -250,7 +249,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--protocol", choices=["decision", "sliding"], default="decision")
     r.add_argument("--out", default="out")
     r.add_argument("--quick", action="store_true",
-                   help="small data (90 + 30 synthetic tracks), light fits, 3 folds (< 2 min)")
+                   help="small data (90 + 30 synthetic tracks), light fits, 3 folds")
     r.add_argument("--folds", type=int, default=None, help="K of the K-fold split (default 5; "
                    "3 with --quick)")
     r.add_argument("--methods", default=None, help="comma-separated subset of rows")
@@ -290,7 +289,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("bench", help="speed benchmark on fixed synthetic inputs (JSON)")
     b.add_argument("--json", default=None, help="also write the JSON to this file")
-    b.add_argument("--quick", action="store_true", help="small sizes (a smoke run, ~1 min)")
+    b.add_argument("--quick", action="store_true", help="small sizes (a smoke run)")
     b.add_argument("--seed", type=int, default=0)
     b.add_argument("--device", default="cpu")
     b.add_argument("--dtype", choices=["float64", "float32"], default="float64")

@@ -1,4 +1,8 @@
-"""The prediction set: candidate future trajectories with positional uncertainty and weights."""
+"""Predictions: candidate future trajectories with positional uncertainty and weights.
+
+:class:`PredictionSet` holds one pedestrian's set (numpy); :class:`BatchPrediction` the
+padded sets of a batch (torch), as returned by :meth:`CASNSC.predict_batch`.
+"""
 
 from __future__ import annotations
 
@@ -6,8 +10,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import torch
 
-__all__ = ["PredictionSet"]
+__all__ = ["PredictionSet", "BatchPrediction"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,3 +84,61 @@ class PredictionSet:
             "weights": self.weights.tolist(), "atoms": self.atoms.tolist(),
             "source_atom": self.source_atom,
         }
+
+
+@dataclass(frozen=True, eq=False)
+class BatchPrediction:
+    """Padded predictions of ``P`` pedestrians with at most ``J`` candidates each.
+
+    Attributes
+    ----------
+    paths : (P, J, H, 2) tensor, metres
+    std : (P, J, H) tensor, positional std (metres)
+    weights : (P, J) tensor, zero for padding, each row summing to 1
+    mask : (P, J) bool tensor, real candidates
+    atoms : (P, J) long tensor, next atom of each candidate (``-1`` padding)
+    log_likelihoods : (P, J) tensor, GP log likelihood of the observed track per candidate
+    log_prior : (P, J) tensor, the log transition prior of each candidate (counts or the
+        Bayesian posterior predictive; ``-inf`` padding): ``weights = softmax(beta * ll + lp)``
+    source_atom : (P,) long tensor, ``k_hat``
+    source_log_likelihoods : (P, K) tensor (``-inf`` for atoms without a unitary pattern)
+    p0 : (P, 2) tensor, last observed positions
+    t_now : (P,) tensor
+    t : (H,) tensor, seconds after ``t_now``
+    timing : dict, wall seconds of the stages (observed features, source likelihoods,
+        candidate likelihoods, rollout, total)
+    """
+
+    paths: torch.Tensor
+    std: torch.Tensor
+    weights: torch.Tensor
+    mask: torch.Tensor
+    atoms: torch.Tensor
+    log_likelihoods: torch.Tensor
+    log_prior: torch.Tensor
+    source_atom: torch.Tensor
+    source_log_likelihoods: torch.Tensor
+    p0: torch.Tensor
+    t_now: torch.Tensor
+    t: torch.Tensor
+    timing: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.paths.shape[0])
+
+    def prediction_set(self, i: int, method: str) -> PredictionSet:
+        """Pedestrian ``i``'s candidates as a :class:`PredictionSet` (padding dropped,
+        weights renormalised in float64, ``source_posterior = softmax(source ll)``)."""
+        m = self.mask[i].cpu().numpy()
+        ll_src = self.source_log_likelihoods[i].cpu().double().numpy()
+        post = np.exp(ll_src - ll_src.max())
+        post /= post.sum()
+        w = self.weights[i].cpu().double().numpy()[m]
+        return PredictionSet(
+            paths=self.paths[i].cpu().double().numpy()[m],
+            std=self.std[i].cpu().double().numpy()[m], weights=w / w.sum(),
+            atoms=self.atoms[i].cpu().numpy()[m], t=self.t.cpu().double().numpy(),
+            t_now=float(self.t_now[i]), p0=self.p0[i].cpu().double().numpy(), method=method,
+            source_atom=int(self.source_atom[i]), source_posterior=post,
+            log_likelihoods=self.log_likelihoods[i].cpu().double().numpy()[m],
+        )

@@ -15,7 +15,6 @@ simulator's ``choice_probs`` (mean and 90th percentile).
 import json
 import os
 import sys
-import time
 from pathlib import Path
 
 import matplotlib
@@ -23,23 +22,18 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from tqdm.auto import tqdm  # noqa: E402
 
-from bayes_casnsc import metrics as M  # noqa: E402
-from bayes_casnsc.cli import standard_methods  # noqa: E402
 from bayes_casnsc.data.spec import load_data_spec  # noqa: E402
 from bayes_casnsc.data.synthetic import DEFAULT_GEOMETRY, ROUTES, classify_first_route  # noqa: E402
-from bayes_casnsc.evaluation.cross_validation import (  # noqa: E402
-    EvaluationResult,
-    decision_cases,
-    kfold_split,
-    score_cases,
-    table_markdown,
-)
+from bayes_casnsc.evaluation import cross_validate, table_markdown  # noqa: E402
+from bayes_casnsc.evaluation import metrics as M  # noqa: E402
+from bayes_casnsc.methods import standard_methods  # noqa: E402
 from bayes_casnsc.plotting import plot_reliability  # noqa: E402
 
 SMOKE = "CI" in os.environ
 METHODS = ("CVM", "ASNSC", "CASNSC-3", "B-CASNSC-3")
+#: The row whose fitted likelihood temperature is reported per fold.
+TEMPERED = "B-CASNSC-3"
 
 
 def route_gaps(pred, track, geometry) -> np.ndarray:
@@ -52,47 +46,28 @@ def route_gaps(pred, track, geometry) -> np.ndarray:
     return np.array([abs(p_pred[r] - float(true[r])) for r in ROUTES])
 
 
-def main(out: Path, data_spec: str = "synthetic", folds: int = 5, seed: int = 0) -> dict:
-    out.mkdir(parents=True, exist_ok=True)
-    data = load_data_spec(data_spec, quick=SMOKE)
-    tracks, scene = data.tracks, data.scene
-    if SMOKE:
-        tracks = tracks.subset(tracks.ids[:60])
-        folds = 2
-    geometry = DEFAULT_GEOMETRY if data_spec.startswith("synthetic") else None
-    methods, _ = standard_methods(quick=SMOKE, seed=seed)
-    methods = {k: methods[k] for k in METHODS}
-    cases = decision_cases(tracks, scene)
-    by_track = {}
-    for c in cases:
-        by_track.setdefault(c.track_id, []).append(c)
-    res = EvaluationResult(dataset=data.name, protocol="decision", folds=folds, seed=seed,
-                           methods=list(methods))
+def run_cv(data, tracks, methods, folds, seed, geometry):
+    """Cross-validate with hooks: the result, the route gaps by method, beta per fold."""
     gaps = {m: [] for m in methods}
-    bar = tqdm(total=folds * len(methods), desc="calibration CV")
-    for f, (train_ids, test_ids) in enumerate(kfold_split(tracks.ids, folds, seed)):
-        train = tracks.subset(train_ids)
-        fold_cases = [c for t in test_ids for c in by_track.get(t, [])]
-        for name, factory in methods.items():
-            t0 = time.perf_counter()
-            model = factory().fit(train, scene)
-            res.fit_time_s.setdefault(name, []).append(time.perf_counter() - t0)
-            def gap(c, pred, name=name):
-                if geometry is not None:
-                    gaps[name].append(route_gaps(pred, tracks.by_id(c.track_id), geometry))
+    betas = []
 
-            res.records += score_cases(model, name, f, fold_cases, scene, on_prediction=gap)
-            if name == "B-CASNSC-3":
-                rec_beta = res.first_fold.setdefault("beta", [])
-                rec_beta.append(model.temperature_)
-            bar.update(1)
-    bar.close()
-    table = res.table()
-    (out / "table1.json").write_text(json.dumps(table, indent=1))
-    (out / "table1.md").write_text(table_markdown(table))
-    summary = {"dataset": data.name, "protocol": "decision", "folds": folds, "seed": seed,
-               "n_cases": res.n_cases, "beta_per_fold": res.first_fold.get("beta", []),
-               "rows": []}
+    def on_fit(fold, name, model, train):
+        if name == TEMPERED:
+            betas.append(model.temperature_)
+
+    def on_prediction(fold, name, case, pred):
+        if geometry is not None:
+            gaps[name].append(route_gaps(pred, tracks.by_id(case.track_id), geometry))
+
+    res = cross_validate(methods, tracks, data.scene, protocol="decision", folds=folds,
+                         seed=seed, dataset=data.name, progress=True, on_fit=on_fit,
+                         on_prediction=on_prediction)
+    return res, gaps, betas
+
+
+def summary_rows(table, gaps) -> list[dict]:
+    """The calibration fields of every table row, with the route gap where known."""
+    rows = []
     for row in table["rows"]:
         m = row["method"]
         entry = {k: row[k] for k in ("method", "n_cases", "accuracy_pct", "nll", "brier",
@@ -103,23 +78,46 @@ def main(out: Path, data_spec: str = "synthetic", folds: int = 5, seed: int = 0)
             entry["route_gap_mean"] = float(g.mean())
             entry["route_gap_p90"] = float(np.percentile(g, 90))
             entry["route_gap_ci95"] = M.summarize(np.stack(gaps[m]).mean(1))["ci95"]
-        summary["rows"].append(entry)
-    (out / "calibration.json").write_text(json.dumps(summary, indent=1))
-    curves = {m: res.reliability(m) for m in methods}
-    ax = plot_reliability(curves)
-    ax.set_title(f"Reliability of candidate weights ({data.name}, decision cases)")
-    ax.figure.savefig(out / "reliability.png", dpi=120, bbox_inches="tight")
-    plt.close(ax.figure)
+        rows.append(entry)
+    return rows
+
+
+def summary_markdown(rows) -> str:
     lines = ["| Method | NLL | Brier | ECE | route gap mean | route gap p90 |",
              "|---|---|---|---|---|---|"]
-    for e in summary["rows"]:
+    for e in rows:
         def ci(k, nd=3, e=e):
             lo, hi = e["ci95"].get(k) or (None, None)
             return f"{e[k]:.{nd}f}" + (f" [{lo:.{nd}f}, {hi:.{nd}f}]" if lo is not None else "")
         gap = (f"{e['route_gap_mean']:.3f} | {e['route_gap_p90']:.3f}" if "route_gap_mean" in e
                else "– | –")
         lines.append(f"| {e['method']} | {ci('nll', 2)} | {ci('brier')} | {ci('ece')} | {gap} |")
-    md = "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n"
+
+
+def main(out: Path, data_spec: str = "synthetic", folds: int = 5, seed: int = 0) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    data = load_data_spec(data_spec, quick=SMOKE)
+    tracks = data.tracks
+    if SMOKE:
+        tracks = tracks.subset(tracks.ids[:60])
+        folds = 2
+    geometry = DEFAULT_GEOMETRY if data_spec.startswith("synthetic") else None
+    methods, _ = standard_methods(quick=SMOKE, seed=seed)
+    methods = {k: methods[k] for k in METHODS}
+    res, gaps, betas = run_cv(data, tracks, methods, folds, seed, geometry)
+    table = res.table()
+    (out / "table1.json").write_text(json.dumps(table, indent=1))
+    (out / "table1.md").write_text(table_markdown(table))
+    summary = {"dataset": data.name, "protocol": "decision", "folds": folds, "seed": seed,
+               "n_cases": res.n_cases, "beta_per_fold": betas,
+               "rows": summary_rows(table, gaps)}
+    (out / "calibration.json").write_text(json.dumps(summary, indent=1))
+    ax = plot_reliability({m: res.reliability(m) for m in methods})
+    ax.set_title(f"Reliability of candidate weights ({data.name}, decision cases)")
+    ax.figure.savefig(out / "reliability.png", dpi=120, bbox_inches="tight")
+    plt.close(ax.figure)
+    md = summary_markdown(summary["rows"])
     (out / "calibration.md").write_text(md)
     print(md)
     print("beta per fold:", summary["beta_per_fold"])

@@ -11,10 +11,10 @@ track. No test track is used.
 import os
 import time
 
+from bayes_casnsc import CASNSC
 from bayes_casnsc.data.synthetic import make_dataset
-from bayes_casnsc.kinematics import unit_velocity
-from bayes_casnsc.casnsc.estimator import CASNSC
 from bayes_casnsc.dictionary.segmentation import purity
+from bayes_casnsc.kinematics import unit_velocity
 
 SMOKE = "CI" in os.environ
 GRID = [(16, 1.0), (24, 1.0), (24, 0.3), (24, 0.1), (32, 0.1), (24, 3.0)]

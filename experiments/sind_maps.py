@@ -32,7 +32,7 @@ from bayes_casnsc.data.sind import (  # noqa: E402
     infer_signal_association,
     load_recording,
 )
-from bayes_casnsc.evaluation.cross_validation import decision_cases  # noqa: E402
+from bayes_casnsc.evaluation.protocols import decision_cases  # noqa: E402
 from bayes_casnsc.scene.lanelet import crosswalk_arm_labels  # noqa: E402
 
 SMOKE = "CI" in os.environ

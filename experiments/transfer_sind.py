@@ -19,8 +19,8 @@ import os
 import sys
 from pathlib import Path
 
-from bayes_casnsc.cli import standard_methods
-from bayes_casnsc.evaluation.cross_validation import evaluate_transfer, table_markdown
+from bayes_casnsc.evaluation import evaluate_transfer, table_markdown
+from bayes_casnsc.methods import standard_methods
 
 SMOKE = "CI" in os.environ
 REPO = Path(__file__).resolve().parents[1]

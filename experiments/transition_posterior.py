@@ -2,7 +2,7 @@
 
 Learns the dictionary and segmentation of the 218 training tracks (``make_dataset(seed=0)``,
 ``CASNSC(feature_set="casnsc3")`` defaults), builds the transition rows with the signal
-context, fits :class:`~bayes_casnsc.transition_model.BayesianTransitionModel` (SVI, the
+context, fits :class:`~bayes_casnsc.transitions.bayes.BayesianTransitionModel` (SVI, the
 default config) and writes to ``OUT_DIR`` (default ``experiments/figures``):
 
 - ``transition_posterior.md``: data sizes, fit time, a 5-fold cross-validation by track of
@@ -47,7 +47,7 @@ def _setup():
 
 
 def _subset(data, keep):
-    from bayes_casnsc.transitions.bayes import TransitionData
+    from bayes_casnsc.transitions import TransitionData
 
     return TransitionData(data.source[keep], data.target[keep], data.phi[keep],
                           data.feature_names, data.track[keep])
@@ -74,7 +74,7 @@ def _scores(model, data, support, count_model=False):
 
 def cross_validate(datasets, support, cfg, n_folds):
     """Held-out mean log predictive and Brier per row, folds by track."""
-    from bayes_casnsc.transitions.bayes import BayesianTransitionModel
+    from bayes_casnsc.transitions import BayesianTransitionModel
 
     base = next(iter(datasets.values()))
     fold = np.random.default_rng(0).permutation(base.track.max() + 1) % n_folds
@@ -148,7 +148,7 @@ def plot_effects(model, data, path, names):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from bayes_casnsc.transitions.bayes import plot_context_effect
+    from bayes_casnsc.transitions import plot_context_effect
 
     strength = {}
     for r in model.w_summary():
@@ -178,7 +178,7 @@ def measure(data, support, out, lines_out):
     import torch
     from pyro.ops.stats import effective_sample_size, split_gelman_rubin
 
-    from bayes_casnsc.transitions.bayes import BayesianTransitionModel, TransitionModelConfig
+    from bayes_casnsc.transitions import BayesianTransitionModel, TransitionModelConfig
 
     L = ["# Bayesian transition model: SVI vs NUTS", "",
          f"{len(data)} rows, {len(model_pairs(support))} support pairs, features "
@@ -259,7 +259,7 @@ def model_pairs(support):
 
 
 def main(argv):
-    from bayes_casnsc.transitions.bayes import (
+    from bayes_casnsc.transitions import (
         BayesianTransitionModel,
         TransitionModelConfig,
         support_from_counts,

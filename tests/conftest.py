@@ -6,6 +6,11 @@ import pytest
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
+#: CASNSC sizes of the shared fitted fixtures (fitted once per session). Not
+#: ``bayes_casnsc.methods.QUICK`` on purpose: the thresholds of the tests that use these
+#: fixtures were set with exactly these sizes.
+TEST_FIT = dict(n_atoms=12, gp_iters=20, max_points_per_gp=150, dict_max_iter=80)
+
 
 @pytest.fixture(scope="session")
 def small_dataset():
@@ -18,16 +23,14 @@ def small_dataset():
 def fitted_asnsc(small_dataset):
     from bayes_casnsc import CASNSC
 
-    return CASNSC(feature_set="asnsc", n_atoms=12, gp_iters=20, max_points_per_gp=150,
-                  dict_max_iter=80).fit(small_dataset.train, small_dataset.scene)
+    return CASNSC(feature_set="asnsc", **TEST_FIT).fit(small_dataset.train, small_dataset.scene)
 
 
 @pytest.fixture(scope="session")
 def fitted_casnsc3(small_dataset):
     from bayes_casnsc import CASNSC
 
-    return CASNSC(feature_set="casnsc3", n_atoms=12, gp_iters=20, max_points_per_gp=150,
-                  dict_max_iter=80).fit(small_dataset.train, small_dataset.scene)
+    return CASNSC(feature_set="casnsc3", **TEST_FIT).fit(small_dataset.train, small_dataset.scene)
 
 
 @pytest.fixture(scope="session")
@@ -35,7 +38,6 @@ def fitted_bcasnsc3(small_dataset):
     from bayes_casnsc import CASNSC
     from bayes_casnsc.transitions.bayes import TransitionModelConfig
 
-    return CASNSC(feature_set="casnsc3", transition_model="bayes", n_atoms=12, gp_iters=20,
-                  max_points_per_gp=150, dict_max_iter=80,
+    return CASNSC(feature_set="casnsc3", transition_model="bayes", **TEST_FIT,
                   transition_config=TransitionModelConfig(svi_steps=400, num_samples=200)
                   ).fit(small_dataset.train, small_dataset.scene)

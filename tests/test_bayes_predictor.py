@@ -5,7 +5,8 @@ import pytest
 import torch
 
 from bayes_casnsc import CASNSC
-from bayes_casnsc.transitions.bayes import transition_context
+from bayes_casnsc.casnsc.tempering import STD_SCALES, TEMPERATURES
+from bayes_casnsc.transitions import transition_context
 
 
 def _window(ds, i=0):
@@ -23,8 +24,8 @@ def test_method_name_and_fitted_state(fitted_bcasnsc3):
     tm = m.transition_model_
     for k, sup in tm.support_.items():
         assert tuple(sup) == tuple(m.candidates(k))  # output columns = the candidates
-    assert m.temperature_ in m._TEMPERATURES
-    assert set(m.temperature_scores_) == set(m._TEMPERATURES)
+    assert m.temperature_ in TEMPERATURES
+    assert set(m.temperature_scores_) == set(TEMPERATURES)
     # the chosen temperature has the lowest inner-split Brier score
     assert m.temperature_scores_[m.temperature_] == min(m.temperature_scores_.values())
 
@@ -75,7 +76,7 @@ def test_bad_transition_options(small_dataset):
 
 def test_std_scale_fitted_on_inner_split(fitted_bcasnsc3, small_dataset):
     m = fitted_bcasnsc3
-    assert m.std_scale_ in m._STD_SCALES
+    assert m.std_scale_ in STD_SCALES
     assert m.std_scale_scores_[m.std_scale_] == min(m.std_scale_scores_.values())
     win = _window(small_dataset)
     pred = m.predict(win.observed, small_dataset.scene, win.t_now)

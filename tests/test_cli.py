@@ -4,10 +4,37 @@ import numpy as np
 import pytest
 
 from bayes_casnsc.cli import main
+from bayes_casnsc.features import get_feature_set
+from bayes_casnsc.methods import QUICK, standard_methods
 
 SMALL = "synthetic:seed=2,n_train=40,n_test=10"
 
 
+def test_standard_methods_rows_and_quick_sizes():
+    methods, skipped = standard_methods(quick=True, seed=3)
+    names = ["CVM"] + [get_feature_set(f).method_name
+                       for f in ("asnsc", "casnsc1", "casnsc2", "casnsc3")]
+    assert list(methods) == names + ["B-CASNSC-3"]
+    assert skipped == []
+    est = methods["CASNSC-3"]()
+    assert all(getattr(est, k) == v for k, v in QUICK.items())
+    assert est.seed == 3 and est.feature_set == "casnsc3"
+    bayes = methods["B-CASNSC-3"]()
+    assert bayes.transition_model == "bayes" and bayes.n_atoms == QUICK["n_atoms"]
+    full = standard_methods(quick=False)[0]["ASNSC"]()
+    assert full.n_atoms == type(full)().n_atoms  # the estimator's default
+    with pytest.raises(TypeError):
+        QUICK["n_atoms"] = 1  # read-only
+
+
+def test_standard_methods_without_a_scene_skip_the_context_rows():
+    methods, skipped = standard_methods(scene_available=False)
+    assert list(methods) == ["CVM", "ASNSC"]
+    assert len(skipped) == 3 and all("needs a scene" in s for s in skipped)
+    assert skipped[0].startswith("CASNSC-1:")
+
+
+@pytest.mark.slow
 def test_reproduce_writes_the_results_contract(tmp_path, capsys):
     out = tmp_path / "out"
     rc = main(["reproduce", "--data", SMALL, "--quick", "--folds", "2", "--out", str(out),
@@ -27,6 +54,7 @@ def test_reproduce_writes_the_results_contract(tmp_path, capsys):
     assert "| CVM |" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_fit_predict_and_csv_without_scene(tmp_path, capsys):
     assert main(["simulate", "--out", str(tmp_path), "--n-train", "30", "--n-test", "5"]) == 0
     csv = tmp_path / "tracks.csv"

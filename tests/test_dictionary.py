@@ -4,7 +4,11 @@ import numpy as np
 import pytest
 import torch
 
-from bayes_casnsc.dictionary.sparse_coding import DictionaryConfig, SparseDictionary, nonnegative_lasso
+from bayes_casnsc.dictionary.sparse_coding import (
+    DictionaryConfig,
+    SparseDictionary,
+    nonnegative_lasso,
+)
 
 G = 16
 

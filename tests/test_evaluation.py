@@ -4,13 +4,17 @@ import numpy as np
 import pytest
 
 from bayes_casnsc import ConstantVelocity
-from bayes_casnsc.evaluation.cross_validation import (
+from bayes_casnsc.evaluation import (
+    FoldModels,
     cross_validate,
     decision_cases,
+    evaluate_transfer,
     kfold_split,
+    make_cases,
     sliding_cases,
     table_markdown,
 )
+from bayes_casnsc.exceptions import DataError, ParameterError
 
 
 def test_kfold_split_by_track_is_a_partition():
@@ -23,9 +27,9 @@ def test_kfold_split_by_track_is_a_partition():
         assert not set(tr) & set(te)
         assert set(tr) | set(te) == set(ids)
     assert folds == kfold_split(ids, 5, seed=3)
-    with pytest.raises(ValueError, match="folds"):
+    with pytest.raises(ParameterError, match="folds"):
         kfold_split(ids, 1)
-    with pytest.raises(ValueError, match="cannot split 3"):
+    with pytest.raises(DataError, match="cannot split 3"):
         kfold_split(ids[:3], 5)
 
 
@@ -56,7 +60,8 @@ def test_sliding_cases_and_strata(small_dataset):
 def test_cross_validate_cvm_table_follows_the_contract(small_dataset):
     tracks = small_dataset.train.concat(small_dataset.test)
     res = cross_validate({"CVM": ConstantVelocity}, tracks, small_dataset.scene,
-                         protocol="sliding", folds=3, seed=0, dataset="unit")
+                         protocol="sliding", folds=3, seed=0, dataset="unit",
+                         max_cases_per_fold=120)  # a seeded subset: AUC is slow per case
     table = res.table()
     json.dumps(table)
     assert table["protocol"] == "sliding" and table["folds"] == 3
@@ -72,7 +77,7 @@ def test_cross_validate_cvm_table_follows_the_contract(small_dataset):
     assert row["strata"]["turning"]["accuracy_pct"] < row["strata"]["straight"]["accuracy_pct"] - 30
     md = table_markdown(table)
     assert "| CVM |" in md and "stratum: turning" in md
-    with pytest.raises(ValueError, match="unknown protocol"):
+    with pytest.raises(ParameterError, match="protocol must be one of"):
         cross_validate({"CVM": ConstantVelocity}, tracks, small_dataset.scene, protocol="x")
 
 
@@ -93,3 +98,77 @@ def test_calibration_fields_for_a_single_candidate_method(small_dataset):
     assert lo <= row["ece"] <= hi
     conf, hit = res.reliability("CVM")
     assert conf.shape == hit.shape == (len(recs),)
+
+
+def test_protocol_arguments_are_checked(small_dataset):
+    with pytest.raises(ParameterError, match="needs a scene"):
+        decision_cases(small_dataset.test, None)
+    with pytest.raises(ParameterError, match="step_s"):
+        sliding_cases(small_dataset.test, step_s=0.0)
+    with pytest.raises(ParameterError, match="protocol"):
+        make_cases("bogus", small_dataset.test, small_dataset.scene)
+    by_name = make_cases("decision", small_dataset.test, small_dataset.scene)
+    direct = decision_cases(small_dataset.test, small_dataset.scene)
+    assert [c.case_id for c in by_name] == [c.case_id for c in direct]
+
+
+class _Recorder:
+    """A constant-velocity model that counts its fits (to check the fit hook's model)."""
+
+    def __init__(self):
+        self.cvm = ConstantVelocity()
+
+    def fit(self, tracks, scene):
+        self.cvm.fit(tracks, scene)
+        self.n_train = len(tracks)
+        return self
+
+    def predict(self, observed, scene, t_now):
+        return self.cvm.predict(observed, scene, t_now)
+
+
+def test_hooks_see_every_fit_and_prediction_and_do_not_change_records(small_dataset):
+    tracks = small_dataset.train
+    fits, preds = [], []
+    res = cross_validate({"CVM": ConstantVelocity, "REC": _Recorder}, tracks,
+                         small_dataset.scene, folds=2, seed=0, max_cases_per_fold=5,
+                         on_fit=lambda f, n, m, tr: fits.append((f, n, m, len(tr))),
+                         on_prediction=lambda f, n, c, p: preds.append((f, n, c.case_id, p)))
+    assert [(f, n) for f, n, _, _ in fits] == [(0, "CVM"), (0, "REC"), (1, "CVM"), (1, "REC")]
+    assert all(m.n_train == n for _, name, m, n in fits if name == "REC")
+    assert [(f, n, c) for f, n, c, _ in preds] == [(r["fold"], r["method"], r["case_id"])
+                                                   for r in res.records]
+    assert all(np.isclose(p.weights.sum(), 1.0) for *_, p in preds)
+    plain = cross_validate({"CVM": ConstantVelocity, "REC": _Recorder}, tracks,
+                           small_dataset.scene, folds=2, seed=0, max_cases_per_fold=5)
+    strip = [{k: v for k, v in r.items() if k != "time_s"} for r in res.records]
+    assert strip == [{k: v for k, v in r.items() if k != "time_s"} for r in plain.records]
+    with pytest.raises(ParameterError, match="on_fit"):
+        cross_validate({"CVM": ConstantVelocity}, tracks, small_dataset.scene, on_fit=1)
+
+
+def test_first_fold_keeps_the_models_train_tracks_and_cases(small_dataset):
+    tracks = small_dataset.train
+    res = cross_validate({"CVM": ConstantVelocity}, tracks, small_dataset.scene, folds=2,
+                         seed=0, max_cases_per_fold=4)
+    fold = res.first_fold
+    assert isinstance(fold, FoldModels)
+    assert list(fold.models) == ["CVM"]
+    assert len(fold.cases) == 4
+    assert [c.case_id for c in fold.cases] == [r["case_id"] for r in res.records
+                                              if r["fold"] == 0]
+    test_ids = {c.track_id for c in fold.cases}
+    assert not test_ids & set(fold.train.ids)
+    with pytest.raises(AttributeError):
+        fold.train = None  # frozen
+
+
+def test_transfer_fits_once_and_scores_every_target_case(small_dataset):
+    seen = []
+    res = evaluate_transfer({"CVM": ConstantVelocity}, small_dataset.train, small_dataset.scene,
+                            small_dataset.test, small_dataset.scene,
+                            on_fit=lambda f, n, m, tr: seen.append((f, n)))
+    assert seen == [(0, "CVM")]
+    assert res.folds == 1 and res.n_cases == len(decision_cases(small_dataset.test,
+                                                                 small_dataset.scene))
+    assert set(res.fit_time_s) == {"CVM"} and len(res.fit_time_s["CVM"]) == 1

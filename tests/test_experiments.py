@@ -1,4 +1,4 @@
-"""Run the experiment scripts with the small-size switch (``CI`` set)."""
+"""Run the experiment scripts with the small-size switch (``CI`` set); all slow."""
 
 import os
 import subprocess
@@ -7,7 +7,12 @@ from pathlib import Path
 
 import pytest
 
-SCRIPTS = sorted((Path(__file__).parents[1] / "experiments").glob("*.py"))
+# make_readme.py is a generator of experiments/README.md with its own test
+# (test_experiments_readme.py), not an experiment that takes an output folder
+SCRIPTS = sorted(p for p in (Path(__file__).parents[1] / "experiments").glob("*.py")
+                 if p.name != "make_readme.py")
+
+pytestmark = pytest.mark.slow
 
 
 @pytest.mark.parametrize("script", SCRIPTS, ids=[s.name for s in SCRIPTS])

@@ -1,4 +1,4 @@
-"""Tests of bayes_casnsc.metrics against values computed by hand on small cases."""
+"""Tests of bayes_casnsc.evaluation.metrics against values computed by hand on small cases."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from bayes_casnsc import metrics
+from bayes_casnsc.evaluation import metrics
 from bayes_casnsc.evaluation.metrics import (
     CalibrationBins,
     ade_fde,

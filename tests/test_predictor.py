@@ -1,10 +1,11 @@
 import numpy as np
 import pytest
+from reference import rollout
 
 from bayes_casnsc import CASNSC, NotFittedError, Track
-from bayes_casnsc.kinematics import unit_velocity
-from bayes_casnsc.evaluation.metrics import modified_hausdorff
 from bayes_casnsc.dictionary.segmentation import runs
+from bayes_casnsc.evaluation.metrics import modified_hausdorff
+from bayes_casnsc.kinematics import unit_velocity
 
 
 def decision_window(track):
@@ -55,8 +56,8 @@ def test_gp_rollouts_follow_their_training_routes(fitted_asnsc, small_dataset):
         start = s0 + 5
         if start + 50 >= len(tr) or not moving[start:start + 50].all():
             continue
-        path, _ = m.rollout(m.gps_[(a, b)], tr.xy[start], float(speed[start:start + 50].mean()),
-                            float(tr.t[start]), small_dataset.scene, u[start])
+        path, _ = rollout(m, m.gps_[(a, b)], tr.xy[start], float(speed[start:start + 50].mean()),
+                          float(tr.t[start]), small_dataset.scene, u[start])
         errs.append(float(modified_hausdorff(path, tr.xy[start + 1:start + 51])))
     assert len(errs) >= 10
     assert np.median(errs) < 0.5, errs

@@ -1,12 +1,15 @@
-"""The batched tensor path against the step-by-step references (numpy loop and gpytorch)."""
+"""The batched tensor path against the step-by-step references (tests/reference.py and the
+gpytorch loop)."""
 
 import numpy as np
 import pytest
 import torch
+from reference import loop_predict
 
 from bayes_casnsc import CASNSC, Track
+from bayes_casnsc.casnsc.reference import gpytorch_reference_predict
 from bayes_casnsc.features import FeatureSet, get_feature_set, register_feature_set
-from bayes_casnsc.rollout import GPBank, entry_layout, gpytorch_reference_predict
+from bayes_casnsc.patterns import GPBank, entry_layout
 
 
 def _windows(ds, n=6):
@@ -21,32 +24,12 @@ def _windows(ds, n=6):
     return out
 
 
-def _loop_predict(model, win, scene):
-    """Algorithm 1 with the numpy rollout loop and GPPosterior calls (the old path)."""
-    tr = model._observed(win.observed)
-    X, U = model._observed_features(tr, scene)
-    ll_src = model._source_ll(X, U)
-    k_hat = int(np.argmax(ll_src))
-    from bayes_casnsc.kinematics import unit_velocity
-
-    _, speed, moving = unit_velocity(tr.xy, model.dt, model.min_speed)
-    v = float(speed[moving].mean()) if moving.any() else float(speed.mean())
-    disp = tr.xy[-1] - tr.xy[-6]
-    d0 = disp / max(np.linalg.norm(disp), 1e-9)
-    out = []
-    for j in model.candidates(k_hat):
-        gp = model.gps_[(k_hat, j)]
-        out.append((j, float(gp.log_likelihood(X, U)),
-                    *model.rollout(gp, tr.xy[-1], v, win.t_now, scene, d0)))
-    return k_hat, out
-
-
 @pytest.mark.parametrize("fixture", ["fitted_asnsc", "fitted_casnsc3"])
 def test_batched_path_equals_numpy_loop(fixture, request, small_dataset):
     model = request.getfixturevalue(fixture)
     for win in _windows(small_dataset, 4):
         pred = model.predict(win.observed, small_dataset.scene, win.t_now)
-        k_hat, ref = _loop_predict(model, win, small_dataset.scene)
+        k_hat, ref = loop_predict(model, win.observed, small_dataset.scene, win.t_now)
         assert pred.source_atom == k_hat
         assert pred.atoms.tolist() == [r[0] for r in ref]
         for j, (_, ll, path, std) in enumerate(ref):
@@ -125,7 +108,7 @@ def test_custom_feature_set_without_batch_program(small_dataset):
                    dict_max_iter=30).fit(small_dataset.train[:40])
     win = _windows(small_dataset, 1)[0]
     pred = model.predict(win.observed, None, win.t_now)
-    k_hat, ref = _loop_predict(model, win, None)
+    k_hat, ref = loop_predict(model, win.observed, None, win.t_now)
     np.testing.assert_allclose(pred.paths[0], ref[0][2], atol=1e-9)
     assert get_feature_set("test_shifted_xy").batch is None
 

@@ -2,12 +2,13 @@ import numpy as np
 import pytest
 import torch
 
+from bayes_casnsc.casnsc import CASNSC
+from bayes_casnsc.casnsc.fitting import seed_pieces
 from bayes_casnsc.data import Track
-from bayes_casnsc.dictionary.sparse_coding import DictionaryConfig, SparseDictionary
 from bayes_casnsc.dictionary.grid import GridSpec, encode_tracks
-from bayes_casnsc.kinematics import unit_velocity
-from bayes_casnsc.casnsc.estimator import CASNSC
 from bayes_casnsc.dictionary.segmentation import _merge_short_runs, purity, runs, segment_tracks
+from bayes_casnsc.dictionary.sparse_coding import DictionaryConfig, SparseDictionary
+from bayes_casnsc.kinematics import unit_velocity
 
 
 def test_runs():
@@ -55,8 +56,7 @@ def test_transition_counts_on_recombined_walks():
     tracks, routes = _walks(dt)
     grid = GridSpec.from_bounds((-14, -14, 14, 14), 2.0)
     Z = encode_tracks(tracks, grid, dt)
-    m = CASNSC(n_atoms=6, init_pieces=2)
-    pieces = encode_tracks(m._pieces(tracks), grid, dt)
+    pieces = encode_tracks(seed_pieces(tracks, n_pieces=2, seed=0), grid, dt)
     dic = SparseDictionary(DictionaryConfig(n_atoms=6, lam=0.1)).fit(Z, init_candidates=pieces)
     seg = segment_tracks(tracks, dic.atoms_, dic.codes_, grid, dt, min_length=15)
     seqs = seg.sequences()
@@ -83,7 +83,8 @@ def test_segmentation_recovers_simulator_segments():
 
     ds = make_dataset(seed=0)
     m = CASNSC()  # defaults: K = 24, lambda = 0.1, 2 m cells, min_segment = 15
-    _, _, dic, seg = m.learn_dictionary(ds.train, ds.scene)
+    stage = m.learn_dictionary(ds.train, ds.scene)
+    dic, seg = stage.dictionary, stage.segmentation
     mask = [unit_velocity(tr.xy, m.dt)[2] for tr in ds.train]
     p = purity(seg.labels, [tr.labels for tr in ds.train], mask)
     print(f"segmentation purity on the default synthetic dataset: {p:.3f}")

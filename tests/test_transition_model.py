@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from bayes_casnsc import NotFittedError
-from bayes_casnsc.transitions.bayes import (
+from bayes_casnsc.transitions import (
     BayesianTransitionModel,
     TransitionData,
     TransitionModelConfig,
@@ -59,8 +59,9 @@ def test_rows_match_segmentation_counts_on_synthetic_pipeline(small_dataset):
     from bayes_casnsc import CASNSC
 
     ds = small_dataset
-    tracks, _, _, seg = CASNSC(n_atoms=12, dict_max_iter=80).learn_dictionary(ds.train, ds.scene)
-    data = transition_dataset(tracks, seg.labels, ds.scene, ("signals", "curbs"))
+    stage = CASNSC(n_atoms=12, dict_max_iter=80).learn_dictionary(ds.train, ds.scene)
+    seg = stage.segmentation
+    data = transition_dataset(stage.tracks, seg.labels, ds.scene, ("signals", "curbs"))
     K = seg.transitions.shape[0]
     T, ends = data.counts(K)
     off = seg.transitions.copy()

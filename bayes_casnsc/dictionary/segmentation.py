@@ -27,8 +27,8 @@ import numpy as np
 import torch
 
 from ..data.tracks import Track
-from .grid import GridSpec
 from ..kinematics import unit_velocity
+from .grid import GridSpec
 
 __all__ = ["Segmentation", "segment_tracks", "runs", "purity"]
 

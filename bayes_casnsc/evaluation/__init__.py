@@ -1,7 +1,61 @@
-"""Evaluation: metrics, protocols (test cases), cross-validation and result tables."""
+"""Evaluation: metrics, protocols (test cases), scoring, cross-validation and result tables.
+
+Layers, lowest first (each imports only the ones before it, and none imports the estimator
+at module level):
+
+:mod:`~bayes_casnsc.evaluation.metrics`
+    Metrics of a predicted set of weighted candidate trajectories.
+:mod:`~bayes_casnsc.evaluation.protocols`
+    Test cases (``decision`` and ``sliding`` protocols, strata) and the K-fold split by track.
+:mod:`~bayes_casnsc.evaluation.scoring`
+    Per-case metrics of a prediction and the records of a fitted model.
+:mod:`~bayes_casnsc.evaluation.tables`
+    Summaries of records (means, bootstrap intervals, ECE) and Markdown tables.
+:mod:`~bayes_casnsc.evaluation.cross_validation`
+    K-fold cross-validation and transfer between scenes, with callbacks.
+"""
 
 from . import metrics
-from .cross_validation import *  # noqa: F401,F403  (split into modules by the evaluation refactor)
-from .cross_validation import __all__ as _cv_all
+from .cross_validation import (
+    EvaluationResult,
+    FitHook,
+    FoldModels,
+    PredictionHook,
+    cross_validate,
+    evaluate_transfer,
+)
+from .protocols import (
+    PROTOCOLS,
+    STRATA,
+    Case,
+    cases_by_track,
+    decision_cases,
+    kfold_split,
+    make_cases,
+    sliding_cases,
+    turn_stratum,
+)
+from .scoring import METRIC_KEYS, evaluate_case, score_cases
+from .tables import (
+    method_records,
+    pooled_ece,
+    reliability_pairs,
+    results_table,
+    summarize_records,
+    table_markdown,
+)
 
-__all__ = ["metrics", *_cv_all]
+__all__ = [
+    "metrics",
+    # protocols
+    "Case", "PROTOCOLS", "STRATA", "turn_stratum", "decision_cases", "sliding_cases",
+    "make_cases", "cases_by_track", "kfold_split",
+    # scoring
+    "METRIC_KEYS", "evaluate_case", "score_cases",
+    # tables
+    "method_records", "pooled_ece", "summarize_records", "reliability_pairs", "results_table",
+    "table_markdown",
+    # cross-validation
+    "FoldModels", "EvaluationResult", "cross_validate", "evaluate_transfer", "FitHook",
+    "PredictionHook",
+]

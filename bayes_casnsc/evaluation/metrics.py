@@ -12,9 +12,11 @@ Conventions
 * Weights are normalised per case, ``w_j = weights_j / sum_k weights_k``. A weight of 0 marks
   a padded or absent candidate: it is ignored everywhere (it can never be the minimum, the
   arg-max, or part of a union). Its coordinates must still be finite.
-* Invalid input raises :class:`ValueError` (wrong shape, NaN/inf, negative weights, a case
-  whose weights sum to 0, bad parameter values) or :class:`TypeError` (non-numeric input),
-  naming the offending argument and its shape or case index.
+* Invalid input raises :class:`~bayes_casnsc.exceptions.DataError` (wrong shape, NaN/inf,
+  negative weights, a case whose weights sum to 0),
+  :class:`~bayes_casnsc.exceptions.ParameterError` (bad parameter values; both are
+  ``ValueError``) or :class:`TypeError` (non-numeric input), naming the offending argument
+  and its shape or case index.
 
 Metrics
 -------
@@ -63,6 +65,8 @@ from typing import Any, NamedTuple
 import numpy as np
 import shapely
 
+from ..exceptions import DataError, ParameterError
+
 __all__ = [
     "classification_accuracy",
     "modified_hausdorff",
@@ -109,7 +113,7 @@ def _to_numpy(value: Any, name: str) -> np.ndarray:
     arr = arr.astype(np.float64, copy=False)
     if not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]
-        raise ValueError(
+        raise DataError(
             f"{name} contains NaN or inf (first at index {tuple(int(i) for i in bad)}, "
             f"shape {arr.shape})"
         )
@@ -120,30 +124,30 @@ def _check_points(arr: np.ndarray, name: str, dims: str) -> None:
     """Check ``arr : (..., <core dims>, 2)`` with at least one point; ``dims`` spells the shape."""
     n_core = dims.count(",")  # "..., J, H, 2" -> 3 core dimensions
     if arr.ndim < n_core or arr.shape[-1] != 2:
-        raise ValueError(f"{name} must have shape ({dims}), got {arr.shape}")
+        raise DataError(f"{name} must have shape ({dims}), got {arr.shape}")
     if 0 in arr.shape[arr.ndim - n_core :]:
-        raise ValueError(f"{name} must have non-empty ({dims[5:]}) dimensions, got {arr.shape}")
+        raise DataError(f"{name} must have non-empty ({dims[5:]}) dimensions, got {arr.shape}")
 
 
 def _check_batch(arr: np.ndarray, name: str, expected: tuple, ref: str) -> None:
     if arr.shape != expected:
-        raise ValueError(f"{name} has shape {arr.shape}, expected {expected} to match {ref}")
+        raise DataError(f"{name} has shape {arr.shape}, expected {expected} to match {ref}")
 
 
 def _normalised_weights(weights: np.ndarray, name: str = "weights") -> np.ndarray:
     """Validate ``weights : (..., J)`` (>= 0, positive sum per case) and normalise per case."""
     if weights.ndim < 1:
-        raise ValueError(f"{name} must have shape (..., J), got {weights.shape}")
+        raise DataError(f"{name} must have shape (..., J), got {weights.shape}")
     if np.any(weights < 0):
         bad = np.argwhere(weights < 0)[0]
-        raise ValueError(
+        raise DataError(
             f"{name} must be non-negative; {name}[{tuple(int(i) for i in bad)}] = "
             f"{weights[tuple(bad)]!r}"
         )
     total = weights.sum(axis=-1, keepdims=True)
     if np.any(total <= 0):
         bad = np.argwhere(total[..., 0] <= 0)[0]
-        raise ValueError(
+        raise DataError(
             f"{name} sum to 0 for case {tuple(int(i) for i in bad)} (shape {weights.shape}); "
             "every case needs at least one candidate with positive weight"
         )
@@ -165,7 +169,7 @@ def _check_std(std: Any, paths: np.ndarray) -> np.ndarray:
     _check_batch(std, "std", paths.shape[:-1], f"paths {paths.shape} as (..., J, H)")
     if np.any(std < 0):
         bad = tuple(int(i) for i in np.argwhere(std < 0)[0])
-        raise ValueError(f"std must be non-negative; std[{bad}] = {std[bad]!r}")
+        raise DataError(f"std must be non-negative; std[{bad}] = {std[bad]!r}")
     return std
 
 
@@ -197,7 +201,7 @@ def _heading_inputs(
     )
     angle = float(angle)
     if not (np.isfinite(angle) and 0.0 < angle <= 180.0):
-        raise ValueError(f"{angle_name} must be in (0, 180], got {angle!r}")
+        raise ParameterError(f"{angle_name} must be in (0, 180], got {angle!r}")
     return paths, w, p0, future, angle
 
 
@@ -411,15 +415,7 @@ def prediction_auc(
     raw_w = _to_numpy(weights, "weights")
     paths, _ = _set_inputs(paths, raw_w)
     std = _check_std(std, paths)
-    min_weight_frac = float(min_weight_frac)
-    if not (np.isfinite(min_weight_frac) and 0.0 <= min_weight_frac <= 1.0):
-        raise ValueError(f"min_weight_frac must be in [0, 1], got {min_weight_frac!r}")
-    n_sigma = float(n_sigma)
-    if not (np.isfinite(n_sigma) and n_sigma >= 0.0):
-        raise ValueError(f"n_sigma must be finite and >= 0, got {n_sigma!r}")
-    if isinstance(resolution, bool) or int(resolution) != resolution or resolution < 1:
-        raise ValueError(f"resolution must be a positive integer, got {resolution!r}")
-    resolution = int(resolution)
+    min_weight_frac, n_sigma, resolution = _auc_params(min_weight_frac, n_sigma, resolution)
 
     batch = paths.shape[:-3]
     J, H = paths.shape[-3:-1]
@@ -431,20 +427,37 @@ def prediction_auc(
     out = np.zeros(flat_paths.shape[0])
     for i in range(flat_paths.shape[0]):
         pts = flat_paths[i][flat_keep[i]]  # (J', H, 2)
-        radii = flat_radii[i][flat_keep[i]]  # (J', H)
-        if pts.shape[0] == 0:
-            continue
-        points = shapely.points(pts)  # (J', H) object array
-        discs = np.where(radii > 0, shapely.buffer(points, radii, quad_segs=resolution), points)
-        if H == 1:
-            pieces = discs.ravel()
-        else:
-            pairs = np.stack([discs[:, :-1], discs[:, 1:]], axis=-1).ravel()  # (J'*(H-1)*2,)
-            pieces = shapely.convex_hull(
-                shapely.geometrycollections(pairs, indices=np.repeat(np.arange(pairs.size // 2), 2))
-            )
-        out[i] = shapely.union_all(pieces).area
+        if pts.shape[0] > 0:
+            out[i] = _set_area(pts, flat_radii[i][flat_keep[i]], resolution)
     return _scalar(out.reshape(batch))
+
+
+def _auc_params(min_weight_frac: Any, n_sigma: Any, resolution: Any) -> tuple[float, float, int]:
+    """The checked parameters of :func:`prediction_auc`."""
+    min_weight_frac = float(min_weight_frac)
+    if not (np.isfinite(min_weight_frac) and 0.0 <= min_weight_frac <= 1.0):
+        raise ParameterError(f"min_weight_frac must be in [0, 1], got {min_weight_frac!r}")
+    n_sigma = float(n_sigma)
+    if not (np.isfinite(n_sigma) and n_sigma >= 0.0):
+        raise ParameterError(f"n_sigma must be finite and >= 0, got {n_sigma!r}")
+    if isinstance(resolution, bool) or int(resolution) != resolution or resolution < 1:
+        raise ParameterError(f"resolution must be a positive integer, got {resolution!r}")
+    return min_weight_frac, n_sigma, int(resolution)
+
+
+def _set_area(pts: np.ndarray, radii: np.ndarray, resolution: int) -> float:
+    """Area of the union of the buffered candidates ``pts : (J', H, 2)``, ``radii : (J', H)``."""
+    H = pts.shape[1]
+    points = shapely.points(pts)  # (J', H) object array
+    discs = np.where(radii > 0, shapely.buffer(points, radii, quad_segs=resolution), points)
+    if H == 1:
+        pieces = discs.ravel()
+    else:
+        pairs = np.stack([discs[:, :-1], discs[:, 1:]], axis=-1).ravel()  # (J'*(H-1)*2,)
+        pieces = shapely.convex_hull(
+            shapely.geometrycollections(pairs, indices=np.repeat(np.arange(pairs.size // 2), 2))
+        )
+    return float(shapely.union_all(pieces).area)
 
 
 def ade_fde(path: Any, future: Any) -> tuple[Any, Any]:
@@ -629,7 +642,7 @@ def mixture_nll(paths: Any, std: Any, weights: Any, future: Any, min_std: float 
     )
     min_std = float(min_std)
     if not (np.isfinite(min_std) and min_std > 0.0):
-        raise ValueError(f"min_std must be finite and > 0, got {min_std!r}")
+        raise ParameterError(f"min_std must be finite and > 0, got {min_std!r}")
 
     var = np.maximum(std, min_std) ** 2  # (..., J, H)
     sq = np.sum((paths - future[..., None, :, :]) ** 2, axis=-1)  # (..., J, H)
@@ -663,12 +676,11 @@ def correct_candidate(
     ``<``), ``MHD`` as in :func:`modified_hausdorff` and the first index on ties. ``-1``
     means that no candidate is correct: every candidate then counts as wrong.
 
-    This is the fallback definition of DESIGN section 9 (the lowest-MHD candidate); the
-    preferred one (the candidate whose next atom matches the atom sequence of the true
-    future) needs the test track's segmentation into atoms, which a method-agnostic metric
-    does not have. The angle gate keeps a candidate that merely lies close to a short
-    future (e.g. a pedestrian waiting at the curb) from being counted correct while heading
-    elsewhere. With this definition a single-candidate method (weight 1) gets
+    This is the method-agnostic definition (the lowest-MHD candidate); the alternative (the
+    candidate whose next atom matches the atom sequence of the true future) needs the test
+    track's segmentation into atoms, which a method-agnostic metric does not have. The angle
+    gate keeps a candidate that merely lies close to a short future (e.g. a pedestrian
+    waiting at the curb) from being counted correct while heading elsewhere. With this definition a single-candidate method (weight 1) gets
     ``brier_score = 1 - hit`` (0 when its path is correct, 1 when not), with
     ``hit = [theta < max_angle_deg]``, and its calibration pairs are ``(1.0, hit)``: all
     in the last bin.
@@ -705,13 +717,13 @@ def _correct_index(correct: Any, batch: tuple, n_cand: int) -> np.ndarray:
     if c.dtype.kind not in "iu" and not (
         c.dtype.kind == "f" and np.all(np.isfinite(c)) and np.all(c == np.round(c))
     ):
-        raise ValueError(f"correct must hold integer indices, got {correct!r}")
+        raise DataError(f"correct must hold integer indices, got {correct!r}")
     c = c.astype(np.int64)
     if c.shape != batch:
-        raise ValueError(f"correct has shape {c.shape}, expected {batch} to match weights")
+        raise DataError(f"correct has shape {c.shape}, expected {batch} to match weights")
     if np.any((c < -1) | (c >= n_cand)):
         bad = tuple(int(i) for i in np.argwhere((c < -1) | (c >= n_cand))[0])
-        raise ValueError(
+        raise DataError(
             f"correct must be in [-1, {n_cand}) (J = {n_cand}); correct[{bad}] = {int(c[bad])}"
         )
     return c
@@ -793,22 +805,22 @@ def _calibration_inputs(confidences: Any, hits: Any, n_bins: int) -> tuple[np.nd
     conf = _to_numpy(confidences, "confidences").ravel()
     h = _to_numpy(hits, "hits").ravel()
     if conf.size == 0:
-        raise ValueError("confidences is empty; calibration needs at least one pair")
+        raise DataError("confidences is empty; calibration needs at least one pair")
     if h.shape != conf.shape:
-        raise ValueError(
+        raise DataError(
             f"hits has {h.size} values, expected {conf.size} to match confidences "
             f"(shapes {np.shape(hits)} and {np.shape(confidences)})"
         )
     if np.any((conf < 0) | (conf > 1)):
         bad = int(np.argmax((conf < 0) | (conf > 1)))
-        raise ValueError(
+        raise DataError(
             f"confidences must lie in [0, 1]; flat index {bad} is {float(conf[bad])!r}"
         )
     if np.any((h != 0) & (h != 1)):
         bad = int(np.argmax((h != 0) & (h != 1)))
-        raise ValueError(f"hits must be 0/1 or bool; flat index {bad} is {float(h[bad])!r}")
+        raise DataError(f"hits must be 0/1 or bool; flat index {bad} is {float(h[bad])!r}")
     if isinstance(n_bins, bool) or int(n_bins) != n_bins or n_bins < 1:
-        raise ValueError(f"n_bins must be a positive integer, got {n_bins!r}")
+        raise ParameterError(f"n_bins must be a positive integer, got {n_bins!r}")
     n_bins = int(n_bins)
     idx = np.minimum((conf * n_bins).astype(np.int64), n_bins - 1)
     return conf, h, idx, n_bins
@@ -952,14 +964,14 @@ def bootstrap_ci(
     """
     x = _to_numpy(values, "values")
     if x.ndim != 1:
-        raise ValueError(f"values must be 1-D (N,), got shape {x.shape}")
+        raise DataError(f"values must be 1-D (N,), got shape {x.shape}")
     if x.size == 0:
-        raise ValueError("values is empty; a confidence interval needs at least one value")
+        raise DataError("values is empty; a confidence interval needs at least one value")
     level = float(level)
     if not (0.0 < level < 1.0):
-        raise ValueError(f"level must be in (0, 1), got {level!r}")
+        raise ParameterError(f"level must be in (0, 1), got {level!r}")
     if isinstance(n_boot, bool) or int(n_boot) != n_boot or n_boot < 1:
-        raise ValueError(f"n_boot must be a positive integer, got {n_boot!r}")
+        raise ParameterError(f"n_boot must be a positive integer, got {n_boot!r}")
     n_boot = int(n_boot)
     n = x.size
     if n == 1:

@@ -69,6 +69,26 @@ class FeatureSet:
             return None
         return np.asarray(self.frame(np.asarray(xy, dtype=np.float64).reshape(-1, 2), scene))
 
+    def batch_program(self, scene: Scene | None, t_now: np.ndarray, dtype, device) -> Callable:
+        """The torch program of the batched rollout: :attr:`batch`, or (without one) this
+        set's numpy functions applied to all rows at once.
+
+        ``program(xy (M, 2) tensor, ped (M,) long tensor) -> (X (M, d), R (M, 2, 2) | None)``,
+        the signals read at ``t_now[ped]``.
+        """
+        if self.batch is not None:
+            return self.batch(scene, t_now, dtype, device)
+        import torch
+
+        def program(xy, ped):
+            p = xy.detach().cpu().double().numpy()
+            X = self(p, t_now[ped.cpu().numpy()], scene)
+            R = self.rotations(p, scene)
+            return (torch.as_tensor(X, dtype=dtype, device=device),
+                    None if R is None else torch.as_tensor(R, dtype=dtype, device=device))
+
+        return program
+
     @property
     def dim(self) -> int:
         return len(self.dims)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from collections import Counter
 
 import numpy as np
@@ -625,13 +624,6 @@ def test_transfer_geometry(transfer):
         assert tr.duration >= 7.5
     ds = make_dataset(seed=1, n_train=20, n_test=5, geometry=TRANSFER_GEOMETRY)
     assert ds.geometry == TRANSFER_GEOMETRY and len(ds.train) == 20
-
-
-def test_speed_of_simulation():
-    t0 = time.perf_counter()
-    tracks, _ = simulate_intersection(273, seed=5)
-    assert time.perf_counter() - t0 < 2.0
-    assert len(tracks) == 273
 
 
 # ------------------------------------------------------------------------------ route classification

@@ -12,6 +12,7 @@ import shapely
 
 from bayes_casnsc.scene import SceneMap
 from bayes_casnsc.scene.lanelet import (
+    LaneletConfig,
     crosswalk_arm_labels,
     scene_map_from_lines,
     with_association,
@@ -92,8 +93,8 @@ def test_json_round_trip_gives_the_same_frames():
 
 def test_crosswalks_from_stop_lines():
     curbs, zebras, stops = intersection_lines()
-    m = scene_map_from_lines(curbs, stop_lines=stops, crosswalk_offset=1.0,
-                             crosswalk_width=CW).map
+    m = scene_map_from_lines(curbs, stop_lines=stops,
+                             config=LaneletConfig(crosswalk_offset=1.0, crosswalk_width=CW)).map
     ref = scene_map_from_lines(curbs, zebras=zebras).map
     assert sorted(m.crosswalks) == [f"stop_{k}" for k in sorted(stops)]
     # each band coincides with the zebra crosswalk of its arm
@@ -117,11 +118,27 @@ def test_association_and_errors():
     with pytest.raises(TypeError, match="mapping"):
         with_association(m, [("a", "b")])
     with pytest.raises(ValueError, match="crosswalk_source"):
-        scene_map_from_lines(curbs, crosswalk_source="paint")
+        LaneletConfig(crosswalk_source="paint")
     with pytest.raises(ValueError, match="at least one curbstone"):
         scene_map_from_lines({})
     with pytest.raises(ValueError, match="sidewalk_width"):
-        scene_map_from_lines(curbs, sidewalk_width=-1)
+        LaneletConfig(sidewalk_width=-1)
+    with pytest.raises(TypeError, match="config must be a LaneletConfig"):
+        scene_map_from_lines(curbs, config={"sidewalk_width": 3.0})
+
+
+def test_config_overrides():
+    base = LaneletConfig(sidewalk_width=3.0)
+    cfg = LaneletConfig.with_options(base, zone_margin=1.5)
+    assert cfg.sidewalk_width == 3.0 and cfg.zone_margin == 1.5 and base.zone_margin == 0.8
+    assert LaneletConfig.with_options() == LaneletConfig()
+    with pytest.raises(TypeError, match="unknown map option"):
+        LaneletConfig.with_options(sidewalk=3.0)
+    with pytest.raises(ValueError, match="zebra_min_gap"):
+        LaneletConfig(zebra_min_gap=13.0)
+    curbs, zebras, _ = intersection_lines()
+    wide = scene_map_from_lines(curbs, zebras=zebras, config=LaneletConfig(max_zone=6.0))
+    assert max(wide.info["zone_size"].values()) == pytest.approx(6.0)
 
 
 def test_straight_curbs_give_no_corner():

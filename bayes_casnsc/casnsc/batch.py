@@ -1,0 +1,210 @@
+"""The stages of a batched prediction (Algorithm 1, lines 11-13, for ``P`` pedestrians).
+
+1. :func:`observe`: the observation window of every pedestrian, its features ``X'``, unit
+   velocities ``v'`` (in the feature set's velocity frame), the likelihood mask, the rollout
+   speed and start direction;
+2. :func:`source_log_likelihoods`: ``log P(t' | GP^uni_k)`` of every pedestrian under every
+   unitary pattern (eq. 3); ``k_hat`` is the argmax;
+3. the candidate rows (:mod:`.candidates`) and :func:`candidate_log_likelihoods`,
+   ``log P(t' | GP_{k j})`` in the entry layout of the GP bank;
+4. the rollouts (:func:`~.rollout.rollout_entries`);
+5. :func:`assemble`: back to padded ``(P, J)`` tensors, ``w = softmax(beta ll + log prior)``.
+
+The estimator's :meth:`~bayes_casnsc.casnsc.CASNSC.predict_batch` calls them in this order.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from ..data.tracks import Track
+from ..exceptions import DataError, ParameterError
+from ..features import FeatureSet, to_velocity_frame
+from ..kinematics import observed_speed, start_direction, unit_velocity
+from ..patterns.bank import GPEntries
+from ..prediction import BatchPrediction
+from .candidates import CandidateRows
+
+__all__ = ["Observation", "observation_window", "likelihood_mask", "observe",
+           "source_log_likelihoods", "candidate_log_likelihoods", "assemble"]
+
+
+def observation_window(observed: Track, dt: float, obs_s: float) -> Track:
+    """The last ``obs_s`` seconds of ``observed``, resampled to ``dt`` if needed.
+
+    Raises :class:`~bayes_casnsc.exceptions.DataError` when the track is shorter than the
+    window (``round(obs_s / dt) + 1`` samples).
+    """
+    if not isinstance(observed, Track):
+        raise ParameterError(f"observed must be a Track, got {type(observed).__name__}")
+    tr = observed if observed.is_uniform(dt) else observed.resample(dt)
+    n_obs = int(round(obs_s / dt)) + 1
+    if len(tr) < n_obs:
+        raise DataError(
+            f"observed track {observed.track_id!r} has {len(tr)} samples at dt={dt}; "
+            f"the observation window of {obs_s} s needs {n_obs}"
+        )
+    return tr.slice_time(tr.t[-n_obs], tr.t[-1]) if len(tr) > n_obs else tr
+
+
+def likelihood_mask(moving: np.ndarray) -> np.ndarray:
+    """Samples that enter the likelihoods: the moving ones, or all of a track with fewer
+    than two moving samples (a pedestrian standing still carries no heading).
+
+    ``moving : (..., n)`` bool; returns the same shape.
+    """
+    mask = np.array(moving, dtype=bool, copy=True)
+    mask[mask.sum(-1) < 2] = True
+    return mask
+
+
+@dataclass(frozen=True, eq=False)
+class Observation:
+    """The observed windows of ``P`` pedestrians (``n`` samples each).
+
+    Attributes
+    ----------
+    xy : (P, n, 2) array; t : (P, n) array
+    X : (P, n, d) tensor, features at each sample's own time
+    U : (P, n, 2) tensor, unit velocities in the feature set's velocity frame
+    mask : (P, n) bool tensor, :func:`likelihood_mask`
+    speed : (P,) array, rollout speed (m/s); start : (P, 2) array, start direction
+    t_now : (P,) array, prediction times
+    """
+
+    xy: np.ndarray
+    t: np.ndarray
+    X: torch.Tensor
+    U: torch.Tensor
+    mask: torch.Tensor
+    speed: np.ndarray
+    start: np.ndarray
+    t_now: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.xy.shape[0])
+
+
+def _prediction_times(t_now, last: np.ndarray) -> np.ndarray:
+    P = last.shape[0]
+    if t_now is None:
+        return last
+    if not (np.ndim(t_now) == 0 or len(t_now) == P):
+        raise ParameterError(f"t_now must be one time or {P} times, got {len(t_now)}")
+    tn = np.broadcast_to(np.asarray(t_now, dtype=np.float64), (P,)).copy()
+    if not np.all(np.isfinite(tn)):
+        raise ParameterError(f"t_now must be finite, got {tn}")
+    return tn
+
+
+def observe(tracks: Sequence[Track], fs: FeatureSet, scene, t_now, *, dt: float, obs_s: float,
+            min_speed: float, dtype: torch.dtype, device: torch.device) -> Observation:
+    """Stage 1: the observation windows of ``P`` tracks and everything read from them."""
+    obs = [observation_window(o, dt, obs_s) for o in tracks]
+    if not obs:
+        raise ParameterError("predict_batch needs at least one observed track")
+    xy = np.stack([tr.xy for tr in obs])  # (P, n, 2)
+    ts = np.stack([tr.t for tr in obs])  # (P, n)
+    P, n = ts.shape
+    tn = _prediction_times(t_now, ts[:, -1])
+    u, speed, moving = unit_velocity(xy, dt, min_speed)
+    kw = dict(dtype=dtype, device=device)
+    X = fs(xy.reshape(-1, 2), ts.reshape(-1), scene)  # (P*n, d)
+    U = to_velocity_frame(fs.rotations(xy.reshape(-1, 2), scene), u.reshape(-1, 2))
+    return Observation(
+        xy=xy, t=ts, X=torch.as_tensor(X, **kw).reshape(P, n, -1),
+        U=torch.as_tensor(U, **kw).reshape(P, n, 2),
+        mask=torch.as_tensor(likelihood_mask(moving), device=device),
+        speed=observed_speed(speed, moving), start=start_direction(xy), t_now=tn)
+
+
+def source_log_likelihoods(uni: GPEntries, uni_k: Sequence[int], K: int, obs: Observation,
+                           memory_mb: float) -> torch.Tensor:
+    """Stage 2: ``log P(t' | GP^uni_k)``, ``(P, K)`` (``-inf`` for atoms without a pattern).
+
+    ``uni`` holds the unitary patterns ``uni_k`` (one entry each); pedestrians are processed
+    in chunks that keep one ``(K_u, 2, m, N+1)`` product within ``memory_mb``.
+    """
+    P, n = obs.mask.shape
+    Ku = len(uni_k)
+    step = max(1, uni.rows_per_chunk(n, memory_mb) // Ku)
+    ll_src = torch.full((P, K), -math.inf, dtype=obs.X.dtype, device=obs.X.device)
+    cols = torch.as_tensor(list(uni_k), device=obs.X.device)
+    for a in range(0, P, step):
+        b = min(P, a + step)
+        m = (b - a) * n
+        ll = uni.log_likelihood(obs.X[a:b].reshape(1, m, -1).expand(Ku, m, -1),
+                                obs.U[a:b].reshape(1, m, 2).expand(Ku, m, 2),
+                                obs.mask[a:b].reshape(1, m).expand(Ku, m))
+        ll_src[a:b, cols] = ll.reshape(Ku, b - a, n).sum(-1).T
+    return ll_src
+
+
+def candidate_log_likelihoods(ent: GPEntries, ped: torch.Tensor, valid: torch.Tensor,
+                              obs: Observation, memory_mb: float) -> torch.Tensor:
+    """Stage 3: ``log P(t' | GP_{k j})`` of every candidate row in the entry layout.
+
+    Parameters
+    ----------
+    ent : the ``E`` entries' GP parameters
+    ped : (E, c) long, the pedestrian of each slot; valid : (E, c) bool, real rows
+
+    Returns
+    -------
+    (E, c) tensor
+    """
+    E, c = ped.shape
+    n = obs.mask.shape[1]
+    step = ent.rows_per_chunk(c * n, memory_mb)
+    out = torch.empty(E, c, dtype=obs.X.dtype, device=obs.X.device)
+    for a in range(0, E, step):
+        b = min(E, a + step)
+        pe = ped[a:b]
+        msk = obs.mask[pe] & valid[a:b, :, None]  # (e, c, n)
+        ll = ent[a:b].log_likelihood(obs.X[pe].reshape(b - a, c * n, -1),
+                                     obs.U[pe].reshape(b - a, c * n, 2),
+                                     msk.reshape(b - a, c * n))
+        out[a:b] = ll.reshape(b - a, c, n).sum(-1)
+    return out
+
+
+def assemble(rows: CandidateRows, slot: np.ndarray, paths_e: torch.Tensor, std_e: torch.Tensor,
+             ll_e: torch.Tensor, obs: Observation, k_hat: np.ndarray, ll_src: torch.Tensor, *,
+             temperature: float, std_scale: float, dt: float, H: int,
+             timing: dict) -> BatchPrediction:
+    """Stage 5: the entry layout back to padded ``(P, J)`` tensors and the weights
+    ``w = softmax_J(beta ll + log prior)`` (padding: weight 0, atom ``-1``)."""
+    dev, dtype = paths_e.device, paths_e.dtype
+    kw = dict(dtype=dtype, device=dev)
+    P = len(obs)
+    J = int(rows.slot.max()) + 1
+    e_idx, c_idx = np.nonzero(slot >= 0)
+    r = slot[e_idx, c_idx]
+    pi = torch.as_tensor(rows.ped[r], device=dev)
+    pj = torch.as_tensor(rows.slot[r], device=dev)
+    ei = torch.as_tensor(e_idx, device=dev)
+    ci = torch.as_tensor(c_idx, device=dev)
+    paths = torch.zeros(P, J, H, 2, **kw)
+    std = torch.zeros(P, J, H, **kw)
+    lls = torch.full((P, J), -math.inf, **kw)
+    paths[pi, pj] = paths_e[ei, ci]
+    std[pi, pj] = std_e[ei, ci]
+    lls[pi, pj] = ll_e[ei, ci]
+    atoms = torch.full((P, J), -1, dtype=torch.long, device=dev)
+    atoms[pi, pj] = torch.as_tensor(rows.atom[r], device=dev)
+    cmask = atoms >= 0
+    lp = torch.zeros(P, J, **kw)
+    lp[pi, pj] = torch.as_tensor(rows.log_prior[r], **kw)
+    lp = torch.where(cmask, lp, torch.full_like(lp, -math.inf))
+    weights = torch.softmax(float(temperature) * lls.nan_to_num(neginf=0.0) + lp, dim=1)
+    return BatchPrediction(
+        paths=paths, std=float(std_scale) * std, weights=weights, mask=cmask, atoms=atoms,
+        log_likelihoods=lls, log_prior=lp, source_atom=torch.as_tensor(k_hat),
+        source_log_likelihoods=ll_src, p0=torch.as_tensor(obs.xy[:, -1], **kw),
+        t_now=torch.as_tensor(obs.t_now, **kw), t=torch.as_tensor(dt * np.arange(1, H + 1), **kw),
+        timing=timing)

@@ -1,0 +1,140 @@
+"""The stages of :meth:`CASNSC.fit` (Algorithm 1, lines 1-10).
+
+1. :func:`prepare_tracks`: resample to ``dt``; refuse tracks too short to train on;
+2. :func:`learn_dictionary`: the grid, the semi-nonnegative sparse dictionary (seeded from
+   track pieces, :func:`seed_pieces`) and the segmentation with its transition counts;
+3. :func:`fit_patterns`: one GP pair per unitary and transition pattern;
+4. (B-CASNSC) :func:`fit_transition_model`: the Pyro transition model over the candidates.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..data.tracks import Track, TrackSet, as_trackset
+from ..dictionary.grid import GridSpec, encode_tracks
+from ..dictionary.segmentation import Segmentation, segment_tracks
+from ..dictionary.sparse_coding import DictionaryConfig, SparseDictionary
+from ..exceptions import DataError, ParameterError
+from ..features import FeatureSet
+from ..patterns.data import pattern_data
+from ..patterns.gp import GPConfig, GPPosterior, fit_motion_gps
+from ..scene.scene import Scene
+from ..transitions import BayesianTransitionModel, TransitionModelConfig, transition_dataset
+
+__all__ = ["DictionaryStage", "prepare_tracks", "seed_pieces", "learn_dictionary",
+           "fit_patterns", "fit_transition_model", "MAX_SEED_PIECES"]
+
+#: k-means++ seeding needs candidates, not all of them: beyond this many pieces a seeded
+#: subset is kept (2048 pieces are 682 tracks at 3 pieces), which bounds its memory.
+MAX_SEED_PIECES = 2048
+
+
+@dataclass(frozen=True, eq=False)
+class DictionaryStage:
+    """What :func:`learn_dictionary` learns.
+
+    Attributes
+    ----------
+    tracks : TrackSet, the training tracks resampled to ``dt``
+    grid : GridSpec
+    dictionary : fitted SparseDictionary (``atoms_ (K, 3G)``, ``codes_ (n, K)``)
+    segmentation : Segmentation (labels per sample, transitions ``T (K, K)``, ends ``(K,)``)
+    """
+
+    tracks: TrackSet
+    grid: GridSpec
+    dictionary: SparseDictionary
+    segmentation: Segmentation
+
+
+def prepare_tracks(tracks: Any, dt: float, min_segment: int) -> TrackSet:
+    """Training tracks resampled to ``dt``; each needs ``2 min_segment`` samples."""
+    tracks = as_trackset(tracks)
+    if len(tracks) == 0:
+        raise DataError("cannot fit on an empty set of tracks")
+    out = []
+    for tr in tracks:
+        if not tr.is_uniform(dt):
+            tr = tr.resample(dt)
+        if len(tr) < 2 * min_segment:
+            raise DataError(
+                f"track {tr.track_id!r} has {len(tr)} samples at dt={dt}; "
+                f"training tracks need at least {2 * min_segment}"
+            )
+        out.append(tr)
+    return TrackSet(out)
+
+
+def seed_pieces(tracks: Sequence[Track], n_pieces: int, seed: int) -> list[Track]:
+    """Each track cut into ``n_pieces`` equal consecutive pieces (dictionary seeds); at most
+    :data:`MAX_SEED_PIECES` of them (a seeded subset, in order)."""
+    out = []
+    for tr in tracks:
+        edges = np.linspace(0, len(tr), int(n_pieces) + 1).astype(int)
+        for a, b in zip(edges[:-1], edges[1:]):
+            if b - a >= 2:
+                out.append(tr.replace(t=tr.t[a:b], xy=tr.xy[a:b], labels=None))
+    if len(out) > MAX_SEED_PIECES:
+        keep = np.random.default_rng(int(seed)).choice(len(out), MAX_SEED_PIECES, replace=False)
+        out = [out[i] for i in np.sort(keep)]
+    return out
+
+
+def learn_dictionary(tracks: Any, scene: Scene | None, *, n_atoms: int, lam: float,
+                     cell_size: float, activeness: float, min_segment: int, dt: float,
+                     min_speed: float, dict_max_iter: int, init_pieces: int,
+                     seed: int) -> DictionaryStage:
+    """Grid, dictionary and segmentation (ASNSC); the grid covers ``scene.map.roi`` (or the
+    tracks' bounding box plus one cell without a scene)."""
+    tracks = prepare_tracks(tracks, dt, min_segment)
+    if n_atoms > len(tracks):
+        raise DataError(
+            f"n_atoms={n_atoms} exceeds the number of training tracks ({len(tracks)})")
+    if scene is not None:
+        bounds = scene.map.roi
+    else:
+        xmin, ymin, xmax, ymax = tracks.bounds()
+        c = cell_size
+        bounds = (xmin - c, ymin - c, xmax + c, ymax + c)
+    grid = GridSpec.from_bounds(bounds, cell_size)
+    Z = encode_tracks(tracks, grid, dt, activeness, min_speed)
+    pieces = encode_tracks(seed_pieces(tracks, init_pieces, seed), grid, dt, activeness,
+                           min_speed)
+    pieces = pieces[pieces.abs().sum(1) > 0]
+    dic = SparseDictionary(DictionaryConfig(
+        n_atoms=int(n_atoms), lam=float(lam), max_iter=int(dict_max_iter),
+        seed=int(seed))).fit(Z, init_candidates=pieces)
+    seg = segment_tracks(tracks, dic.atoms_, dic.codes_, grid, dt,
+                         min_length=int(min_segment), min_speed=min_speed)
+    return DictionaryStage(tracks, grid, dic, seg)
+
+
+def fit_patterns(tracks: TrackSet, scene: Scene | None, seg: Segmentation, fs: FeatureSet, *,
+                 dt: float, min_speed: float, max_points: int, n_iter: int,
+                 progress: bool = False) -> dict[tuple[int, int], GPPosterior]:
+    """One GP pair per pattern ``(i, j)`` with at least two training samples."""
+    data = pattern_data(tracks, seg.labels, fs, scene, dt, min_speed)
+    cfg = GPConfig(max_points=int(max_points), n_iter=int(n_iter))
+    keys = sorted(k for k, (X, _) in data.items() if X.shape[0] >= 2)
+    posts = fit_motion_gps([data[k] for k in keys], cfg, progress=progress,
+                           desc=f"GP patterns ({fs.name})")
+    return dict(zip(keys, posts))
+
+
+def fit_transition_model(tracks: TrackSet, seg: Segmentation, scene: Scene,
+                         support: Mapping[int, list[int]], features: tuple[str, ...],
+                         config: Any, seed: int):
+    """The Pyro transition model on this segmentation, over the estimator's candidates
+    ``support`` (``{k: candidates(k)}``); rows whose target is not a candidate are dropped."""
+    if scene is None:
+        raise ParameterError("transition_model='bayes' needs a scene (its context features "
+                             "read the signals and the corners)")
+    cfg = config or TransitionModelConfig(seed=int(seed))
+    data = transition_dataset(tracks, seg.labels, scene, features=features)
+    return BayesianTransitionModel(cfg).fit(data, dict(support), unsupported="drop")
+

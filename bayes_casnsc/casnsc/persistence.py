@@ -1,0 +1,115 @@
+"""Model files: a fitted CASNSC as a torch file of tensors and plain values.
+
+Files are read with ``torch.load(weights_only=True)``, so a crafted pickle cannot run code;
+anything that is not a model file of this format is refused with a clear error. Custom
+feature sets must be registered before loading a model that uses them.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from ..dictionary.grid import GridSpec
+from ..exceptions import DataError
+from ..patterns.gp import GPPosterior
+from ..transitions import BayesianTransitionModel, TransitionModelConfig
+
+__all__ = ["MODEL_FORMAT", "model_state", "save_model", "load_model"]
+
+MODEL_FORMAT = "bayes_casnsc.model/1"
+
+
+def _params_state(params: dict[str, Any]) -> dict[str, Any]:
+    params = dict(params)
+    if params["transition_config"] is not None:
+        params["transition_config"] = asdict(params["transition_config"])
+    params["transition_features"] = list(params["transition_features"])
+    return params
+
+
+def _params_from_state(params: dict[str, Any]) -> dict[str, Any]:
+    params = dict(params)
+    if params.get("transition_config") is not None:
+        params["transition_config"] = TransitionModelConfig(**params["transition_config"])
+    if "transition_features" in params:
+        params["transition_features"] = tuple(params["transition_features"])
+    return params
+
+
+def model_state(model) -> dict[str, Any]:
+    """The state dict of a fitted model (parameters and every fitted attribute)."""
+    return {
+        "format": MODEL_FORMAT,
+        "params": _params_state(model.get_params()),
+        "grid": model.grid_.to_dict(),
+        "atoms": model.atoms_,
+        "codes": model.codes_,
+        "labels": [torch.from_numpy(np.asarray(x)) for x in model.labels_],
+        "transitions": torch.from_numpy(model.transitions_),
+        "ends": torch.from_numpy(model.ends_),
+        "gps": {f"{i},{j}": gp.to_state() for (i, j), gp in model.gps_.items()},
+        "n_train_tracks": model.n_train_tracks_,
+        "fit_time_s": model.fit_time_s_,
+        "temperature": float(model.temperature_),
+        "std_scale": float(model.std_scale_),
+        "std_scale_scores": {str(k): float(v) for k, v in model.std_scale_scores_.items()},
+        "temperature_scores": {str(k): float(v) for k, v in model.temperature_scores_.items()},
+        "transition_model": (None if model.transition_model_ is None
+                             else model.transition_model_.to_state()),
+    }
+
+
+def save_model(model, path: str | os.PathLike) -> Path:
+    """Write the fitted ``model`` to ``path`` (parent folders are created)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(model_state(model), path)
+    return path
+
+
+def _read_state(path: Path) -> dict[str, Any]:
+    if not path.is_file():
+        raise FileNotFoundError(f"model file not found: {path}")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises several types for a non-model file
+        raise DataError(f"{path} is not a bayes_casnsc model file "
+                        f"({type(exc).__name__})") from None
+    if not isinstance(state, dict) or state.get("format") != MODEL_FORMAT:
+        raise DataError(f"{path} is not a bayes_casnsc model file "
+                        f"(format {MODEL_FORMAT!r} expected)")
+    return state
+
+
+def load_model(cls, path: str | os.PathLike):
+    """Rebuild an estimator of class ``cls`` from a file written by :func:`save_model`."""
+    path = Path(path)
+    state = _read_state(path)
+    model = cls(**_params_from_state(state["params"]))
+    model._validate_params()
+    model.grid_ = GridSpec(**state["grid"])
+    model.atoms_ = state["atoms"]
+    model.codes_ = state["codes"]
+    model.labels_ = [x.numpy() for x in state["labels"]]
+    model.transitions_ = state["transitions"].numpy()
+    model.ends_ = state["ends"].numpy()
+    model.gps_ = {}
+    for key, st in state["gps"].items():
+        i, j = (int(v) for v in key.split(","))
+        model.gps_[(i, j)] = GPPosterior.from_state(st)
+    model.n_train_tracks_ = state["n_train_tracks"]
+    model.fit_time_s_ = state["fit_time_s"]
+    model.temperature_ = float(state.get("temperature", 1.0))
+    model.temperature_scores_ = {float(k): v for k, v in
+                                 state.get("temperature_scores", {}).items()}
+    model.std_scale_ = float(state.get("std_scale", 1.0))
+    model.std_scale_scores_ = {float(k): v for k, v in state.get("std_scale_scores", {}).items()}
+    tm = state.get("transition_model")
+    model.transition_model_ = None if tm is None else BayesianTransitionModel.from_state(tm)
+    return model

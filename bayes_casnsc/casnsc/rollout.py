@@ -1,0 +1,120 @@
+"""The rollout step rule of Algorithm 1 (line 13) and its batched form.
+
+From the last observed position ``p_0`` each candidate pattern is followed for ``H`` steps at
+the observed speed ``s`` (:func:`~bayes_casnsc.kinematics.observed_speed`), starting with the
+observed direction ``d_0`` (:func:`~bayes_casnsc.kinematics.start_direction`):
+
+.. math::
+
+    d_{h+1} &= \\mu(X_h) / |\\mu(X_h)| \\quad (\\text{else } d_h \\text{ when }
+        |\\mu(X_h)| \\le 10^{-6}) \\\\
+    p_{h+1} &= p_h + s\\,\\Delta t\\, d_{h+1} \\\\
+    \\sigma_h^2 &= \\sum_{h' \\le h} (s \\Delta t)^2\\,
+        \\tfrac12 \\big(\\sigma_x^2(X_{h'}) + \\sigma_{n,x}^2 + \\sigma_y^2(X_{h'}) + \\sigma_{n,y}^2\\big)
+
+with ``X_h`` the features at ``p_h`` (signals read at the prediction time) and ``mu`` the
+pattern's predictive mean velocity rotated back from the feature set's velocity frame. The
+variance is the GP's predictive velocity variance including the noise that models heading
+wander (DPGP's ``sparseGP_trajPredict`` adds ``dt^2 var`` per step).
+
+:func:`next_direction` and :func:`positional_std` are the rule; :func:`rollout_entries`
+applies it to every candidate of every pedestrian at once, and the step-by-step references
+(:mod:`bayes_casnsc.casnsc.reference`, ``tests/reference.py``) call the same two functions.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from ..patterns.bank import GPEntries
+
+__all__ = ["next_direction", "positional_std", "rollout_entries", "MIN_MEAN_NORM"]
+
+#: Below this norm the predicted mean velocity carries no heading: keep the last direction.
+MIN_MEAN_NORM = 1e-6
+
+
+def next_direction(mean: torch.Tensor, direction: torch.Tensor) -> torch.Tensor:
+    """The heading of the next step: ``mu / |mu|``, or ``direction`` where ``|mu| <= 1e-6``.
+
+    Parameters
+    ----------
+    mean : (..., 2) predicted mean velocity in the world frame
+    direction : (..., 2) current unit direction
+
+    Returns
+    -------
+    (..., 2) unit direction
+    """
+    nrm = mean.norm(dim=-1, keepdim=True)
+    return torch.where(nrm > MIN_MEAN_NORM, mean / nrm.clamp_min(1e-12), direction)
+
+
+def positional_std(step: torch.Tensor, velocity_var: torch.Tensor) -> torch.Tensor:
+    """Positional std of a rollout: ``sqrt(cumsum_h step^2 v_h)``.
+
+    Parameters
+    ----------
+    step : (...) step length ``s dt`` of each row (metres)
+    velocity_var : (..., H) predictive velocity variance per step, ``mean_xy(sigma^2 +
+        sigma_n^2)``
+
+    Returns
+    -------
+    (..., H) metres
+    """
+    return ((step ** 2)[..., None] * velocity_var).cumsum(-1).sqrt()
+
+
+def rollout_entries(entries: GPEntries, program, p0: torch.Tensor, ped: torch.Tensor,
+                    speed: torch.Tensor, init_dir: torch.Tensor, H: int, dt: float,
+                    memory_mb: float = 64.0) -> tuple[torch.Tensor, torch.Tensor]:
+    """Roll every entry row out for ``H`` steps (the step rule, batched).
+
+    The positions depend on the GP means only, so the loop over steps evaluates means
+    (``O(N d)`` per row and step) and keeps the features of every step; the latent
+    variances of all steps follow in one matrix product per chunk of entries afterwards
+    (the same numbers as evaluating them step by step, at matrix-matrix speed).
+
+    Parameters
+    ----------
+    entries : GP parameters of the ``E`` entries
+    program : batched feature program ``(xy (E*c, 2), ped (E*c,)) -> (X, R | None)``
+    p0, init_dir : (E, c, 2) start positions and initial unit directions
+    ped : (E, c) long, the pedestrian of each row (for the signal table)
+    speed : (E, c) metres per second
+    H : number of steps; dt : step in seconds
+    memory_mb : budget of the variance products
+
+    Returns
+    -------
+    paths : (E, c, H, 2) and std : (E, c, H)
+    """
+    E, c = ped.shape
+    p = p0.clone()
+    direction = init_dir.clone()
+    step = speed * dt  # (E, c)
+    paths = torch.empty(E, c, H, 2, dtype=p.dtype, device=p.device)
+    feats = None
+    flat_ped = ped.reshape(-1)
+    ones = torch.ones(E, c, 1, dtype=p.dtype, device=p.device)
+    for h in range(H):
+        X, R = program(p.reshape(-1, 2), flat_ped)
+        if feats is None:
+            feats = torch.empty(E, c, H, X.shape[-1], dtype=p.dtype, device=p.device)
+        X = X.reshape(E, c, -1)
+        feats[:, :, h] = X
+        mean = entries.mean(X, ones)  # (E, c, 2)
+        if R is not None:  # back from the velocity frame: mu_world = R^T mu
+            mean = (mean.reshape(-1, 1, 2) @ R).reshape(E, c, 2)
+        direction = next_direction(mean, direction)
+        p = p + step[..., None] * direction
+        paths[:, :, h] = p
+    var = torch.empty(E, c, H, dtype=p.dtype, device=p.device)
+    n_chunk = entries.rows_per_chunk(c * H, memory_mb)
+    for a in range(0, E, n_chunk):
+        sub = entries[a:a + n_chunk]
+        e = len(sub)
+        _, v = sub.predict(feats[a:a + e].reshape(e, c * H, -1))  # (e, c*H, 2)
+        var[a:a + e] = v.reshape(e, c, H, 2).mean(-1) + sub.noise.mean(-1)[:, None, None]
+    return paths, positional_std(step, var)

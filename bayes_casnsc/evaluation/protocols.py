@@ -1,0 +1,158 @@
+"""Evaluation protocols: which windows of which tracks are test cases, and the K-fold split.
+
+``decision``: the observation window ends when the pedestrian first enters a corner zone of
+the scene (the sample before lies outside every zone); ``obs_s`` observed, ``future_s``
+predicted. Tracks that do not cover the window around that moment give no case.
+
+``sliding``: a window every ``step_s`` seconds wherever ``obs_s + future_s`` are available and
+the pedestrian is moving (mean observed speed >= ``min_speed``).
+
+Every case has a stratum: ``turning`` when the angle between the last observed heading
+(displacement over the last 0.5 s) and the future displacement ``f(end) - p0`` is at least
+``turn_deg`` (30 deg by default), else ``straight``.
+
+Splits are K-fold by track (a track is never in both train and test) with a fixed seed.
+
+This module is the lower layer of :mod:`bayes_casnsc.evaluation`: it imports neither the
+estimator nor the cross-validation loop, so the estimator may use it during its own fit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, DEFAULT_OBS_S, TrackSet, Window, as_trackset
+from ..exceptions import DataError, ParameterError
+from ..scene.scene import Scene
+from ..validation import check_choice, check_number
+
+__all__ = ["Case", "STRATA", "PROTOCOLS", "turn_stratum", "decision_cases", "sliding_cases",
+           "make_cases", "cases_by_track", "kfold_split"]
+
+PROTOCOLS = ("decision", "sliding")
+STRATA = ("straight", "turning")
+
+#: Duration (s) of the last observed displacement that gives the heading of a case.
+_HEADING_S = 0.5
+
+
+@dataclass(frozen=True)
+class Case:
+    """One test case: a window of one track, with its stratum (one of :data:`STRATA`)."""
+
+    case_id: str
+    track_id: Any
+    window: Window
+    stratum: str
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    na, nb = np.linalg.norm(a), np.linalg.norm(b)
+    if na < 1e-9 or nb < 1e-9:
+        return 0.0
+    c = float(np.clip(a @ b / (na * nb), -1.0, 1.0))
+    return float(np.degrees(np.arccos(c)))
+
+
+def turn_stratum(win: Window, turn_deg: float = 30.0, dt: float = DEFAULT_DT) -> str:
+    """``"turning"`` when the future turns by ``turn_deg`` or more from the observed heading.
+
+    The heading is the displacement over the last 0.5 s of the observation, the turn the
+    angle between it and the displacement from the last observed point to the future's end.
+    """
+    obs = win.observed.xy
+    k = min(len(obs) - 1, int(round(_HEADING_S / dt)))
+    heading = obs[-1] - obs[-1 - k]
+    disp = win.future.xy[-1] - obs[-1]
+    return "turning" if _angle_deg(heading, disp) >= turn_deg else "straight"
+
+
+def _check_window(obs_s: float, future_s: float, dt: float, turn_deg: float) -> None:
+    check_number("obs_s", obs_s)
+    check_number("future_s", future_s)
+    check_number("dt", dt)
+    check_number("turn_deg", turn_deg, 0.0, strict=False, hi=180.0)
+
+
+def decision_cases(tracks: TrackSet, scene: Scene, obs_s: float = DEFAULT_OBS_S,
+                   future_s: float = DEFAULT_FUTURE_S, dt: float = DEFAULT_DT,
+                   turn_deg: float = 30.0) -> list[Case]:
+    """Cases of the ``decision`` protocol (first entry into a corner zone), one per track."""
+    if scene is None:
+        raise ParameterError("the decision protocol needs a scene with corner zones; got None")
+    _check_window(obs_s, future_s, dt, turn_deg)
+    cases = []
+    for tr in as_trackset(tracks):
+        tr = tr if tr.is_uniform(dt) else tr.resample(dt)
+        zone = scene.map.corner_zone_index(tr.xy)  # (T,)
+        inside = zone >= 0
+        entries = np.flatnonzero(inside[1:] & ~inside[:-1]) + 1
+        if entries.size == 0:
+            continue
+        t_e = float(tr.t[entries[0]])
+        try:
+            win = tr.window(t_e, obs_s, future_s, dt)
+        except ValueError:
+            continue
+        cases.append(Case(f"{tr.track_id}@{t_e:.1f}", tr.track_id, win,
+                          turn_stratum(win, turn_deg, dt)))
+    return cases
+
+
+def sliding_cases(tracks: TrackSet, obs_s: float = DEFAULT_OBS_S,
+                  future_s: float = DEFAULT_FUTURE_S, dt: float = DEFAULT_DT,
+                  step_s: float = 1.0, min_speed: float = 0.3,
+                  turn_deg: float = 30.0) -> list[Case]:
+    """Cases of the ``sliding`` protocol: a window every ``step_s`` s of moving pedestrians."""
+    _check_window(obs_s, future_s, dt, turn_deg)
+    check_number("step_s", step_s)
+    check_number("min_speed", min_speed, 0.0, strict=False)
+    cases = []
+    for tr in as_trackset(tracks):
+        tr = tr if tr.is_uniform(dt) else tr.resample(dt)
+        t_now = tr.t[0] + obs_s
+        while t_now + future_s <= tr.t[-1] + 1e-6:
+            win = tr.window(t_now, obs_s, future_s, dt)
+            obs = win.observed
+            speed = np.linalg.norm(obs.xy[-1] - obs.xy[0]) / max(obs.duration, 1e-9)
+            if speed >= min_speed:
+                cases.append(Case(f"{tr.track_id}@{win.t_now:.1f}", tr.track_id, win,
+                                  turn_stratum(win, turn_deg, dt)))
+            t_now += step_s
+    return cases
+
+
+def make_cases(protocol: str, tracks: TrackSet, scene: Scene | None, **kw) -> list[Case]:
+    """The cases of one protocol (``"decision"`` or ``"sliding"``); ``kw`` go to its function."""
+    check_choice("protocol", protocol, PROTOCOLS)
+    if protocol == "decision":
+        return decision_cases(tracks, scene, **kw)
+    return sliding_cases(tracks, **kw)
+
+
+def cases_by_track(cases: Sequence[Case]) -> dict[Any, list[Case]]:
+    """The cases grouped by track id (in their order)."""
+    out: dict[Any, list[Case]] = {}
+    for c in cases:
+        out.setdefault(c.track_id, []).append(c)
+    return out
+
+
+def kfold_split(ids: Sequence[Any], k: int = 5, seed: int = 0) -> list[tuple[list, list]]:
+    """K folds over track ids: ``[(train_ids, test_ids)]``, a seeded permutation split evenly."""
+    ids = list(ids)
+    check_number("folds", k, 2, integer=True, strict=False)
+    if len(ids) < k:
+        raise DataError(f"cannot split {len(ids)} tracks into {k} folds")
+    perm = np.random.default_rng(seed).permutation(len(ids))
+    parts = np.array_split(perm, k)
+    out = []
+    for f in range(k):
+        test = set(parts[f].tolist())
+        out.append(([ids[i] for i in range(len(ids)) if i not in test],
+                    [ids[i] for i in sorted(test)]))
+    return out

@@ -1,0 +1,153 @@
+"""Result tables: summaries of per-case records and their Markdown rendering.
+
+A summary row of one method holds, per metric of
+:data:`~bayes_casnsc.evaluation.scoring.METRIC_KEYS`, the mean over the test cases and a 95%
+percentile-bootstrap interval over cases (``ci95``); the expected calibration error
+(``ece``) of the pooled ``(weight, hit)`` pairs of all cases, with a case bootstrap; the
+number of cases and the mean fit time. :func:`results_table` is the JSON document of a
+comparison: one row per method, with the rows per stratum under ``strata``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from . import metrics as M
+from .scoring import METRIC_KEYS
+
+__all__ = ["method_records", "pooled_ece", "summarize_records", "reliability_pairs",
+           "results_table", "table_markdown"]
+
+#: Bootstrap resamples of the ECE (each pools every case's pairs, so fewer than the means).
+_ECE_BOOT_MAX = 500
+
+
+def method_records(records: Sequence[dict], method: str,
+                   stratum: str | None = None) -> list[dict]:
+    """The records of one method (and one stratum, unless None)."""
+    return [r for r in records if r["method"] == method
+            and (stratum is None or r["stratum"] == stratum)]
+
+
+def pooled_ece(pairs: Sequence[Sequence[tuple[float, bool]]], n_boot: int = 2000,
+               seed: int | None = 0) -> tuple[float, list[float]]:
+    """ECE over the pooled ``(weight, hit)`` pairs of all cases and its 95% case bootstrap.
+
+    ``pairs[i]`` holds the pairs of case ``i``; the bootstrap resamples cases (at most 500
+    resamples) and pools the pairs of the drawn cases.
+    """
+    conf = [np.array([w for w, _ in p]) for p in pairs]
+    hit = [np.array([h for _, h in p], dtype=float) for p in pairs]
+    ece = M.expected_calibration_error(np.concatenate(conf), np.concatenate(hit))
+    rng = np.random.default_rng(seed)
+    boots = []
+    for _ in range(min(n_boot, _ECE_BOOT_MAX)):
+        idx = rng.integers(0, len(pairs), len(pairs))
+        boots.append(M.expected_calibration_error(np.concatenate([conf[i] for i in idx]),
+                                                  np.concatenate([hit[i] for i in idx])))
+    return float(ece), [float(np.percentile(boots, 2.5)), float(np.percentile(boots, 97.5))]
+
+
+def summarize_records(records: Sequence[dict], method: str, stratum: str | None = None,
+                      n_boot: int = 2000, seed: int | None = 0,
+                      fit_times: Sequence[float] = ()) -> dict[str, Any]:
+    """The summary row of one method over its records (see the module docstring).
+
+    Metrics without any record are None, as is ``ece`` when a case has no candidate pairs;
+    ``fit_time_s`` is the mean of ``fit_times`` (None when empty).
+    """
+    rows = method_records(records, method, stratum)
+    out: dict[str, Any] = {"method": method, "n_cases": len(rows)}
+    ci = {}
+    for key in METRIC_KEYS:
+        vals = np.array([r[key] for r in rows], dtype=np.float64)
+        if vals.size == 0:
+            out[key] = None
+            continue
+        s = M.summarize(vals, n_boot=n_boot, seed=seed)
+        out[key] = s["mean"]
+        ci[key] = s["ci95"]
+    pairs = [r.get("calib", []) for r in rows]
+    if rows and all(pairs):
+        out["ece"], ci["ece"] = pooled_ece(pairs, n_boot, seed)
+    else:
+        out["ece"] = None
+    out["ci95"] = ci
+    out["fit_time_s"] = float(np.mean(fit_times)) if len(fit_times) else None
+    return out
+
+
+def reliability_pairs(records: Sequence[dict], method: str,
+                      stratum: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``(confidences, hits)`` pooled over the cases of one method (reliability diagram)."""
+    pairs = [p for r in method_records(records, method, stratum) for p in r.get("calib", [])]
+    return (np.array([w for w, _ in pairs]), np.array([h for _, h in pairs], dtype=bool))
+
+
+def results_table(records: Sequence[dict], methods: Sequence[str], *, dataset: str,
+                  protocol: str, folds: int, seed: int,
+                  fit_time_s: Mapping[str, Sequence[float]] | None = None,
+                  skipped: Sequence[str] = (), n_boot: int = 2000) -> dict[str, Any]:
+    """The JSON document of a comparison: header fields and one summary row per method.
+
+    Each row gets ``strata`` (a summary per stratum) for the ``sliding`` protocol or
+    whenever the records have more than one stratum.
+    """
+    fit_time_s = fit_time_s or {}
+    strata = sorted({r["stratum"] for r in records})
+    rows = []
+    for m in methods:
+        times = fit_time_s.get(m, [])
+        row = summarize_records(records, m, n_boot=n_boot, seed=seed, fit_times=times)
+        if protocol == "sliding" or len(strata) > 1:
+            row["strata"] = {s: summarize_records(records, m, s, n_boot, seed, times)
+                             for s in strata}
+        rows.append(row)
+    return {"dataset": dataset, "protocol": protocol,
+            "n_cases": len({r["case_id"] for r in records}), "folds": folds, "seed": seed,
+            "rows": rows, "skipped": list(skipped)}
+
+
+_MD_COLUMNS = (("accuracy_pct", "Accuracy (%)", 1), ("mhd_m", "MHD (m)", 2),
+               ("auc_m2", "AUC (m²)", 1), ("ade_m", "ADE (m)", 2), ("fde_m", "FDE (m)", 2),
+               ("nll", "NLL", 2), ("brier", "Brier", 3), ("ece", "ECE", 3),
+               ("time_s", "Time (s)", 4))
+
+
+def _md_cell(row: Mapping[str, Any], key: str, nd: int) -> str:
+    v = row.get(key)
+    if v is None:
+        return "–"
+    lo, hi = row.get("ci95", {}).get(key, (None, None))
+    if lo is None:
+        return f"{v:.{nd}f}"
+    return f"{v:.{nd}f} [{lo:.{nd}f}, {hi:.{nd}f}]"
+
+
+def _md_block(rows: Sequence[Mapping[str, Any]], title: str) -> str:
+    head = "| Method | n | " + " | ".join(c[1] for c in _MD_COLUMNS) + " |"
+    sep = "|---|---|" + "---|" * len(_MD_COLUMNS)
+    lines = [f"**{title}**", "", head, sep]
+    for r in rows:
+        lines.append(f"| {r['method']} | {r['n_cases']} | "
+                     + " | ".join(_md_cell(r, k, nd) for k, _, nd in _MD_COLUMNS) + " |")
+    return "\n".join(lines)
+
+
+def table_markdown(table: Mapping[str, Any]) -> str:
+    """A Markdown rendering of :func:`results_table` (means with 95% intervals)."""
+    split = (f"{table['folds']}-fold track-level CV (seed {table['seed']})" if table["folds"] > 1
+             else "fitted on the source, tested on every target case")
+    out = [f"Dataset `{table['dataset']}`, protocol `{table['protocol']}`, {split}, "
+           f"{table['n_cases']} cases; mean [95% bootstrap CI].", ""]
+    out.append(_md_block(table["rows"], "all cases"))
+    strata = sorted({s for r in table["rows"] for s in r.get("strata", {})})
+    for s in strata:
+        out += ["", _md_block([r["strata"][s] for r in table["rows"]
+                               if s in r.get("strata", {})], f"stratum: {s}")]
+    if table.get("skipped"):
+        out += ["", "Skipped: " + "; ".join(table["skipped"])]
+    return "\n".join(out) + "\n"

@@ -1,0 +1,83 @@
+"""The methods of the comparison table and their light ("quick") fit sizes.
+
+The rows are constant velocity (``CVM``), CASNSC with each table feature set (row names from
+the feature-set registry: :attr:`~bayes_casnsc.features.FeatureSet.method_name`) and
+B-CASNSC-3, CASNSC-3 with the Bayesian transition model.
+
+:data:`QUICK` holds the CASNSC parameters of a quick run (``--quick``): a smaller dictionary,
+fewer GP optimiser steps and fewer inducing points per GP pattern than the estimator's
+defaults. :data:`QUICK_ARD` is the lighter set of the ARD relevance report, which fits
+every feature set on the same tracks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from types import MappingProxyType
+from typing import Any
+
+from .validation import check_bool, check_number
+
+__all__ = ["QUICK", "QUICK_ARD", "TABLE_FEATURE_SETS", "BAYES_PREFIX", "standard_methods"]
+
+#: CASNSC parameters of a quick run (read-only).
+QUICK: Mapping[str, int] = MappingProxyType(
+    dict(gp_iters=20, max_points_per_gp=100, dict_max_iter=60, n_atoms=16))
+
+#: CASNSC parameters of a quick ARD relevance report (four fits on the same tracks).
+QUICK_ARD: Mapping[str, int] = MappingProxyType(
+    dict(n_atoms=8, gp_iters=10, max_points_per_gp=60, dict_max_iter=30))
+
+#: Feature sets with a CASNSC row in the table, in row order.
+TABLE_FEATURE_SETS = ("asnsc", "casnsc1", "casnsc2", "casnsc3")
+
+#: Row-name prefix of CASNSC with the Bayesian transition model ("B-CASNSC-3").
+BAYES_PREFIX = "B-"
+
+
+def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool = True,
+                     progress: bool = False) -> tuple[dict[str, Callable[[], Any]], list[str]]:
+    """Factories of the table's methods by row name, and the rows skipped (with why).
+
+    Parameters
+    ----------
+    quick : fit with :data:`QUICK` instead of the estimator's defaults
+    seed : seed of every CASNSC fit
+    scene_available : without a scene, the rows whose feature set needs one are skipped
+    progress : progress bars during the fits
+
+    Returns
+    -------
+    methods : dict row name -> zero-argument factory of an unfitted estimator
+    skipped : one line per skipped row
+    """
+    from .baselines import ConstantVelocity
+    from .casnsc import CASNSC
+    from .features import get_feature_set
+
+    check_bool("quick", quick)
+    check_number("seed", seed, 0, integer=True, strict=False)
+    check_bool("scene_available", scene_available)
+    check_bool("progress", progress)
+    kw: dict[str, Any] = dict(seed=seed, progress=progress)
+    if quick:
+        kw.update(QUICK)
+    methods: dict[str, Callable[[], Any]] = {"CVM": ConstantVelocity}
+    skipped = []
+    bayes_row = None
+    for fs_name in TABLE_FEATURE_SETS:
+        try:
+            fs = get_feature_set(fs_name)
+        except ValueError:
+            continue  # feature set not registered in this installation
+        if fs.needs_scene and not scene_available:
+            skipped.append(f"{fs.method_name}: feature set {fs_name!r} needs a scene "
+                           "(map and signals)")
+            continue
+        methods[fs.method_name] = (lambda name=fs_name: CASNSC(feature_set=name, **kw))
+        if fs_name == "casnsc3":
+            bayes_row = BAYES_PREFIX + fs.method_name
+    if bayes_row is not None:
+        methods[bayes_row] = lambda: CASNSC(feature_set="casnsc3", transition_model="bayes",
+                                            **kw)
+    return methods, skipped

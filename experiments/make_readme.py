@@ -1,0 +1,1136 @@
+"""Generate ``experiments/README.md`` from the result files.
+
+Every measured number in the generated file is read from ``experiments/results/*.json`` (the
+Table I files written by ``bayes-casnsc reproduce`` and the experiment scripts, and
+``bench.json`` of ``bayes-casnsc bench``) or from the generated notes in
+``experiments/figures/`` (``synthetic_calibration.json``, ``transition_posterior.md``). The
+explanations between the tables are static text kept in this script; where they quote a
+number it is filled in from the JSONs. Inputs are read in sorted order and numbers are
+formatted with fixed precision, so the output is a pure function of the inputs.
+
+    python experiments/make_readme.py            # write experiments/README.md
+    python experiments/make_readme.py --check    # exit 1 if the file differs from the output
+    python experiments/make_readme.py --results DIR --figures DIR --out FILE
+
+Only the standard library is used (no import of ``bayes_casnsc``), so the file can be
+regenerated without the package's dependencies.
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import json
+import re
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+HERE = Path(__file__).resolve().parent
+DEFAULT_RESULTS = HERE / "results"
+DEFAULT_FIGURES = HERE / "figures"
+DEFAULT_OUT = HERE / "README.md"
+SCRIPT = "experiments/make_readme.py"
+
+# Links in the generated file are relative to experiments/README.md.
+RESULTS_LINK = "results"
+FIGURES_LINK = "figures"
+
+CITY = {"6_22_NR_1": "Chongqing", "changchun_pudong_507_009": "Changchun"}
+RECORDINGS = ("6_22_NR_1", "changchun_pudong_507_009")
+SIND_PATH = {"6_22_NR_1": "Chongqing/6_22_NR_1",
+             "changchun_pudong_507_009": "Changchun/changchun_pudong_507_009"}
+PROTOCOLS = ("decision", "sliding")
+
+# (key, header, decimals) of a Table I row; every row must carry the first eight.
+METRICS = [("accuracy_pct", "Accuracy (%)", 1), ("mhd_m", "MHD (m)", 2),
+           ("auc_m2", "AUC (m²)", 1), ("ade_m", "ADE (m)", 2), ("fde_m", "FDE (m)", 2),
+           ("nll", "NLL", 2), ("brier", "Brier", 3), ("ece", "ECE", 3)]
+TIME = ("time_s", "Time (s)", 4)
+REQUIRED_TOP = {"dataset": str, "protocol": str, "n_cases": int, "folds": int, "seed": int,
+                "rows": list}
+BENCH_REQUIRED = ("predict_single_ms", "predict_batch_ms_per_ped", "fit_s", "device",
+                  "threads", "dtype")
+
+
+class ResultsError(Exception):
+    """A result file is missing, unreadable or not in the expected shape."""
+
+
+class Missing(Exception):
+    """A value a note needs is absent; the note is left out."""
+
+
+# ---------------------------------------------------------------------------------------------
+# loading and validation
+
+
+def _is_num(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _read_json(path: Path) -> Any:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ResultsError(f"{path}: cannot read: {exc}") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ResultsError(f"{path}: not valid JSON: {exc}") from None
+
+
+def _check_row(path: Path, row: Any, where: str) -> None:
+    if not isinstance(row, dict):
+        raise ResultsError(f"{path}: {where} is not an object")
+    if not isinstance(row.get("method"), str):
+        raise ResultsError(f"{path}: {where} has no string 'method'")
+    if not isinstance(row.get("n_cases"), int):
+        raise ResultsError(f"{path}: {where} ({row['method']}) has no integer 'n_cases'")
+    for key, _, _ in METRICS:
+        if not _is_num(row.get(key)):
+            raise ResultsError(f"{path}: {where} ({row['method']}) has no number {key!r}")
+    ci = row.get("ci95", {})
+    if not isinstance(ci, dict):
+        raise ResultsError(f"{path}: {where} ({row['method']}): 'ci95' is not an object")
+    for key, val in ci.items():
+        if not (isinstance(val, list) and len(val) == 2 and all(_is_num(x) for x in val)):
+            raise ResultsError(f"{path}: {where} ({row['method']}): ci95[{key!r}] is not a "
+                               "pair of numbers")
+
+
+def check_table(path: Path, data: Any) -> dict:
+    """Validate a Table I file (the results contract of ``EvaluationResult.table``)."""
+    if not isinstance(data, dict):
+        raise ResultsError(f"{path}: expected a JSON object with keys {sorted(REQUIRED_TOP)}")
+    for key, typ in REQUIRED_TOP.items():
+        if not isinstance(data.get(key), typ) or isinstance(data.get(key), bool):
+            raise ResultsError(f"{path}: missing or mistyped key {key!r} (expected "
+                               f"{typ.__name__})")
+    if not data["rows"]:
+        raise ResultsError(f"{path}: 'rows' is empty")
+    for i, row in enumerate(data["rows"]):
+        _check_row(path, row, f"rows[{i}]")
+        strata = row.get("strata", {})
+        if not isinstance(strata, dict):
+            raise ResultsError(f"{path}: rows[{i}]: 'strata' is not an object")
+        for name, srow in strata.items():
+            _check_row(path, srow, f"rows[{i}].strata[{name!r}]")
+    return data
+
+
+def check_bench(path: Path, data: Any) -> dict:
+    if not isinstance(data, dict):
+        raise ResultsError(f"{path}: expected a JSON object")
+    for key in BENCH_REQUIRED:
+        if key not in data:
+            raise ResultsError(f"{path}: missing key {key!r}")
+    for key, val in data.items():
+        if isinstance(val, dict):
+            for sub, v in val.items():
+                if not (_is_num(v) or isinstance(v, str)):
+                    raise ResultsError(f"{path}: {key}.{sub} is not a number or string")
+        elif not (_is_num(val) or isinstance(val, (str, bool)) or val is None):
+            raise ResultsError(f"{path}: {key!r} is not a number, string or object")
+    return data
+
+
+def check_calibration(path: Path, data: Any) -> dict:
+    if not isinstance(data, dict) or not isinstance(data.get("rows"), list) or not data["rows"]:
+        raise ResultsError(f"{path}: expected an object with a non-empty 'rows' list")
+    for i, row in enumerate(data["rows"]):
+        if not isinstance(row, dict) or not isinstance(row.get("method"), str):
+            raise ResultsError(f"{path}: rows[{i}] has no string 'method'")
+        for key in ("accuracy_pct", "nll", "brier", "ece"):
+            if not _is_num(row.get(key)):
+                raise ResultsError(f"{path}: rows[{i}] ({row['method']}) has no number {key!r}")
+    return data
+
+
+def load_inputs(results: Path, figures: Path) -> dict:
+    """Every input, validated: ``{"tables": {name: data}, "bench": ..., "calibration": ...}``."""
+    if not results.is_dir():
+        raise ResultsError(f"{results}: no such results folder")
+    paths = sorted(results.glob("*.json"))
+    if not paths:
+        raise ResultsError(f"{results}: no *.json result files")
+    tables, bench = {}, None
+    for p in paths:
+        data = _read_json(p)
+        if p.name == "bench.json":
+            bench = check_bench(p, data)
+        else:
+            tables[p.name] = check_table(p, data)
+    calibration = None
+    cal_path = figures / "synthetic_calibration.json"
+    if cal_path.is_file():
+        calibration = check_calibration(cal_path, _read_json(cal_path))
+    posterior_md = None
+    post_path = figures / "transition_posterior.md"
+    if post_path.is_file():
+        posterior_md = post_path.read_text(encoding="utf-8")
+    figure_files = sorted(p.name for p in figures.iterdir() if p.is_file()) \
+        if figures.is_dir() else []
+    return {"tables": tables, "bench": bench, "calibration": calibration,
+            "posterior_md": posterior_md, "figures": figure_files}
+
+
+# ---------------------------------------------------------------------------------------------
+# formatting
+
+
+def num(v: float, nd: int) -> str:
+    s = f"{v:.{nd}f}"
+    if s.startswith("-") and float(s) == 0.0:
+        s = s[1:]
+    return s
+
+
+def cell(row: dict, key: str, nd: int, ci: bool = True) -> str:
+    v = row.get(key)
+    if not _is_num(v):
+        return "–"
+    s = num(v, nd)
+    pair = row.get("ci95", {}).get(key) if ci else None
+    if pair:
+        s += f" [{num(pair[0], nd)}, {num(pair[1], nd)}]"
+    return s
+
+
+def md_table(header: list[str], rows: list[list[str]], align: str | None = None) -> list[str]:
+    sep = align or "|" + "|".join("---" for _ in header) + "|"
+    return (["| " + " | ".join(header) + " |", sep]
+            + ["| " + " | ".join(r) + " |" for r in rows])
+
+
+def result_table(rows: list[dict], cols: list[tuple[str, str, int]],
+                 methods: list[str] | None = None) -> list[str]:
+    header = ["Method", "n"] + [h for _, h, _ in cols]
+    body = []
+    for r in rows:
+        if methods is not None and r["method"] not in methods:
+            continue
+        body.append([r["method"], str(r["n_cases"])] + [cell(r, k, nd) for k, _, nd in cols])
+    return md_table(header, body)
+
+
+def caption(data: dict, source: str) -> str:
+    if data["folds"] == 1:
+        how = "fitted on the source, tested on every target case"
+    else:
+        how = f"{data['folds']}-fold track-level CV (seed {data['seed']})"
+    s = (f"Dataset `{data['dataset']}`, protocol `{data['protocol']}`, {how}, "
+         f"{data['n_cases']} cases; mean [95% bootstrap CI]. Source: "
+         f"[`{source}`]({RESULTS_LINK}/{source})")
+    if isinstance(data.get("wall_time_s"), (int, float)):
+        s += f"; wall time {num(data['wall_time_s'], 0)} s"
+    s += "."
+    if data.get("skipped"):
+        s += " Skipped: " + "; ".join(str(x) for x in data["skipped"]) + "."
+    return s
+
+
+def fit_times(data: dict) -> str:
+    parts = [f"{r['method']} {num(r['fit_time_s'], 1)} s" for r in data["rows"]
+             if _is_num(r.get("fit_time_s")) and r["method"] != "CVM"]
+    what = "Fit time" if data["folds"] == 1 else "Mean fit time per fold"
+    return (f"{what}: " + ", ".join(parts) + ".") if parts else ""
+
+
+def learned_below_cvm(data: dict | None) -> bool:
+    """Whether every learned row is below CVM on accuracy, FDE and NLL (all cases)."""
+    cvm = row_of(data, "CVM")
+    learned = [r for r in data["rows"] if r["method"] != "CVM"]
+    if not learned:
+        raise Missing("learned rows")
+    return all(r["accuracy_pct"] < cvm["accuracy_pct"] and r["fde_m"] > cvm["fde_m"]
+               and r["nll"] > cvm["nll"] for r in learned)
+
+
+def full_tables(data: dict, source: str, cols: list[tuple[str, str, int]],
+                level: str = "") -> list[str]:
+    out = [caption(data, source), "", f"{level}**all cases**", ""]
+    out += result_table(data["rows"], cols)
+    strata = sorted({s for r in data["rows"] for s in r.get("strata", {})})
+    for s in strata:
+        rows = [r["strata"][s] for r in data["rows"] if s in r.get("strata", {})]
+        out += ["", f"{level}**stratum: {s}**", ""] + result_table(rows, cols)
+    ft = fit_times(data)
+    if ft:
+        out += ["", ft]
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# value lookup for the notes
+
+
+def row_of(data: dict | None, method: str, stratum: str | None = None) -> dict:
+    if data is None:
+        raise Missing(method)
+    for r in data["rows"]:
+        if r["method"] == method:
+            if stratum is None:
+                return r
+            if stratum in r.get("strata", {}):
+                return r["strata"][stratum]
+    raise Missing(f"{method}/{stratum}")
+
+
+def val(data: dict | None, method: str, key: str, stratum: str | None = None) -> float:
+    v = row_of(data, method, stratum).get(key)
+    if not _is_num(v):
+        raise Missing(key)
+    return v
+
+
+def note(fn: Callable[[], list[str]]) -> list[str]:
+    """A note's lines, or nothing when a value it quotes is missing."""
+    try:
+        return fn()
+    except Missing:
+        return []
+
+
+def wrap(text: str, width: int = 96) -> list[str]:
+    """Re-flow one paragraph (static prose kept on short lines in the output)."""
+    words = text.split()
+    lines, cur = [], ""
+    for w in words:
+        if cur and len(cur) + 1 + len(w) > width:
+            lines.append(cur)
+            cur = w
+        else:
+            cur = f"{cur} {w}" if cur else w
+    if cur:
+        lines.append(cur)
+    return lines
+
+
+def para(text: str) -> list[str]:
+    return wrap(text) + [""]
+
+
+def bullet(text: str) -> list[str]:
+    lines = wrap(text, 94)
+    return ["- " + lines[0]] + ["  " + x for x in lines[1:]]
+
+
+def sind_name(rec: str, protocol: str) -> str:
+    return f"sind_{rec}_{protocol}.json"
+
+
+def transfer_name(src: str, dst: str) -> str:
+    return f"transfer_{src}_to_{dst}_sliding.json"
+
+
+def figure(inp: dict, name: str, alt: str, text: str) -> list[str]:
+    if name not in inp["figures"]:
+        return []
+    return [f"![{alt}]({FIGURES_LINK}/{name})", "", f"*{text}*", ""]
+
+
+# ---------------------------------------------------------------------------------------------
+# static descriptions of the files
+
+
+COMMANDS = {
+    "synthetic_table1.json": (
+        "Table I on the synthetic intersection (decision protocol, every method)",
+        "bayes-casnsc reproduce --data synthetic --protocol decision --out out  "
+        "# out/table1.json"),
+    "synthetic_calibration_table1.json": (
+        "the calibration run's Table I (CVM, ASNSC, CASNSC-3, B-CASNSC-3, same folds)",
+        "python experiments/calibration.py out/cal  # out/cal/table1.json"),
+    "synthetic_bcasnsc3_marginal_source_table1.json": (
+        "B-CASNSC-3 with `marginalize_source=True` on the same folds",
+        "see [the source-marginalisation section](#keeping-the-uncertainty-over-the-source-atom)"),
+    "bench.json": (
+        "the speed benchmark (fixed seeded synthetic inputs)",
+        "bayes-casnsc bench --threads 2 --json bench.json"),
+}
+for _rec in RECORDINGS:
+    for _prot in PROTOCOLS:
+        COMMANDS[sind_name(_rec, _prot)] = (
+            f"Table I on SinD {CITY[_rec]} `{_rec}`, {_prot} protocol",
+            f"bayes-casnsc reproduce --data sind:../shared/data/sind/{SIND_PATH[_rec]} "
+            f"--protocol {_prot} --out out_{_rec}_{_prot}  # table1.json")
+for _a, _b in ((0, 1), (1, 0)):
+    COMMANDS[transfer_name(RECORDINGS[_a], RECORDINGS[_b])] = (
+        f"fitted on {CITY[RECORDINGS[_a]]}, tested on every {CITY[RECORDINGS[_b]]} window",
+        "python experiments/transfer_sind.py out/transfer_sind")
+
+FIGURE_COMMANDS = {
+    "synthetic_atoms.png": "`atoms.png` of `bayes-casnsc reproduce --out out` (first fold's ASNSC "
+                           "dictionary)",
+    "synthetic_predictions.png": "`predictions.png` of `bayes-casnsc reproduce --out out`",
+    "synthetic_calibration.json": "`calibration.json` of `python experiments/calibration.py "
+                                  "out/cal`",
+    "synthetic_calibration.md": "`calibration.md` of `python experiments/calibration.py out/cal`",
+    "synthetic_reliability.png": "`reliability.png` of `python experiments/calibration.py "
+                                 "out/cal`",
+    "transition_posterior.md": "`python experiments/transition_posterior.py`",
+    "transition_context_effect.png": "`python experiments/transition_posterior.py`",
+    "transition_inference.md": "`python experiments/transition_posterior.py --measure`",
+}
+for _rec in RECORDINGS:
+    FIGURE_COMMANDS[f"sind_{_rec}_map.png"] = "`python experiments/sind_maps.py`"
+
+
+# ---------------------------------------------------------------------------------------------
+# sections
+
+
+def sec_intro() -> list[str]:
+    out = [f"*Generated by `{SCRIPT}` from `experiments/results/*.json` and "
+           "`experiments/figures/`; do not edit by hand.*", "", "# Experiments", ""]
+    out += para(
+        "Measured results of `bayes_casnsc`: the paper's Table I on the built-in synthetic "
+        "intersection and on two SinD recordings, the calibration of the candidate weights, "
+        "the Bayesian transition model, transfer between intersections and the speed "
+        "benchmark. `results/` holds the result JSONs, `figures/` the figures and generated "
+        "notes. This file is generated from them by `python experiments/make_readme.py` "
+        "(`--check` tells whether it is up to date); the explanations are lab notes kept in "
+        "that script, and every number they quote is read from the JSONs.")
+    out += para(
+        "The SinD recordings are not part of the repository: the commands below read them from "
+        "`../shared/data/sind` (or `$BAYES_CASNSC_SIND`). All measurements were taken on CPU "
+        "(2 cores); times depend on the machine and on what else ran beside them.")
+    return out
+
+
+def sec_files(inp: dict) -> list[str]:
+    out = ["## The result files and the commands that produce them", ""]
+    out += para(
+        "Each Table I file is the `table1.json` that the command writes, copied into "
+        "`results/` under the name shown (keys `dataset`, `protocol`, `n_cases`, `folds`, "
+        "`seed`, `rows`; each row has the metric means, `ci95` and, for the sliding protocol "
+        "and whenever a data set has more than one stratum, `strata`).")
+    body = []
+    names = sorted(inp["tables"]) + (["bench.json"] if inp["bench"] is not None else [])
+    for name in sorted(names):
+        what, cmd = COMMANDS.get(name, ("(not described)", "(no command recorded)"))
+        cmd_s = cmd if cmd.startswith("see ") else f"`{cmd}`"
+        body.append([f"[`{name}`]({RESULTS_LINK}/{name})", what, cmd_s])
+    out += md_table(["file", "what", "command"], body) + [""]
+    figs = [f for f in inp["figures"] if f in FIGURE_COMMANDS]
+    if figs:
+        out += ["Figures and notes in `figures/`:", ""]
+        out += md_table(["file", "written by"],
+                        [[f"[`{f}`]({FIGURES_LINK}/{f})", FIGURE_COMMANDS[f]] for f in figs])
+        out += [""]
+    others = [f for f in inp["figures"] if f not in FIGURE_COMMANDS]
+    if others:
+        out += ["Other files in `figures/`: " + ", ".join(
+            f"[`{f}`]({FIGURES_LINK}/{f})" for f in others) + ".", ""]
+    out += para(
+        "Every command above also has a fast smoke configuration: the experiment scripts run a "
+        "tiny version with `CI` set in the environment, and `reproduce`/`bench` take `--quick`.")
+    return out
+
+
+def sec_overview(inp: dict) -> list[str]:
+    out = ["## Learned models against constant velocity", ""]
+    out += para(
+        "For every Table I file (all cases): constant velocity (CVM) beside the best learned row "
+        "on accuracy (higher is better), FDE and NLL (lower is better). Computed from the JSONs.")
+    body = []
+    order = (["synthetic_table1.json"]
+             + [sind_name(r, p) for r in RECORDINGS for p in PROTOCOLS]
+             + [transfer_name(RECORDINGS[a], RECORDINGS[b]) for a, b in ((0, 1), (1, 0))])
+    for name in order:
+        data = inp["tables"].get(name)
+        if data is None:
+            continue
+        try:
+            cvm = row_of(data, "CVM")
+        except Missing:
+            continue
+        learned = [r for r in data["rows"] if r["method"] != "CVM"]
+        if not learned:
+            continue
+        def best(key: str, nd: int, high: bool, learned: list = learned) -> str:
+            shown = [(num(r[key], nd), r["method"]) for r in learned]
+            top = (max if high else min)(float(v) for v, _ in shown)
+            value = num(top, nd)
+            return f"{value} ({', '.join(m for v, m in shown if v == value)})"
+
+        body.append([
+            f"[`{data['dataset']}`]({RESULTS_LINK}/{name})", data["protocol"],
+            str(data["n_cases"]),
+            num(cvm["accuracy_pct"], 1), best("accuracy_pct", 1, True),
+            num(cvm["fde_m"], 2), best("fde_m", 2, False),
+            num(cvm["nll"], 2), best("nll", 2, False)])
+    out += md_table(["data", "protocol", "cases", "CVM acc. (%)", "best learned acc. (%)",
+                     "CVM FDE (m)", "best learned FDE (m)", "CVM NLL", "best learned NLL"], body)
+    out += [""]
+
+    def synthetic() -> list[str]:
+        data = inp["tables"].get("synthetic_table1.json")
+        cvm, b = row_of(data, "CVM"), row_of(data, "B-CASNSC-3")
+        if not (b["accuracy_pct"] > cvm["accuracy_pct"] and b["fde_m"] < cvm["fde_m"]
+                and b["nll"] < cvm["nll"]):
+            return []
+        return para("On the synthetic intersection B-CASNSC-3 is ahead of constant velocity on "
+                    "accuracy, FDE and NLL.")
+
+    def reading() -> list[str]:
+        sliding = [inp["tables"].get(sind_name(r, "sliding")) for r in RECORDINGS]
+        if not all(learned_below_cvm(d) for d in sliding):
+            return []
+        decision = [inp["tables"].get(sind_name(r, "decision")) for r in RECORDINGS]
+        dec = " and ".join(str(d["n_cases"]) for d in decision if d is not None)
+        return para(
+            "On the two SinD recordings **every learned model is below constant velocity** on "
+            "the sliding protocol, on accuracy, FDE and NLL alike ("
+            + " and ".join(str(d["n_cases"]) for d in sliding)
+            + " windows, almost all of them straight walking); the decision protocol finds only "
+            f"{dec} cases there, too few to separate the methods. This is a negative result and "
+            "is reported as such; see [the SinD readings](#reading-the-sind-results).")
+
+    out += note(synthetic) + note(reading)
+    return out
+
+
+def sec_metrics() -> list[str]:
+    out = ["## Metrics", ""]
+    out += para(
+        "Definitions (`bayes_casnsc/evaluation/metrics.py`). A prediction is a set of candidate "
+        "5 s futures with weights and a positional standard deviation per step. *Accuracy*: "
+        "the weighted percentage of candidates whose final displacement from the last observed "
+        "position is within 40 degrees of the true one. *MHD*: weighted mean modified "
+        "Hausdorff distance of the candidates to the true future. *AUC*: the area of the union "
+        "of the candidates with weight at least 1% of the total, each buffered by its 2-sigma "
+        "positional radius (the paper gives no formula). *ADE/FDE*: average and final "
+        "displacement of the most likely candidate. *NLL*: `-(1/H) log sum_j w_j prod_h N(f_h; m_jh, "
+        "max(s_jh, 0.1 m)^2 I)`, nats per step of the future. The *correct candidate* is the "
+        "lowest-MHD candidate whose end point is within 40 degrees of the true one (none if no "
+        "candidate passes); *Brier* is `sum_j (w_j - 1[j correct])^2` (a single-candidate method "
+        "gets `1 - hit`); *ECE* is taken over all (case, candidate) pairs in 10 equal-width bins "
+        "(Guo et al. 2017). CVM's std grows as `0.05 + 0.3 t` m. Intervals are 95% bootstrap "
+        "intervals over the cases. *Time* is per prediction (`predict`, one case at a time).")
+    out += para(
+        "Protocols: `decision` takes one case per track, when the observation ends as the "
+        "pedestrian first enters a corner zone (2.5 s observed, 5 s ahead); `sliding` takes a "
+        "window at regular steps wherever the pedestrian is moving. Every case is `turning` when "
+        "the future displacement turns by 30 degrees or more from the last observed heading, "
+        "else `straight`. Cross-validation is K-fold by track (a track is never in both train "
+        "and test).")
+    return out
+
+
+def sec_synthetic(inp: dict) -> list[str]:
+    name = "synthetic_table1.json"
+    data = inp["tables"].get(name)
+    out = ["## Table I on the synthetic intersection", ""]
+    if data is None:
+        return out + para(f"`results/{name}` is missing; run `{COMMANDS[name][1]}`.")
+    out += para(
+        "The built-in simulator: a signalized four-way intersection with curbs, crosswalks, "
+        "corner zones and pedestrian lights; each simulated pedestrian chooses routes with "
+        "known probabilities given the signals. 218 training and 55 test tracks are pooled and "
+        "split by track.")
+    out += full_tables(data, name, METRICS + [TIME]) + [""]
+
+    def reading() -> list[str]:
+        g = lambda m, k, s=None: val(data, m, k, s)  # noqa: E731
+        return para(
+            "Reading it: on the *decision* cases constant velocity is right whenever the "
+            f"pedestrian keeps going straight ({num(g('CVM', 'accuracy_pct', 'straight'), 0)}%) "
+            f"and almost never when they turn ({num(g('CVM', 'accuracy_pct', 'turning'), 0)}%). "
+            "With the paper's weighting (transition counts times the GP likelihood of the "
+            "observed 2.5 s), CASNSC-3 gets "
+            f"{num(g('CASNSC-3', 'accuracy_pct', 'turning'), 0)}% of the turning cases (ASNSC "
+            f"{num(g('ASNSC', 'accuracy_pct', 'turning'), 0)}%) but pays on straight cases "
+            f"({num(g('CASNSC-3', 'accuracy_pct', 'straight'), 0)}%) and only matches CVM "
+            f"overall ({num(g('CASNSC-3', 'accuracy_pct'), 1)}% against "
+            f"{num(g('CVM', 'accuracy_pct'), 1)}%). Its weights are very sharp (often one "
+            "candidate takes all the weight) and badly calibrated (Brier "
+            f"{num(g('CASNSC-3', 'brier'), 2)}, ECE {num(g('CASNSC-3', 'ece'), 2)}). "
+            "**B-CASNSC-3** (the Bayesian transition model, with the GP likelihood tempered and "
+            "the positional spread scaled on an inner split of the training folds) is the best "
+            f"row on accuracy ({num(g('B-CASNSC-3', 'accuracy_pct'), 1)}%: "
+            f"{num(g('B-CASNSC-3', 'accuracy_pct', 'turning'), 1)}% of the turning and "
+            f"{num(g('B-CASNSC-3', 'accuracy_pct', 'straight'), 1)}% of the straight cases), "
+            "MHD, ADE and FDE, with calibrated weights (ECE "
+            f"{num(g('B-CASNSC-3', 'ece'), 3)}) and the lowest NLL; it gives up the tight AUC "
+            "(its std is scaled up by the NLL fit, so the 2-sigma union is large): the price of "
+            "honest uncertainty.")
+
+    out += note(reading)
+    out += figure(inp, "synthetic_predictions.png", "Predictions on three synthetic test cases",
+                  "Three test cases (rows) for each method (columns): curbs green, training "
+                  "tracks grey, observed path pink, true future dashed blue, predicted "
+                  "candidates red with their weights.")
+    out += figure(inp, "synthetic_atoms.png", "ASNSC dictionary atoms",
+                  "The ASNSC dictionary atoms of the first fold on the intersection's grid.")
+    out += ["### How the dictionary was chosen", ""]
+    out += para(
+        "Seeding the atoms from whole trajectories makes the L1 term favour one atom per "
+        "route, which leaves no transitions to learn; the atoms are therefore seeded "
+        "(k-means++) from track *pieces*. `K = 24` atoms and `lambda = 0.1` are the values at "
+        "which the segmentation best recovers the simulator's 24 route segments on the "
+        "training tracks only (`python experiments/dictionary_scan.py`, checked by "
+        "`tests/test_segmentation.py`). That scan writes no JSON; a past run printed:")
+    out += ["> Past measurement (`python experiments/dictionary_scan.py`, training tracks only):",
+            "> purity 0.80 at K = 24, lambda = 0.1 (3.2 runs per track); 0.58 at lambda = 1;",
+            "> 0.37 at lambda = 3; 0.81 at K = 32, lambda = 0.1 with more runs per track.", ""]
+    return out
+
+
+def sec_calibration(inp: dict) -> list[str]:
+    out = ["## Calibration and the true route probabilities", ""]
+    cal = inp["calibration"]
+    out += para(
+        "`python experiments/calibration.py out/cal` fits CVM, ASNSC, CASNSC-3 and B-CASNSC-3 on "
+        "the same folds as Table I and scores the decision cases. The simulator knows each "
+        "pedestrian's true probabilities of the three first-decision routes given the signals "
+        "(`track.info[\"choice_probs\"]`); the predicted probability of a route is the summed "
+        "weight of the candidates that `classify_first_route` assigns to it, and the *route "
+        "gap* is `|p_pred - p_true|` over the three routes of every case (mean and 90th "
+        "percentile).")
+    if cal is None:
+        return out + para("`figures/synthetic_calibration.json` is missing; run the command "
+                          "above and copy its `calibration.json` there.")
+    out += [f"Dataset `{cal.get('dataset', '?')}`, protocol `{cal.get('protocol', '?')}`, "
+            f"{cal.get('n_cases', '?')} cases. Source: "
+            f"[`synthetic_calibration.json`]({FIGURES_LINK}/synthetic_calibration.json) "
+            f"(its full Table I: [`synthetic_calibration_table1.json`]"
+            f"({RESULTS_LINK}/synthetic_calibration_table1.json)).", ""]
+    body = []
+    for r in cal["rows"]:
+        gap_ci = r.get("route_gap_ci95")
+        gap = "–"
+        if _is_num(r.get("route_gap_mean")):
+            gap = num(r["route_gap_mean"], 3)
+            if isinstance(gap_ci, list) and len(gap_ci) == 2:
+                gap += f" [{num(gap_ci[0], 3)}, {num(gap_ci[1], 3)}]"
+        p90 = num(r["route_gap_p90"], 3) if _is_num(r.get("route_gap_p90")) else "–"
+        body.append([r["method"], cell(r, "accuracy_pct", 1), cell(r, "nll", 2),
+                     cell(r, "brier", 3), cell(r, "ece", 3), gap, p90])
+    out += md_table(["Method", "Accuracy (%)", "NLL (nats/step)", "Brier", "ECE",
+                     "route gap, mean", "route gap, p90"], body) + [""]
+    betas = cal.get("beta_per_fold")
+    if isinstance(betas, list) and betas and all(_is_num(b) for b in betas):
+        out += para(
+            "B-CASNSC-3's likelihood temperature `beta` chosen per fold: "
+            + ", ".join(num(b, 2) for b in betas)
+            + " (the GP likelihood of the observed track is trusted at a small fraction of its "
+              "face value).")
+    out += figure(inp, "synthetic_reliability.png", "Reliability diagram",
+                  "Reliability of the candidate weights (each candidate's weight against "
+                  "whether it is the correct one); marker area ~ number of candidates in the "
+                  "bin.")
+    return out
+
+
+def _posterior_section(md: str, heading: str) -> list[str]:
+    """The lines of one ``## heading`` section of a generated note, without the heading."""
+    lines = md.splitlines()
+    out, inside = [], False
+    for line in lines:
+        if line.startswith("## "):
+            if inside:
+                break
+            inside = line[3:].startswith(heading)
+            continue
+        if inside:
+            out.append(line)
+    while out and not out[0].strip():
+        out.pop(0)
+    while out and not out[-1].strip():
+        out.pop()
+    return out
+
+
+def sec_transition(inp: dict) -> list[str]:
+    out = ["## The Bayesian transition model (B-CASNSC)", ""]
+    out += para(
+        "`bayes_casnsc/transitions/bayes.py`. For a source atom `k` with candidates `S_k` (the "
+        "predictor's candidate set, \"stay\" included), a categorical with logits `b_kj + w_kj . "
+        "phi(c)`: `phi` is the green level of the nearest corner's two crosswalks at the "
+        "transition (-1 red, 0 yellow/unknown, +1 green; curb distances optional), `b_kj ~ "
+        "N(log(n_kj + 0.5), 1)` is centred on the log smoothed transition counts (so `w = 0` is "
+        "the count model) and `w_kj ~ N(0, tau_f)` with one pooled `tau_f ~ HalfNormal(1)` per "
+        "feature shared by all pairs (most pairs see a handful of transitions: a per-pair scale "
+        "cannot be learned). Non-centred and vectorised (one plate over all transition rows). "
+        "Inference is SVI with a mean-field `AutoNormal` guide by default, chosen by measurement "
+        "against NUTS: SVI is several times faster and its posterior predictive agrees closely "
+        "with the two NUTS chains, which mix well (times, ESS, R-hat and the agreement are in "
+        f"[`transition_inference.md`]({FIGURES_LINK}/transition_inference.md)).")
+    out += para(
+        "In the predictor (`CASNSC(feature_set=\"casnsc3\", transition_model=\"bayes\")`) the "
+        "weights are `w_j ∝ p(j | k_hat, c) P(observed | GP_k_hat,j)^beta` with `c` read at the "
+        "prediction time; `beta` (grid 0-1, by Brier score) and a factor on the positional std "
+        "(grid 1-16, by NLL) are fitted on an 80/20 split *of the training tracks only* (a copy "
+        "of the estimator is fitted on the 80% and predicts the 20%).")
+    md = inp["posterior_md"]
+    held = _posterior_section(md, "Held-out transitions") if md else []
+    if held:
+        out += ["Held-out next-atom prediction on the synthetic data (5-fold CV by track; from "
+                f"[`transition_posterior.md`]({FIGURES_LINK}/transition_posterior.md)):", ""]
+        out += held + [""]
+    out += para(
+        "The posterior learns the signal effect: the context weights whose 90% interval "
+        "excludes 0 sit almost all on the first crosswalk's light, and the posterior predictive "
+        "follows the empirical frequencies at the two complementary signal phases (e.g. after "
+        "approaching corner SW on its r curb, crossing S is likely when W is red and S green, "
+        "and unlikely when W is green). Tables of the credible weights and of the predictive: "
+        f"[`transition_posterior.md`]({FIGURES_LINK}/transition_posterior.md).")
+    out += figure(inp, "transition_context_effect.png", "p(next atom | signal phase)",
+                  "Posterior predictive p(next atom | atom, complementary signal phase) with 90% "
+                  "bands; crosses: empirical frequencies, dotted: smoothed counts.")
+    return out
+
+
+def sec_marginal(inp: dict) -> list[str]:
+    out = ["## Keeping the uncertainty over the source atom", ""]
+    marg = inp["tables"].get("synthetic_bcasnsc3_marginal_source_table1.json")
+    base = inp["tables"].get("synthetic_table1.json")
+    out += para(
+        "`CASNSC(feature_set=\"casnsc3\", transition_model=\"bayes\", marginalize_source=True)` "
+        "rolls out the candidates of the top three source atoms of the tempered source "
+        "posterior, each weighted by it, instead of those of the single most likely source. It "
+        "was measured on the same folds as Table I and is **off by default**.")
+    if marg is None:
+        return out
+    out += ["```python",
+            "from bayes_casnsc import CASNSC",
+            "from bayes_casnsc.data.spec import load_data_spec",
+            "from bayes_casnsc.evaluation.cross_validation import cross_validate",
+            "",
+            "data = load_data_spec(\"synthetic\")",
+            "res = cross_validate({\"B-CASNSC-3-marg\": lambda: CASNSC(",
+            "    feature_set=\"casnsc3\", transition_model=\"bayes\", marginalize_source=True)},",
+            "    data.tracks, data.scene, protocol=\"decision\", folds=5, seed=0,",
+            "    dataset=data.name)",
+            "res.table()  # -> results/synthetic_bcasnsc3_marginal_source_table1.json",
+            "```", ""]
+    rows = []
+    try:
+        rows.append(row_of(base, "B-CASNSC-3"))
+    except Missing:
+        pass
+    rows += marg["rows"]
+    out += [caption(marg, "synthetic_bcasnsc3_marginal_source_table1.json")
+            + " The B-CASNSC-3 row is that of `synthetic_table1.json`.", ""]
+    out += result_table(rows, METRICS) + [""]
+
+    def reading() -> list[str]:
+        m = lambda k: val(marg, "B-CASNSC-3-marg", k)  # noqa: E731
+        b = lambda k: val(base, "B-CASNSC-3", k)  # noqa: E731
+        return para(
+            f"It improves ECE ({num(m('ece'), 3)} against {num(b('ece'), 3)}) and NLL "
+            f"({num(m('nll'), 2)} against {num(b('nll'), 2)}) but worsens Brier "
+            f"({num(m('brier'), 3)} against {num(b('brier'), 3)}), accuracy "
+            f"({num(m('accuracy_pct'), 1)}% against {num(b('accuracy_pct'), 1)}%) and FDE "
+            f"({num(m('fde_m'), 2)} against {num(b('fde_m'), 2)} m), because the weight is "
+            "spread over three times as many candidates; in the same run the route gap to the "
+            "simulator's true probabilities was slightly worse too (not stored in the JSON).")
+
+    out += note(reading)
+    return out
+
+
+def sec_ard() -> list[str]:
+    out = ["## ARD relevance across feature sets", ""]
+    out += para(
+        "`bayes-casnsc ard --out out/ard` (or `python experiments/ard_relevance.py`) fits every "
+        "feature set on the 218 training tracks and summarises the fitted ARD length scales of "
+        "all GP motion patterns (median, IQR, relevance = 1/length scale) with a box-plot "
+        "figure. Its output is not stored in `results/`, so no numbers are quoted here.")
+    out += para(
+        "What past runs showed: the `tr` signal code puts the signal phases 1 to 3 units apart, "
+        "and most patterns fit a length scale along `tr` comparable to that spacing, i.e. they "
+        "barely tell the phases apart. That is what the marginal likelihood should do: *within* "
+        "one transition the walking direction depends on position, not on the light; the light "
+        "decides *which* transition is taken. In CASNSC the light can then only act through "
+        "where each transition GP has data along `tr`, which a long length scale smooths away. "
+        "This is the main reason the context rows gain little over ASNSC, and the motivation "
+        "for the Bayesian transition model.")
+    return out
+
+
+def sec_transfer_synthetic(inp: dict) -> list[str]:
+    out = ["## Transfer to a new synthetic intersection", ""]
+    out += para(
+        "`python experiments/transfer_synthetic.py out/transfer` fits CVM, ASNSC and CASNSC-3 on "
+        "the default geometry (218 training tracks) and tests them on the simulator's second "
+        "geometry (wider road, narrower sidewalk, larger corner radius, another rotation; "
+        "decision cases). It writes `out/transfer/transfer.json`, which is not stored in "
+        "`results/` (copy it to `results/transfer_synthetic.json` to get its table in this "
+        "file).")
+    if "transfer_synthetic.json" not in inp["tables"]:
+        out += para(
+            "What a past run showed, without its numbers: ASNSC's GPs see positions they never "
+            "saw, fall back to their zero prior mean and keep the initial heading, so ASNSC "
+            "behaves like constant velocity. CASNSC-3 carries over: its features are "
+            "corner-relative and its GPs predict velocities in the nearest corner's frame, so on "
+            "the new intersection it was the best row on accuracy, MHD and AUC and got about "
+            "half of the turning cases. With world-frame velocity targets (the paper's "
+            "formulation, an earlier run of the same script) it did not carry over, because the "
+            "two scenes are rotated against each other.")
+    else:
+        out += full_tables(inp["tables"]["transfer_synthetic.json"], "transfer_synthetic.json",
+                           METRICS) + [""]
+    return out
+
+
+def sec_sind(inp: dict) -> list[str]:
+    out = ["## Table I on SinD", ""]
+    out += para(
+        "Two public SinD recordings (Xu et al., ITSC 2022), read from `../shared/data/sind` "
+        "(never copied into the repository): Chongqing `6_22_NR_1` (four pedestrian lights "
+        "that switch together, an exclusive pedestrian phase) and Changchun "
+        "`changchun_pudong_507_009` (two vehicle lights with complementary phases, no "
+        "pedestrian lights). `bayes_casnsc.data.sind` reads the tracks and the light CSVs; "
+        "`bayes_casnsc.scene.lanelet` turns the lanelet2 map into curbs, crosswalks (zebra "
+        "pairs in Chongqing; Changchun draws none, so bands beyond its stop lines), corners and "
+        "square corner zones clipped to the sidewalk. Which light governs which crosswalk is "
+        "stored in `bayes_casnsc/data/sind_meta/<recording>.json` (for Changchun inferred from "
+        "the light that is green when pedestrians step onto each crosswalk).")
+    for rec in RECORDINGS:
+        out += figure(inp, f"sind_{rec}_map.png", f"SinD {CITY[rec]} map",
+                      f"{CITY[rec]} `{rec}` as imported, with all tracks "
+                      "(`python experiments/sind_maps.py`): curbs (straight parts green, bends "
+                      "brown), crosswalks with their signal, corner frames (e_l red, e_r blue), "
+                      "corner zones dotted.")
+    out += para(
+        "Table I on each recording: 5-fold track-level CV, the `decision` protocol and the "
+        "`sliding` protocol with its `straight` / `turning` strata "
+        "(`bayes-casnsc reproduce --data sind:PATH --protocol decision|sliding`).")
+    tabs = inp["tables"]
+    for rec in RECORDINGS:
+        for prot in PROTOCOLS:
+            name = sind_name(rec, prot)
+            out += [f"### {CITY[rec]} `{rec}`, {prot} protocol", ""]
+            if name not in tabs:
+                out += para(f"`results/{name}` is missing; run `{COMMANDS[name][1]}`.")
+                continue
+            out += full_tables(tabs[name], name, METRICS + [TIME]) + [""]
+    out += ["### Reading the SinD results", ""]
+    out += sind_notes(tabs)
+    return out
+
+
+def sind_notes(tabs: dict) -> list[str]:
+    cq_d, cq_s = (tabs.get(sind_name(RECORDINGS[0], p)) for p in PROTOCOLS)
+    cc_d, cc_s = (tabs.get(sind_name(RECORDINGS[1], p)) for p in PROTOCOLS)
+    out: list[str] = []
+
+    def share(data: dict) -> str:
+        n = val(data, "CVM", "n_cases", "turning")
+        return num(100.0 * n / data["n_cases"], 0)
+
+    def n1() -> list[str]:
+        return bullet(
+            "**The decision protocol finds few cases on SinD, and constant velocity gets them "
+            f"right.** Only {cq_d['n_cases'] if cq_d else '?'} (Chongqing) and "
+            f"{cc_d['n_cases'] if cc_d else '?'} (Changchun) tracks enter a corner zone from "
+            "outside with 2.5 s observed and 5 s ahead (most Changchun tracks start on the curb "
+            f"already inside a zone); CVM scores {num(val(cq_d, 'CVM', 'accuracy_pct'), 0)}% and "
+            f"{num(val(cc_d, 'CVM', 'accuracy_pct'), 0)}% on them. The cases where context "
+            "should matter are the sliding protocol's `turning` windows "
+            f"({share(cq_s)}% of the windows in Chongqing, {share(cc_s)}% in Changchun), where "
+            f"CVM scores {num(val(cq_s, 'CVM', 'accuracy_pct', 'turning'), 0)}% and "
+            f"{num(val(cc_s, 'CVM', 'accuracy_pct', 'turning'), 0)}%.")
+
+    def n2() -> list[str]:
+        a = lambda d, m, s: num(val(d, m, "accuracy_pct", s), 0)  # noqa: E731
+        return bullet(
+            "**CASNSC-3 does not beat CVM clearly there.** On turning windows it scores "
+            f"{a(cq_s, 'CASNSC-3', 'turning')}% (Chongqing) and {a(cc_s, 'CASNSC-3', 'turning')}% "
+            f"(Changchun) against CVM's {a(cq_s, 'CVM', 'turning')}% and "
+            f"{a(cc_s, 'CVM', 'turning')}%, with wide, overlapping intervals "
+            f"({val(cq_s, 'CVM', 'n_cases', 'turning')} and "
+            f"{val(cc_s, 'CVM', 'n_cases', 'turning')} turning windows), and it "
+            f"loses on straight windows ({a(cq_s, 'CASNSC-3', 'straight')}% and "
+            f"{a(cc_s, 'CASNSC-3', 'straight')}% against {a(cq_s, 'CVM', 'straight')}%). The "
+            "dictionary methods all behave alike; ASNSC and CASNSC-1/2 are slightly better than "
+            "CASNSC-3 on straight windows."
+            + (" Over all windows every learned row is below CVM on accuracy, FDE and NLL on "
+               "both recordings." if learned_below_cvm(cq_s) and learned_below_cvm(cc_s)
+               else ""))
+
+    def n3() -> list[str]:
+        return bullet(
+            "**What limits it, as far as we can tell** (past readings, not stored in a JSON): (1) "
+            "too little data per transition: a fold trains on four fifths of a few dozen "
+            "tracks, against a 24-atom dictionary, so the Bayesian transition model sees only a "
+            "few dozen transition rows and a handful of sources with two or more candidates; "
+            "(2) with so few tracks the GP motion patterns cover little of the intersection, so "
+            "straight walkers are pulled towards the few patterns that exist (the loss on "
+            "straight windows); (3) the features are not the bottleneck yet: the Bayesian model "
+            "with the signal features finds no credible signal effect on either recording "
+            "(every 90% interval of `w` contains 0, and its posterior predictive stays close to "
+            "the smoothed counts; `model.transition_model_.summary_markdown()` on a model "
+            "fitted on the recording shows it). The posterior *shrinks to the counts*, which is "
+            "what it should do with this little evidence.")
+
+    def n4() -> list[str]:
+        b = lambda d, m, k: val(d, m, k)  # noqa: E731
+        return bullet(
+            "**B-CASNSC-3 fixes the NLL, not the accuracy.** Its NLL is far below every other "
+            f"dictionary row (e.g. {num(b(cq_d, 'B-CASNSC-3', 'nll'), 1)} against "
+            f"{num(b(cq_d, 'CASNSC-3', 'nll'), 1)} nats/step for CASNSC-3 on the Chongqing "
+            f"decision cases, {num(b(cc_s, 'B-CASNSC-3', 'nll'), 1)} against "
+            f"{num(b(cc_s, 'CASNSC-3', 'nll'), 1)} on the Changchun sliding windows), because "
+            "the inner-split fit scales the positional std up several times and tempers the "
+            "likelihood; the price is a large AUC. Its Brier and ECE on the Changchun sliding "
+            f"windows ({num(b(cc_s, 'B-CASNSC-3', 'brier'), 3)} / "
+            f"{num(b(cc_s, 'B-CASNSC-3', 'ece'), 3)}) are the lowest of the dictionary rows; on "
+            "the sliding windows its accuracy is about one point below CASNSC-3's "
+            f"({num(b(cq_s, 'B-CASNSC-3', 'accuracy_pct'), 1)}% against "
+            f"{num(b(cq_s, 'CASNSC-3', 'accuracy_pct'), 1)}% in Chongqing, "
+            f"{num(b(cc_s, 'B-CASNSC-3', 'accuracy_pct'), 1)}% against "
+            f"{num(b(cc_s, 'CASNSC-3', 'accuracy_pct'), 1)}% in Changchun). Constant velocity "
+            "remains the best-calibrated model on these mostly straight windows.")
+
+    for fn in (n1, n2, n3, n4):
+        lines = note(fn)
+        if lines:
+            out += lines
+    return out + [""]
+
+
+def sec_sind_transfer(inp: dict) -> list[str]:
+    out = ["## Across the two SinD intersections", ""]
+    out += para(
+        "The two recordings cannot be pooled into one model as the design stands: the ASNSC "
+        "dictionary is a grid over one scene's world coordinates, so the atoms and transition "
+        "counts of two intersections do not line up (pooling would need atoms in a "
+        "scene-relative frame). CASNSC-3 predicts from scene-relative features only, so a model "
+        "fitted on one intersection can be applied to the other: `python "
+        "experiments/transfer_sind.py out/transfer_sind` (sliding protocol, every window of the "
+        "target recording).")
+    tabs = inp["tables"]
+    for a, b in ((0, 1), (1, 0)):
+        src, dst = RECORDINGS[a], RECORDINGS[b]
+        name = transfer_name(src, dst)
+        out += [f"### Fitted on {CITY[src]}, tested on {CITY[dst]}", ""]
+        if name not in tabs:
+            out += para(f"`results/{name}` is missing; run `{COMMANDS[name][1]}`.")
+            continue
+        out += full_tables(tabs[name], name, METRICS) + [""]
+
+    def reading() -> list[str]:
+        t = tabs.get(transfer_name(RECORDINGS[0], RECORDINGS[1]))
+        u = tabs.get(transfer_name(RECORDINGS[1], RECORDINGS[0]))
+        a = lambda d, m, s=None: num(val(d, m, "accuracy_pct", s), 1)  # noqa: E731
+        return para(
+            "Fitted on Chongqing, CASNSC-3 gets more of Changchun's turning windows than CVM "
+            f"({a(t, 'CASNSC-3', 'turning')}% against {a(t, 'CVM', 'turning')}%, overlapping "
+            f"intervals) and fewer straight ones ({a(t, 'CASNSC-3', 'straight')}% against "
+            f"{a(t, 'CVM', 'straight')}%), about what a model fitted on Changchun itself does; "
+            f"fitted on Changchun it fails on Chongqing ({a(u, 'CASNSC-3')}% overall). A likely "
+            "reason (not tested): Chongqing's exclusive pedestrian phase puts the `tr` feature "
+            "at values (all lights alike) that Changchun's complementary phases never show its "
+            "GPs.")
+
+    out += note(reading)
+    return out
+
+
+BENCH_DESCRIPTIONS = {
+    "quick": "smoke-size run",
+    "seed": "seed of the synthetic inputs",
+    "device": "torch device",
+    "dtype": "floating-point type",
+    "threads": "torch threads",
+    "torch": "torch version",
+    "python": "Python version",
+    "machine": "machine",
+    "processor": "processor",
+    "n_train": "training tracks of the default model",
+    "fit_s": "fit time of each feature set on the training tracks (s)",
+    "bank_build_s": "building the stacked GP bank (s)",
+    "n_gp_patterns": "GP motion patterns of the CASNSC-3 model",
+    "max_points_per_gp": "points per GP (cap)",
+    "predict_single_ms": "one `predict` call (ms)",
+    "predict_batch_ms_per_ped": "`predict_batch`, per pedestrian, by batch size (ms)",
+    "predict_batch_stages_ms_per_ped": "stages of the largest batch, per pedestrian (ms)",
+    "predict_batch_ms_per_ped_float32": "`predict_batch` in float32, per pedestrian (ms)",
+    "gpytorch_loop_ms": "the same prediction through the stock gpytorch models, one loop (ms)",
+    "speedup_vs_gpytorch_loop": "gpytorch loop / `predict`",
+    "speedup_vs_gpytorch_loop_batched": "gpytorch loop / `predict_batch` per pedestrian",
+    "max_abs_diff_vs_gpytorch_m": "largest difference of the fast path from gpytorch (m)",
+    "fit_s_scaling": "CASNSC-3 fit time on 1x, 4x, 16x the tracks (s)",
+    "fit_s_scaling_tracks": "tracks of each scaling fit",
+    "fit_s_scaling_ratio": "fit time at 16x / at 1x",
+    "peak_rss_mb": "peak resident memory (MB)",
+}
+
+# (key, subkey, comparison, target, text of the target); targets are requirements, not results
+BENCH_TARGETS = [
+    ("fit_s", "casnsc3", "<=", 30.0, "<= 30 s"),
+    ("fit_s_scaling_ratio", None, "<=", 16.0, "<= 16 (16x the tracks)"),
+    ("peak_rss_mb", None, "<", 2000.0, "< 2000 MB"),
+    ("predict_single_ms", None, "<=", 5.0, "<= 5 ms"),
+    ("predict_batch_ms_per_ped", "1024", "<=", 0.1, "<= 0.1 ms per pedestrian"),
+    ("speedup_vs_gpytorch_loop", None, ">=", 100.0, ">= 100x"),
+]
+
+
+def _sub_key(s: str) -> tuple:
+    """Sub-keys in numeric order where they start with a number (1, 64, 1024; 1x, 4x, 16x)."""
+    m = re.match(r"\d+", s)
+    return (0, int(m.group()), s) if m else (1, 0, s)
+
+
+def bench_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if v is None:
+        return "–"
+    return f"`{v}`"
+
+
+def sec_bench(inp: dict) -> list[str]:
+    out = ["## Speed benchmark", ""]
+    bench = inp["bench"]
+    out += para(
+        "`bayes-casnsc bench --json bench.json`: fixed seeded synthetic inputs, the default "
+        "CASNSC-3 model; prediction times are medians of repeated calls. Source: "
+        f"[`bench.json`]({RESULTS_LINK}/bench.json).")
+    if bench is None:
+        return out + para("`results/bench.json` is missing; run the command above.")
+    body = []
+    for key in sorted(bench):
+        v = bench[key]
+        desc = BENCH_DESCRIPTIONS.get(key, "")
+        if isinstance(v, dict):
+            subs = sorted(v, key=_sub_key)
+            for sub in subs:
+                body.append([f"`{key}.{sub}`", bench_value(v[sub]), desc])
+        else:
+            body.append([f"`{key}`", bench_value(v), desc])
+    out += md_table(["key", "value", "meaning"], body) + [""]
+    targets = []
+    for key, sub, op, target, text in BENCH_TARGETS:
+        v = bench.get(key)
+        if sub is not None:
+            v = v.get(sub) if isinstance(v, dict) else None
+        if not _is_num(v):
+            continue
+        ok = {"<=": v <= target, "<": v < target, ">=": v >= target}[op]
+        label = f"`{key}`" + (f" at `{sub}`" if sub else "")
+        targets.append([label, bench_value(float(v)), text, "met" if ok else "**not met**"])
+    if targets:
+        out += [f"Against the speed targets ({bench.get('threads', '?')} threads, "
+                f"`{bench.get('device', '?')}`, `{bench.get('dtype', '?')}`):", ""]
+        out += md_table(["measure", "measured", "target", ""], targets) + [""]
+
+    def reading() -> list[str]:
+        st = bench["predict_batch_stages_ms_per_ped"]
+        f32 = bench.get("predict_batch_ms_per_ped_float32", {}).get("1024")
+        text = (
+            "What dominates (the stage profile of the 1024 batch): the exact predictive "
+            "variances. Algorithm 1 evaluates every observed sample under every unitary "
+            "pattern to find the source atom, and every rollout step of every candidate; each "
+            "predictive variance costs `O(N^2)` with up to "
+            f"`N = {bench['max_points_per_gp']}` points per GP. They run as large matrix "
+            "products near the CPU's limit: the source stage takes "
+            f"{num(st['source_s'], 2)} ms, the rollout {num(st['rollout_s'], 2)} ms and the "
+            f"candidate likelihoods {num(st['candidates_s'], 2)} ms per pedestrian. Reaching "
+            "0.1 ms per pedestrian would need a GPU (`predict_batch(..., device=\"cuda\")`; not "
+            f"measured here, the benchmark ran on `{bench['device']}`) or a cheaper variance "
+            "(inducing-point or low-rank GPs with a few dozen points: a change of the model, "
+            "not of the implementation; an exact low-rank truncation with a 1e-4 error bound "
+            "only halved the cost). A single prediction is bounded by per-operation overhead "
+            "instead: 50 sequential rollout steps of about 20 small torch operations each, plus "
+            "the source likelihoods.")
+        if _is_num(f32):
+            text += (f" float32 is no faster on this CPU ({num(f32, 1)} ms per pedestrian at "
+                     "1024).")
+        text += (" The fast path agrees with the stock gpytorch models to "
+                 f"{bench['max_abs_diff_vs_gpytorch_m']:.1g} m.")
+        return para(text)
+
+    try:
+        out += reading()
+    except (KeyError, TypeError, AttributeError):
+        pass
+    return out
+
+
+def sec_others(inp: dict) -> list[str]:
+    known = set(COMMANDS) | {"transfer_synthetic.json"}
+    others = [n for n in sorted(inp["tables"]) if n not in known]
+    if not others:
+        return []
+    out = ["## Other result files", ""]
+    for name in others:
+        out += [f"### `{name}`", ""] + full_tables(inp["tables"][name], name, METRICS) + [""]
+    return out
+
+
+def render(inp: dict) -> str:
+    parts: list[str] = []
+    for sec in (sec_intro(), sec_files(inp), sec_overview(inp), sec_metrics(),
+                sec_synthetic(inp), sec_calibration(inp), sec_transition(inp),
+                sec_marginal(inp), sec_ard(), sec_transfer_synthetic(inp), sec_sind(inp),
+                sec_sind_transfer(inp), sec_bench(inp), sec_others(inp)):
+        parts += sec
+    text = "\n".join(parts)
+    text = re.sub(r"\n{3,}", "\n\n", text).rstrip("\n") + "\n"
+    return text
+
+
+def headline_table(results: Path = DEFAULT_RESULTS) -> str:
+    """The top-level README's headline table (synthetic Table I, main rows), from the JSON."""
+    data = check_table(results / "synthetic_table1.json",
+                       _read_json(results / "synthetic_table1.json"))
+    cols = [("accuracy_pct", "Accuracy (%)", 1), ("fde_m", "FDE (m)", 2), ("nll", "NLL", 2),
+            ("ece", "ECE", 3)]
+    rows = [r for r in data["rows"] if r["method"] in ("CVM", "ASNSC", "CASNSC-3", "B-CASNSC-3")]
+    body = [[r["method"]] + [cell(r, k, nd) for k, _, nd in cols] for r in rows]
+    return "\n".join(md_table(["Method"] + [h for _, h, _ in cols], body)) + "\n"
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--results", type=Path, default=DEFAULT_RESULTS,
+                    help="folder of the result JSONs (default: experiments/results)")
+    ap.add_argument("--figures", type=Path, default=DEFAULT_FIGURES,
+                    help="folder of the figures and notes (default: experiments/figures)")
+    ap.add_argument("--out", type=Path, default=DEFAULT_OUT,
+                    help="file to write or check (default: experiments/README.md)")
+    ap.add_argument("--check", action="store_true",
+                    help="write nothing; exit 1 if --out differs from what would be written")
+    args = ap.parse_args(argv)
+    try:
+        text = render(load_inputs(args.results, args.figures))
+    except ResultsError as exc:
+        print(f"make_readme.py: error: {exc}", file=sys.stderr)
+        return 2
+    if args.check:
+        current = args.out.read_text(encoding="utf-8") if args.out.is_file() else ""
+        if current != text:
+            diff = difflib.unified_diff(current.splitlines(), text.splitlines(),
+                                        str(args.out), "regenerated", lineterm="", n=1)
+            print(f"make_readme.py: {args.out} is out of date with the result files; run "
+                  f"`python {SCRIPT}` to regenerate it.", file=sys.stderr)
+            for i, line in enumerate(diff):
+                if i >= 40:
+                    print("...", file=sys.stderr)
+                    break
+                print(line, file=sys.stderr)
+            return 1
+        return 0
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    with open(args.out, "w", encoding="utf-8", newline="\n") as fh:
+        fh.write(text)
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
