@@ -8,13 +8,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from .base import Estimator
 from .data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, Track
+from .exceptions import DataError, NotFittedError, ParameterError
 from .prediction import PredictionSet
+from .validation import check_number
 
 __all__ = ["ConstantVelocity"]
 
 
-class ConstantVelocity:
+class ConstantVelocity(Estimator):
     """Constant-velocity prediction with a growing isotropic positional std.
 
     ``v = (p_T - p_{T - window_s}) / window_s``, ``p(t) = p_T + v t``, and
@@ -42,21 +45,21 @@ class ConstantVelocity:
     def fit(self, tracks=None, scene=None) -> ConstantVelocity:
         """Nothing to learn; returns ``self`` (for a uniform estimator interface)."""
         for name in ("window_s", "horizon_s", "dt"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a positive number, got {v!r}")
+            check_number(name, getattr(self, name))
+        for name in ("std0", "std_rate"):
+            check_number(name, getattr(self, name), strict=False)
         self.fitted_ = True
         return self
 
     def predict(self, observed: Track, scene=None, t_now: float | None = None) -> PredictionSet:
         """Predict from an observed track (uniformly sampled at ``dt``)."""
         if not getattr(self, "fitted_", False):
-            raise RuntimeError("ConstantVelocity is not fitted; call fit() first")
+            raise NotFittedError("ConstantVelocity is not fitted; call fit() first")
         if not isinstance(observed, Track):
-            raise TypeError(f"observed must be a Track, got {type(observed).__name__}")
+            raise ParameterError(f"observed must be a Track, got {type(observed).__name__}")
         k = int(round(self.window_s / self.dt))
         if len(observed) < k + 1:
-            raise ValueError(
+            raise DataError(
                 f"observed track {observed.track_id!r} has {len(observed)} samples; the "
                 f"constant-velocity window needs {k + 1}"
             )

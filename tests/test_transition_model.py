@@ -68,7 +68,7 @@ def test_rows_match_segmentation_counts_on_synthetic_pipeline(small_dataset):
     np.fill_diagonal(off, 0)
     np.testing.assert_array_equal(T, off)
     np.testing.assert_array_equal(ends, seg.ends)
-    assert len(data) == off.sum() + len(tracks)
+    assert len(data) == off.sum() + len(stage.tracks)
     assert data.feature_names == ("sig_l", "sig_r", "curb_l", "curb_r")
     assert set(np.unique(data.phi[:, :2])) <= {-1.0, 0.0, 1.0}
     assert np.abs(data.phi[:, 2:]).max() <= 2.0

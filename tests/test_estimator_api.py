@@ -1,0 +1,119 @@
+"""The estimator protocol of CASNSC and ConstantVelocity: parameters, repr, clone, modes,
+fitted state through save/load."""
+
+import inspect
+
+import numpy as np
+import pytest
+import torch
+
+from bayes_casnsc import CASNSC, ConstantVelocity, NotFittedError, ParameterError
+from bayes_casnsc.base import clone, fitted_attributes
+from bayes_casnsc.transitions import TransitionModelConfig
+
+
+def _windows(ds, n):
+    out = []
+    for tr in ds.test:
+        try:
+            out.append(tr.window(tr.info["decision_time"]))
+        except ValueError:
+            continue
+        if len(out) == n:
+            break
+    return out
+
+
+@pytest.mark.parametrize("cls", [CASNSC, ConstantVelocity])
+def test_get_params_is_the_constructor_signature(cls):
+    names = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
+    est = cls()
+    assert list(est.get_params()) == names
+    assert all(est.get_params()[k] == inspect.signature(cls.__init__).parameters[k].default
+               for k in names)
+
+
+def test_set_params_and_unknown_names():
+    m = CASNSC()
+    assert m.set_params(n_atoms=7, lam=0.2) is m
+    assert (m.n_atoms, m.lam) == (7, 0.2)
+    with pytest.raises(ParameterError, match="no parameter.*'n_atom'"):
+        m.set_params(n_atom=3)
+
+
+def test_repr_shows_exactly_the_non_default_parameters():
+    assert repr(CASNSC()) == "CASNSC()"
+    m = CASNSC(feature_set="casnsc3", n_atoms=12, transition_model="bayes", seed=3)
+    assert repr(m) == ("CASNSC(feature_set='casnsc3', n_atoms=12, transition_model='bayes', "
+                       "seed=3)")
+    assert repr(ConstantVelocity(window_s=0.4)) == "ConstantVelocity(window_s=0.4)"
+
+
+def test_clone_refits_to_the_same_predictions(fitted_casnsc3, small_dataset):
+    copy = CASNSC(**fitted_casnsc3.get_params())
+    assert not fitted_attributes(copy)
+    assert clone(fitted_casnsc3).get_params() == fitted_casnsc3.get_params()
+    copy.fit(small_dataset.train, small_dataset.scene)
+    wins = _windows(small_dataset, 4)
+    args = ([w.observed for w in wins], small_dataset.scene, [w.t_now for w in wins])
+    a, b = fitted_casnsc3.predict_batch(*args), copy.predict_batch(*args)
+    torch.testing.assert_close(a.paths, b.paths, rtol=0, atol=1e-12)
+    torch.testing.assert_close(a.weights, b.weights, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("kw, bad", [
+    (dict(marginalize_source=True), "marginalize_source"),
+    (dict(temper=False), "temper"),
+    (dict(transition_features=("signals", "curbs")), "transition_features"),
+    (dict(transition_config=TransitionModelConfig(svi_steps=10)), "transition_config"),
+    (dict(transition_model="bayes", count_prior=False), "count_prior"),
+])
+def test_parameters_without_effect_in_the_chosen_mode_are_refused(kw, bad, small_dataset):
+    with pytest.raises(ParameterError, match=f"'{bad}'.* no effect with transition_model"):
+        CASNSC(feature_set="casnsc3", **kw).fit(small_dataset.train, small_dataset.scene)
+
+
+def test_wrong_types_and_values_raise_one_error_class(small_dataset):
+    for kw in (dict(n_atoms=2.5), dict(n_atoms=-1), dict(temper="yes"), dict(lam=float("nan")),
+               dict(transition_model="nope"), dict(seed=True)):
+        with pytest.raises(ParameterError):
+            CASNSC(**kw).fit(small_dataset.train)
+
+
+def test_unfitted_errors():
+    with pytest.raises(NotFittedError, match="not fitted"):
+        CASNSC().candidates(0)
+    with pytest.raises(NotFittedError, match="not fitted"):
+        CASNSC().save("never.pt")
+
+
+def _same(a, b, where):
+    if isinstance(a, torch.Tensor):
+        torch.testing.assert_close(a, b, rtol=0, atol=0, msg=where)
+    elif isinstance(a, np.ndarray):
+        np.testing.assert_array_equal(a, b, err_msg=where)
+    elif isinstance(a, dict):
+        assert set(a) == set(b), where
+        for k in a:
+            _same(a[k], b[k], f"{where}[{k!r}]")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b)):
+            _same(x, y, f"{where}[{i}]")
+    elif hasattr(a, "to_state"):
+        _same(a.to_state(), b.to_state(), where)
+    elif hasattr(a, "to_dict"):
+        assert a.to_dict() == b.to_dict(), where
+    else:
+        assert a == b, where
+
+
+@pytest.mark.parametrize("fixture", ["fitted_asnsc", "fitted_bcasnsc3"])
+def test_every_fitted_attribute_survives_save_and_load(fixture, request, tmp_path):
+    m = request.getfixturevalue(fixture)
+    loaded = CASNSC.load(m.save(tmp_path / "m.pt"))
+    assert loaded.get_params() == m.get_params()
+    fa, fb = fitted_attributes(m), fitted_attributes(loaded)
+    assert set(fa) == set(fb)
+    for k in fa:
+        _same(fa[k], fb[k], k)
