@@ -74,20 +74,21 @@ def test_rows_match_segmentation_counts_on_synthetic_pipeline(small_dataset):
     assert np.abs(data.phi[:, 2:]).max() <= 2.0
     # phi of each transition row is the context at the last sample of the source run
     i = int(data.track[0])
-    phi0, _ = transition_context(tracks[i].xy, tracks[i].t, ds.scene, ("signals", "curbs"))
+    tr = stage.tracks[i]
+    phi0, _ = transition_context(tr.xy, tr.t, ds.scene, ("signals", "curbs"))
     stop = int(np.flatnonzero(np.diff(seg.labels[i]) != 0)[0]) if data.source[0] != data.target[0] \
-        else len(tracks[i]) - 1
+        else len(tr) - 1
     np.testing.assert_allclose(data.phi[0], phi0[stop])
     # read 1 s earlier: same rows, context 1 s before the end of the run (10 samples at 0.1 s)
-    lead = transition_dataset(tracks, seg.labels, ds.scene, ("signals", "curbs"), lead_s=1.0)
+    lead = transition_dataset(stage.tracks, seg.labels, ds.scene, ("signals", "curbs"), lead_s=1.0)
     np.testing.assert_array_equal(lead.source, data.source)
     np.testing.assert_array_equal(lead.target, data.target)
     np.testing.assert_allclose(lead.phi[0], phi0[max(stop - 10, 0)], atol=1e-12)  # first run
     with pytest.raises(ValueError, match="lead_s must be a finite number >= 0, got -1"):
-        transition_dataset(tracks, seg.labels, ds.scene, lead_s=-1)
+        transition_dataset(stage.tracks, seg.labels, ds.scene, lead_s=-1)
     # the predictor's candidate rule, fitted end to end
     support = support_from_counts(seg.transitions, seg.ends)
-    sig = transition_dataset(tracks, seg.labels, ds.scene)
+    sig = transition_dataset(stage.tracks, seg.labels, ds.scene)
     m = BayesianTransitionModel(TransitionModelConfig(svi_steps=100, num_samples=50)).fit(sig, support)
     for k, js in support.items():
         P = m.predict_proba(k, [[1.0, -1.0], [-1.0, 1.0]])
