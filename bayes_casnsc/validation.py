@@ -29,9 +29,9 @@ def check_number(name: str, value: Any, lo: float = 0.0, *, integer: bool = Fals
         kind = "an integer" if integer else "a number"
         raise ParameterError(f"{name} must be {kind}, got {value!r}")
     if not np.isfinite(value) or (value <= lo if strict else value < lo):
-        raise ParameterError(f"{name} must be {'>' if strict else '>='} {lo}, got {value!r}")
+        raise ParameterError(f"{name} must be {'>' if strict else '>='} {lo:g}, got {value!r}")
     if hi is not None and value > hi:
-        raise ParameterError(f"{name} must be <= {hi}, got {value!r}")
+        raise ParameterError(f"{name} must be <= {hi:g}, got {value!r}")
 
 
 def check_bool(name: str, value: Any) -> None:

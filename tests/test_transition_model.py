@@ -217,11 +217,11 @@ def test_bad_inputs(fitted):
         fitted.predict_proba(0, [[0.0, 0.0, 1.0]])
     with pytest.raises(ValueError, match="non-finite value nan"):
         fitted.predict_proba(0, [[0.0, np.nan]])
-    with pytest.raises(ValueError, match="inference must be 'svi' or 'nuts', got 'mcmc'"):
+    with pytest.raises(ValueError, match=r"inference must be one of \('svi', 'nuts'\), got 'mcmc'"):
         TransitionModelConfig(inference="mcmc")
-    with pytest.raises(ValueError, match="tau must be a finite number > 0, got -1"):
+    with pytest.raises(ValueError, match="tau must be > 0, got -1"):
         TransitionModelConfig(tau=-1)
-    with pytest.raises(ValueError, match="svi_steps must be an integer >= 1"):
+    with pytest.raises(ValueError, match="svi_steps must be .*>= 1"):
         TransitionModelConfig(svi_steps=0)
     with pytest.raises(TypeError, match="TransitionData"):
         BayesianTransitionModel().fit({"source": [0]}, {0: [0]})

@@ -82,8 +82,7 @@ def _flush(x: torch.Tensor) -> torch.Tensor:
     """Zero entries below ``1e-150`` in magnitude, in place.
 
     Entries that decay geometrically towards zero under the iterations otherwise become
-    subnormal floats, which slow CPU arithmetic by orders of magnitude (measured here: a
-    45 s dictionary fit became 1 s). This avoids ``torch.set_flush_denormal``, a global
+    subnormal floats, which slow CPU arithmetic by orders of magnitude. This avoids ``torch.set_flush_denormal``, a global
     setting.
     """
     return x.masked_fill_(x.abs() < _TINY, 0.0)

@@ -9,11 +9,10 @@ and Gaussian noise are fitted by maximising the exact marginal likelihood in gpy
 pair is one gpytorch ``ExactGP`` with ``batch_shape = (2,)`` (the two outputs keep separate
 hyper-parameters; a batch is the stock gpytorch way to fit them together). Patterns with the
 same number of points (after subsampling: every pattern that reaches the cap) are fitted
-together in batches of shape ``(B, 2)``, ``B <= max_batch = 16`` (:func:`fit_motion_gps`).
-Measured here (2 cores, 200 points, one Adam step): 8.8 ms per pattern alone, 5.4 ms per
-pattern in batches of 8-16; larger batches are slower again (40 patterns of 300 points:
-22 ms per pattern against 15 ms alone), as gpytorch's many elementwise passes over
-``(B, 2, n, n)`` tensors fall out of cache.
+together in batches of shape ``(B, 2)``, ``B <= max_batch = 16`` (:func:`fit_motion_gps`):
+batching cuts gpytorch's per-call overhead, and much larger batches are slower again as its
+elementwise passes over ``(B, 2, n, n)`` tensors fall out of cache (the bench's ``fit_s``
+measures the whole fit).
 
 Points per GP
 -------------

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from ..exceptions import DataError, NotFittedError, ParameterError
-from ..validation import check_bool, check_choice, check_instance, check_number
+from ..exceptions import DataError, NotFittedError
+from ..validation import check_choice, check_instance
+from .config import TransitionModelConfig
 from .context import CONTEXT_FEATURES, check_phi, context_feature_names, transition_context
 from .data import (
     TransitionData,
@@ -38,59 +38,6 @@ __all__ = [
     "CONTEXT_FEATURES", "TransitionData", "context_feature_names", "transition_context",
     "transition_dataset", "support_from_counts", "support_from_data", "plot_context_effect",
 ]
-
-
-@dataclass(frozen=True)
-class TransitionModelConfig:
-    """Configuration of :class:`BayesianTransitionModel`.
-
-    Attributes
-    ----------
-    inference : ``"svi"`` or ``"nuts"``
-    sigma_b : float, prior scale of ``b_kj`` around ``log(n_kj + a)``
-    tau : float, prior scale of ``w`` (the HalfNormal scale of ``tau_f`` with pooling)
-    pooling : bool, share a hierarchical scale ``tau_f`` per feature across all pairs
-    pseudo_count : float, ``a`` (> 0)
-    guide : SVI guide: ``"normal"`` (AutoNormal, mean field, the default), ``"lowrank"``
-        (AutoLowRankMultivariateNormal) or ``"mvn"`` (AutoMultivariateNormal)
-    svi_steps, svi_lr : int, float, ClippedAdam steps and learning rate
-    num_samples : int, posterior draws kept after SVI
-    nuts_warmup, nuts_samples : int
-    seed : int
-    """
-
-    inference: str = "svi"
-    sigma_b: float = 1.0
-    tau: float = 1.0
-    pooling: bool = True
-    pseudo_count: float = 0.5
-    guide: str = "normal"
-    svi_steps: int = 1000
-    svi_lr: float = 0.03
-    num_samples: int = 500
-    nuts_warmup: int = 300
-    nuts_samples: int = 400
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        # The wording of the inference, tau and svi_steps errors is matched by
-        # tests/test_transition_model.py; the other fields use the shared checks.
-        if self.inference not in ("svi", "nuts"):
-            raise ParameterError(f"inference must be 'svi' or 'nuts', got {self.inference!r}")
-        check_choice("guide", self.guide, ("normal", "lowrank", "mvn"))
-        v = self.tau
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (np.isfinite(v) and v > 0):
-            raise ParameterError(f"tau must be a finite number > 0, got {v!r}")
-        for name in ("sigma_b", "pseudo_count", "svi_lr"):
-            check_number(name, getattr(self, name))
-        v = self.svi_steps
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-            raise ParameterError(f"svi_steps must be an integer >= 1, got {v!r}")
-        for name in ("num_samples", "nuts_samples"):
-            check_number(name, getattr(self, name), 1, integer=True, strict=False)
-        for name in ("nuts_warmup", "seed"):
-            check_number(name, getattr(self, name), 0, integer=True, strict=False)
-        check_bool("pooling", self.pooling)
 
 
 class BayesianTransitionModel:

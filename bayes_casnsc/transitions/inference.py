@@ -38,7 +38,7 @@ from pyro.optim import ClippedAdam
 from .model import DTYPE, ModelArgs, pyro_model
 
 if TYPE_CHECKING:
-    from .bayes import TransitionModelConfig
+    from .config import TransitionModelConfig
 
 __all__ = ["fit_posterior", "fit_svi", "fit_nuts", "isolated_rng"]
 
