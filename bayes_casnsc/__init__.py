@@ -1,9 +1,12 @@
 """bayes_casnsc: context-aware pedestrian motion prediction at signalized intersections.
 
 ASNSC (Chen, Liu & How, ICRA 2016) and CASNSC (Habibi, Jaipuria & How): a semi-nonnegative
-sparse dictionary of motion primitives, transition counts between them, and GP motion
-patterns over context features, giving a weighted set of 5 s futures from 2.5 s of
-observation.
+sparse dictionary of motion primitives (``dictionary``), transitions between them
+(``transitions``: the paper's counts, or a context-conditioned categorical in Pyro) and GP
+motion patterns over context features (``patterns``, gpytorch), giving a weighted set of 5 s
+futures from 2.5 s of observation (``casnsc.CASNSC``). ``evaluation`` holds the metrics and
+protocols of Table I, ``baselines`` the constant-velocity model. ``ARCHITECTURE.md`` beside
+this file says where each rule of Algorithm 1 lives.
 
 Quick start::
 
@@ -17,17 +20,18 @@ Quick start::
 """
 
 from .baselines import ConstantVelocity
+from .casnsc import CASNSC
 from .data.tracks import Track, TrackSet, Window
+from .exceptions import BayesCasnscError, DataError, NotFittedError, ParameterError
 from .features import FeatureSet, available_feature_sets, get_feature_set, register_feature_set
 from .prediction import PredictionSet
-from .casnsc import CASNSC
-from .exceptions import BayesCasnscError, DataError, NotFittedError, ParameterError
 from .scene import Scene, SceneMap, SignalState, SignalTimeline
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "CASNSC", "ConstantVelocity", "FeatureSet", "NotFittedError", "PredictionSet", "Scene",
+    "BayesCasnscError", "CASNSC", "ConstantVelocity", "DataError", "FeatureSet",
+    "NotFittedError", "ParameterError", "PredictionSet", "Scene",
     "SceneMap", "SignalState", "SignalTimeline", "Track", "TrackSet", "Window",
     "available_feature_sets", "get_feature_set", "register_feature_set",
 ]
