@@ -49,6 +49,7 @@ def test_repr_shows_exactly_the_non_default_parameters():
     assert repr(ConstantVelocity(window_s=0.4)) == "ConstantVelocity(window_s=0.4)"
 
 
+@pytest.mark.slow
 def test_clone_refits_to_the_same_predictions(fitted_casnsc3, small_dataset):
     copy = CASNSC(**fitted_casnsc3.get_params())
     assert not fitted_attributes(copy)

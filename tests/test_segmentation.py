@@ -76,6 +76,7 @@ def test_transition_counts_on_recombined_walks():
     assert seg.ends.sum() == len(tracks)
 
 
+@pytest.mark.slow
 def test_segmentation_recovers_simulator_segments():
     """On the default synthetic intersection (218 training tracks) the default dictionary
     segments moving samples into atoms that match the simulator's 24 route segments."""

@@ -160,6 +160,7 @@ def test_decision_cases(chongqing, changchun):
     assert n["6_22_NR_1"] >= 10 and n["changchun_pudong_507_009"] >= 3, n
 
 
+@pytest.mark.slow
 def test_fit_predict_end_to_end(chongqing):
     from bayes_casnsc import CASNSC
     from bayes_casnsc.evaluation.cross_validation import decision_cases
