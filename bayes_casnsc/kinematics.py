@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["smoothed_velocity", "unit_velocity", "start_direction", "observed_speed",
-           "START_SAMPLES"]
+__all__ = ["smoothed_velocity", "unit_velocity", "start_direction", "causal_heading",
+           "observed_speed", "START_SAMPLES"]
 
 #: Samples whose chord gives the start direction of a rollout (0.5 s at 10 Hz).
 START_SAMPLES = 6
@@ -79,6 +79,24 @@ def start_direction(xy: np.ndarray, n_last: int = START_SAMPLES) -> np.ndarray:
     xy = np.asarray(xy, dtype=np.float64)
     n = min(xy.shape[-2], int(n_last))
     disp = xy[..., -1, :] - xy[..., -n, :]
+    return disp / np.maximum(np.linalg.norm(disp, axis=-1, keepdims=True), 1e-9)
+
+
+def causal_heading(xy: np.ndarray, n_last: int = START_SAMPLES) -> np.ndarray:
+    """The start direction as it would have been read at every sample: ``(..., T, 2)``.
+
+    Sample ``t`` gets :func:`start_direction` of ``xy[..., :t + 1, :]``: the unit chord from
+    sample ``max(t - n_last + 1, 0)`` to ``t`` (zero at ``t = 0``). It uses no later sample,
+    so a training sample sees the heading a prediction made at its time would see.
+
+    Parameters
+    ----------
+    xy : (..., T, 2) positions
+    """
+    xy = np.asarray(xy, dtype=np.float64)
+    T = xy.shape[-2]
+    lo = np.maximum(np.arange(T) - int(n_last) + 1, 0)
+    disp = xy - xy[..., lo, :]
     return disp / np.maximum(np.linalg.norm(disp, axis=-1, keepdims=True), 1e-9)
 
 

@@ -26,7 +26,8 @@ def rollout(model, gp, p0, speed: float, t_now: float, scene, init_dir):
     H = int(round(model.horizon_s / model.dt))
     step = speed * model.dt
     p = torch.tensor(np.asarray(p0, dtype=np.float64))
-    direction = torch.tensor(np.asarray(init_dir, dtype=np.float64))
+    d0 = torch.tensor(np.asarray(init_dir, dtype=np.float64))
+    direction = d0
     path, var = np.empty((H, 2)), np.empty(H)
     for h in range(H):
         X = torch.from_numpy(fs(p.numpy()[None], np.array([t_now]), scene))
@@ -35,6 +36,8 @@ def rollout(model, gp, p0, speed: float, t_now: float, scene, init_dir):
         R = fs.rotations(p.numpy()[None], scene)
         if R is not None:
             mu = torch.from_numpy(R[0].T) @ mu  # back from the velocity frame to the world
+        if model.prior_mean == "constant_velocity":
+            mu = mu + d0  # the GPs model residuals from the start heading
         direction = next_direction(mu, direction)
         p = p + step * direction
         path[h] = p.numpy()

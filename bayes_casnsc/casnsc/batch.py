@@ -25,7 +25,7 @@ import torch
 from ..data.tracks import Track
 from ..exceptions import DataError, ParameterError
 from ..features import FeatureSet, to_velocity_frame
-from ..kinematics import observed_speed, start_direction, unit_velocity
+from ..kinematics import causal_heading, observed_speed, start_direction, unit_velocity
 from ..patterns.bank import GPEntries
 from ..prediction import BatchPrediction
 from .candidates import CandidateRows
@@ -71,7 +71,8 @@ class Observation:
     ----------
     xy : (P, n, 2) array; t : (P, n) array
     X : (P, n, d) tensor, features at each sample's own time
-    U : (P, n, 2) tensor, unit velocities in the feature set's velocity frame
+    U : (P, n, 2) tensor, unit velocities in the feature set's velocity frame (with the
+        heading prior: their residuals from the causal heading, as the patterns were fitted)
     mask : (P, n) bool tensor, :func:`likelihood_mask`
     speed : (P,) array, rollout speed (m/s); start : (P, 2) array, start direction
     t_now : (P,) array, prediction times
@@ -103,7 +104,8 @@ def _prediction_times(t_now, last: np.ndarray) -> np.ndarray:
 
 
 def observe(tracks: Sequence[Track], fs: FeatureSet, scene, t_now, *, dt: float, obs_s: float,
-            min_speed: float, dtype: torch.dtype, device: torch.device) -> Observation:
+            min_speed: float, dtype: torch.dtype, device: torch.device,
+            heading_prior: bool = False) -> Observation:
     """Stage 1: the observation windows of ``P`` tracks and everything read from them."""
     obs = [observation_window(o, dt, obs_s) for o in tracks]
     if not obs:
@@ -115,7 +117,10 @@ def observe(tracks: Sequence[Track], fs: FeatureSet, scene, t_now, *, dt: float,
     u, speed, moving = unit_velocity(xy, dt, min_speed)
     kw = dict(dtype=dtype, device=device)
     X = fs(xy.reshape(-1, 2), ts.reshape(-1), scene)  # (P*n, d)
-    U = to_velocity_frame(fs.rotations(xy.reshape(-1, 2), scene), u.reshape(-1, 2))
+    R = fs.rotations(xy.reshape(-1, 2), scene)
+    U = to_velocity_frame(R, u.reshape(-1, 2))
+    if heading_prior:
+        U = U - to_velocity_frame(R, causal_heading(xy).reshape(-1, 2))
     return Observation(
         xy=xy, t=ts, X=torch.as_tensor(X, **kw).reshape(P, n, -1),
         U=torch.as_tensor(U, **kw).reshape(P, n, 2),

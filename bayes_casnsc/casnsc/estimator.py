@@ -46,6 +46,8 @@ __all__ = ["CASNSC"]
 #: reads: setting one away from its default in the other mode is an error.
 _BAYES_ONLY = ("transition_features", "transition_config", "temper", "marginalize_source")
 _COUNTS_ONLY = ("count_prior",)
+#: The GP patterns' prior means.
+PRIOR_MEANS = ("zero", "constant_velocity")
 
 
 class CASNSC(Estimator):
@@ -79,6 +81,12 @@ class CASNSC(Estimator):
         (Bayesian model only; :mod:`~bayes_casnsc.casnsc.tempering`)
     marginalize_source : bool, Bayesian model only: roll out the candidates of up to three
         source atoms weighted by their tempered posterior instead of the argmax ``k_hat``
+    prior_mean : ``"zero"`` (the paper) or ``"constant_velocity"``: the mean of every GP
+        pattern is the pedestrian's observed heading in the pattern's velocity frame, so a
+        pattern reverts to keeping on away from its data. Implemented by fitting the GPs on
+        residuals from the heading a prediction would start from at each training sample
+        (:func:`~bayes_casnsc.kinematics.causal_heading`), which leaves the GP algebra and
+        the bank unchanged; used in source selection, candidate likelihoods and rollouts
     seed : int
     progress : bool, show tqdm progress bars while fitting
 
@@ -105,7 +113,8 @@ class CASNSC(Estimator):
                  init_pieces: int = 3, transition_model: str = "counts",
                  transition_features: tuple[str, ...] = ("signals",),
                  transition_config: Any = None, temper: bool = True,
-                 marginalize_source: bool = False, seed: int = 0, progress: bool = False):
+                 marginalize_source: bool = False, prior_mean: str = "zero", seed: int = 0,
+                 progress: bool = False):
         self.feature_set = feature_set
         self.n_atoms = n_atoms
         self.lam = lam
@@ -126,6 +135,7 @@ class CASNSC(Estimator):
         self.transition_config = transition_config
         self.temper = temper
         self.marginalize_source = marginalize_source
+        self.prior_mean = prior_mean
         self.seed = seed
         self.progress = progress
 
@@ -151,6 +161,7 @@ class CASNSC(Estimator):
         for name in ("count_prior", "temper", "marginalize_source", "progress"):
             check_bool(name, getattr(self, name))
         check_choice("transition_model", self.transition_model, ("counts", "bayes"))
+        check_choice("prior_mean", self.prior_mean, PRIOR_MEANS)
         context_feature_names(self.transition_features)  # raises on unknown groups
         check_instance("transition_config", self.transition_config, TransitionModelConfig,
                        allow_none=True)
@@ -200,7 +211,8 @@ class CASNSC(Estimator):
         self.ends_ = seg.ends
         self.gps_ = fit_patterns(stage.tracks, scene, seg, fs, dt=self.dt,
                                  min_speed=self.min_speed, max_points=self.max_points_per_gp,
-                                 n_iter=self.gp_iters, progress=self.progress)
+                                 n_iter=self.gp_iters, heading_prior=self._heading_prior,
+                                 progress=self.progress)
         self.transition_model_ = None
         tempering = Tempering()
         if self.transition_model == "bayes":
@@ -233,6 +245,10 @@ class CASNSC(Estimator):
             activeness=self.activeness, min_segment=self.min_segment, dt=self.dt,
             min_speed=self.min_speed, dict_max_iter=self.dict_max_iter,
             init_pieces=self.init_pieces, seed=self.seed)
+
+    @property
+    def _heading_prior(self) -> bool:
+        return self.prior_mean == "constant_velocity"
 
     @property
     def n_atoms_(self) -> int:
@@ -316,7 +332,8 @@ class CASNSC(Estimator):
             raise ParameterError("predict_batch takes a sequence of Tracks; use predict for one")
         bank, _, uni_k, uni = self._bank_state(dtype, device)
         obs = B.observe(observed_tracks, fs, scene, t_now, dt=self.dt, obs_s=self.obs_s,
-                        min_speed=self.min_speed, dtype=dtype, device=bank.device)
+                        min_speed=self.min_speed, dtype=dtype, device=bank.device,
+                        heading_prior=self._heading_prior)
         lap("observed_s")
         return obs, B.source_log_likelihoods(uni, uni_k, self.n_atoms_, obs, memory_mb)
 
@@ -372,7 +389,7 @@ class CASNSC(Estimator):
         paths_e, std_e = rollout_entries(
             ent, program, torch.as_tensor(obs.xy[:, -1][sped], **kw), ped_t,
             torch.as_tensor(obs.speed[sped], **kw), torch.as_tensor(obs.start[sped], **kw),
-            H, self.dt, memory_mb)
+            H, self.dt, memory_mb, heading_prior=self._heading_prior)
         lap("rollout_s")
         timing["total_s"] = time.perf_counter() - t_start
         return B.assemble(rows, slot, paths_e, std_e, ll_e, obs, k_hat, ll_src,

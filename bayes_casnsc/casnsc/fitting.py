@@ -116,9 +116,11 @@ def learn_dictionary(tracks: Any, scene: Scene | None, *, n_atoms: int, lam: flo
 
 def fit_patterns(tracks: TrackSet, scene: Scene | None, seg: Segmentation, fs: FeatureSet, *,
                  dt: float, min_speed: float, max_points: int, n_iter: int,
+                 heading_prior: bool = False,
                  progress: bool = False) -> dict[tuple[int, int], GPPosterior]:
-    """One GP pair per pattern ``(i, j)`` with at least two training samples."""
-    data = pattern_data(tracks, seg.labels, fs, scene, dt, min_speed)
+    """One GP pair per pattern ``(i, j)`` with at least two training samples (on residuals
+    from the causal heading with ``heading_prior``)."""
+    data = pattern_data(tracks, seg.labels, fs, scene, dt, min_speed, heading_prior)
     cfg = GPConfig(max_points=int(max_points), n_iter=int(n_iter))
     keys = sorted(k for k, (X, _) in data.items() if X.shape[0] >= 2)
     posts = fit_motion_gps([data[k] for k in keys], cfg, progress=progress,

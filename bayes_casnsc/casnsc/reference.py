@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from ..features import get_feature_set, to_velocity_frame
-from ..kinematics import observed_speed, start_direction, unit_velocity
+from ..kinematics import causal_heading, observed_speed, start_direction, unit_velocity
 from ..patterns.gp import velocity_log_likelihood
 from ..prediction import PredictionSet
 from ..transitions.counts import count_log_prior
@@ -31,7 +31,10 @@ def observed_features(model, tr, scene) -> tuple[torch.Tensor, torch.Tensor]:
     u, _, moving = unit_velocity(tr.xy, model.dt, model.min_speed)
     m = likelihood_mask(moving)
     X = fs(tr.xy[m], tr.t[m], scene)
-    U = to_velocity_frame(fs.rotations(tr.xy[m], scene), u[m])
+    R = fs.rotations(tr.xy[m], scene)
+    U = to_velocity_frame(R, u[m])
+    if model.prior_mean == "constant_velocity":  # residuals from the heading, as fitted
+        U = U - to_velocity_frame(R, causal_heading(tr.xy)[m])
     return torch.from_numpy(X), torch.from_numpy(U)
 
 
@@ -77,7 +80,8 @@ def gpytorch_reference_predict(model, observed, scene=None, t_now: float | None 
         key = (k_hat, j)
         lls.append(loglik(key, X, U))
         p = torch.tensor(tr.xy[-1], dtype=torch.float64)
-        direction = torch.as_tensor(start_direction(tr.xy), dtype=torch.float64)
+        d0 = torch.as_tensor(start_direction(tr.xy), dtype=torch.float64)
+        direction = d0
         path, var = np.empty((H, 2)), np.empty(H)
         noise = float(model.gps_[key].noise.mean())
         for h in range(H):
@@ -86,6 +90,8 @@ def gpytorch_reference_predict(model, observed, scene=None, t_now: float | None 
             R = fs.rotations(p.numpy()[None], scene)
             if R is not None:
                 mu = torch.from_numpy(R[0].T) @ mu
+            if model.prior_mean == "constant_velocity":
+                mu = mu + d0
             direction = next_direction(mu, direction)
             p = p + step * direction
             path[h], var[h] = p.numpy(), float(v[0].mean()) + noise

@@ -13,7 +13,10 @@ observed direction ``d_0`` (:func:`~bayes_casnsc.kinematics.start_direction`):
         \\tfrac12 \\big(\\sigma_x^2(X_{h'}) + \\sigma_{n,x}^2 + \\sigma_y^2(X_{h'}) + \\sigma_{n,y}^2\\big)
 
 with ``X_h`` the features at ``p_h`` (signals read at the prediction time) and ``mu`` the
-pattern's predictive mean velocity rotated back from the feature set's velocity frame. The
+pattern's predictive mean velocity rotated back from the feature set's velocity frame. With the
+constant-velocity prior mean the patterns model residuals from the heading, and
+``mu(X_h) = d_0 + R_h^T f(X_h)``: a pattern keeps the observed heading ``d_0`` where its GP
+``f`` has no data. The
 variance is the GP's predictive velocity variance including the noise that models heading
 wander (DPGP's ``sparseGP_trajPredict`` adds ``dt^2 var`` per step).
 
@@ -68,7 +71,8 @@ def positional_std(step: torch.Tensor, velocity_var: torch.Tensor) -> torch.Tens
 
 def rollout_entries(entries: GPEntries, program, p0: torch.Tensor, ped: torch.Tensor,
                     speed: torch.Tensor, init_dir: torch.Tensor, H: int, dt: float,
-                    memory_mb: float = 64.0) -> tuple[torch.Tensor, torch.Tensor]:
+                    memory_mb: float = 64.0, heading_prior: bool = False
+                    ) -> tuple[torch.Tensor, torch.Tensor]:
     """Roll every entry row out for ``H`` steps (the step rule, batched).
 
     The positions depend on the GP means only, so the loop over steps evaluates means
@@ -85,6 +89,8 @@ def rollout_entries(entries: GPEntries, program, p0: torch.Tensor, ped: torch.Te
     speed : (E, c) metres per second
     H : number of steps; dt : step in seconds
     memory_mb : budget of the variance products
+    heading_prior : the GP means are residuals from ``init_dir`` (the constant-velocity
+        prior mean): ``mu = init_dir + R^T f``
 
     Returns
     -------
@@ -107,6 +113,8 @@ def rollout_entries(entries: GPEntries, program, p0: torch.Tensor, ped: torch.Te
         mean = entries.mean(X, ones)  # (E, c, 2)
         if R is not None:  # back from the velocity frame: mu_world = R^T mu
             mean = (mean.reshape(-1, 1, 2) @ R).reshape(E, c, 2)
+        if heading_prior:
+            mean = mean + init_dir
         direction = next_direction(mean, direction)
         p = p + step[..., None] * direction
         paths[:, :, h] = p

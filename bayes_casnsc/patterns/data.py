@@ -3,6 +3,12 @@
 A run of atom ``i`` gives the samples of the unitary pattern ``(i, i)``; a run of ``i``
 followed by a run of ``j`` gives the samples of both runs to the transition pattern
 ``(i, j)``. Only moving samples (speed at least ``min_speed``) carry a heading and enter.
+
+With the constant-velocity prior mean (``heading_prior=True``) the targets are the residuals
+``u_t - R_t h_t`` from the heading ``h_t`` a prediction made at sample ``t`` would start
+from (:func:`~bayes_casnsc.kinematics.causal_heading`), in the same velocity frame ``R_t``:
+the GP then models how a pattern departs from keeping on, and reverts to keeping on (zero
+residual) away from its data.
 """
 
 from __future__ import annotations
@@ -13,14 +19,14 @@ import numpy as np
 
 from ..dictionary.segmentation import runs
 from ..features import FeatureSet, to_velocity_frame
-from ..kinematics import unit_velocity
+from ..kinematics import causal_heading, unit_velocity
 from ..scene.scene import Scene
 
 __all__ = ["pattern_data"]
 
 
 def pattern_data(tracks: Sequence, labels: Sequence[np.ndarray], feature_set: FeatureSet,
-                 scene: Scene | None, dt: float, min_speed: float
+                 scene: Scene | None, dt: float, min_speed: float, heading_prior: bool = False
                  ) -> dict[tuple[int, int], tuple[np.ndarray, np.ndarray]]:
     """Training samples ``(X (n, d), U (n, 2))`` per pattern key ``(i, j)``.
 
@@ -31,15 +37,20 @@ def pattern_data(tracks: Sequence, labels: Sequence[np.ndarray], feature_set: Fe
     feature_set : the GP input features ``X`` and the velocity frames of ``U``
     scene : Scene or None (feature sets that need none)
     dt : sampling step (s); min_speed : m/s
+    heading_prior : targets are residuals from the causal heading (see the module docstring)
 
     Returns
     -------
-    dict ``(i, j) -> (X, U)``, ``U`` the unit velocities in the feature set's velocity frame
+    dict ``(i, j) -> (X, U)``, ``U`` the unit velocities (or their residuals) in the feature
+    set's velocity frame
     """
     data: dict[tuple[int, int], list[tuple[np.ndarray, np.ndarray]]] = {}
     for tr, lab in zip(tracks, labels):
         u, _, moving = unit_velocity(tr.xy, dt, min_speed)
-        u = to_velocity_frame(feature_set.rotations(tr.xy, scene), u)
+        R = feature_set.rotations(tr.xy, scene)
+        u = to_velocity_frame(R, u)
+        if heading_prior:
+            u = u - to_velocity_frame(R, causal_heading(tr.xy))
         X = feature_set(tr.xy, tr.t, scene)  # (T, d)
         rs = runs(lab)
         for r, (atom, a, b) in enumerate(rs):
