@@ -361,6 +361,12 @@ for _a, _b in ((0, 1), (1, 0)):
         f"fitted on {CITY[RECORDINGS[_a]]}, tested on every {CITY[RECORDINGS[_b]]} window",
         "python experiments/transfer_sind.py out/transfer_sind")
 
+for _rec in RECORDINGS:
+    COMMANDS[f"prior_mean_{_rec}_sliding.json"] = (
+        f"CASNSC-3 with and without the constant-velocity prior mean on SinD {CITY[_rec]}, "
+        "sliding protocol, beside CVM",
+        "python experiments/prior_mean_sind.py out/prior_mean_sind")
+
 FIGURE_COMMANDS = {
     "synthetic_atoms.png": "`atoms.png` of `bayes-casnsc reproduce --out out` (first fold's ASNSC "
                            "dictionary)",
@@ -932,6 +938,48 @@ def sec_sind_transfer(inp: dict) -> list[str]:
     return out
 
 
+def sec_prior_mean(inp: dict) -> list[str]:
+    out = ["## The constant-velocity prior mean on SinD", ""]
+    out += para(
+        "`CASNSC(prior_mean=\"constant_velocity\")` fits every GP pattern on the residuals of "
+        "the unit velocities from the heading a prediction would start from at that sample, "
+        "so a pattern's mean is the pedestrian's own heading where the pattern has no data "
+        "(the paper's zero mean makes the direction follow the kernel tail of the nearest "
+        "training points there). `python experiments/prior_mean_sind.py out/prior_mean_sind`: "
+        "CVM, CASNSC-3 and CASNSC-3-CV (count transition model) on the project's 5 folds, "
+        "sliding windows.")
+    tabs = inp["tables"]
+    for rec in RECORDINGS:
+        name = f"prior_mean_{rec}_sliding.json"
+        out += [f"### {CITY[rec]} `{rec}`", ""]
+        if name not in tabs:
+            out += para(f"`results/{name}` is missing; run `{COMMANDS[name][1]}`.")
+            continue
+        out += full_tables(tabs[name], name, METRICS) + [""]
+
+    def reading() -> list[str]:
+        a = lambda d, m, s=None: num(val(d, m, "accuracy_pct", s), 1)  # noqa: E731
+        f = lambda d, m: num(val(d, m, "fde_m"), 2)  # noqa: E731
+        t = tabs[f"prior_mean_{RECORDINGS[0]}_sliding.json"]
+        u = tabs[f"prior_mean_{RECORDINGS[1]}_sliding.json"]
+        return para(
+            "The prior mean removes most of the gap to CVM on both recordings: CASNSC-3-CV is "
+            f"at {a(t, 'CASNSC-3-CV')}% (Chongqing) and {a(u, 'CASNSC-3-CV')}% (Changchun) "
+            f"against CVM's {a(t, 'CVM')}% and {a(u, 'CVM')}% (CASNSC-3: "
+            f"{a(t, 'CASNSC-3')}%, {a(u, 'CASNSC-3')}%), with a top-candidate FDE of "
+            f"{f(t, 'CASNSC-3-CV')} / {f(u, 'CASNSC-3-CV')} m against CVM's {f(t, 'CVM')} / "
+            f"{f(u, 'CVM')} m. On turning windows it is at "
+            f"{a(t, 'CASNSC-3-CV', 'turning')}% against {a(t, 'CVM', 'turning')}% (Chongqing) "
+            f"and {a(u, 'CASNSC-3-CV', 'turning')}% against {a(u, 'CVM', 'turning')}% "
+            "(Changchun), with overlapping intervals; the count weights stay over-confident "
+            "(NLL far above CVM's): no win over CVM yet. "
+            "The strata here still use the last-0.5 s heading, CVM's own estimator, so CVM is "
+            "100% on straight windows by construction.")
+
+    out += note(reading)
+    return out
+
+
 BENCH_DESCRIPTIONS = {
     "quick": "smoke-size run",
     "seed": "seed of the synthetic inputs",
@@ -1074,7 +1122,7 @@ def render(inp: dict) -> str:
     for sec in (sec_intro(), sec_files(inp), sec_overview(inp), sec_metrics(),
                 sec_synthetic(inp), sec_calibration(inp), sec_transition(inp),
                 sec_marginal(inp), sec_ard(), sec_transfer_synthetic(inp), sec_sind(inp),
-                sec_sind_transfer(inp), sec_bench(inp), sec_others(inp)):
+                sec_sind_transfer(inp), sec_prior_mean(inp), sec_bench(inp), sec_others(inp)):
         parts += sec
     text = "\n".join(parts)
     text = re.sub(r"\n{3,}", "\n\n", text).rstrip("\n") + "\n"
