@@ -6,22 +6,11 @@ import inspect
 import numpy as np
 import pytest
 import torch
+from helpers import decision_windows
 
 from bayes_casnsc import CASNSC, ConstantVelocity, NotFittedError, ParameterError
 from bayes_casnsc.base import clone, fitted_attributes
 from bayes_casnsc.transitions import TransitionModelConfig
-
-
-def _windows(ds, n):
-    out = []
-    for tr in ds.test:
-        try:
-            out.append(tr.window(tr.info["decision_time"]))
-        except ValueError:
-            continue
-        if len(out) == n:
-            break
-    return out
 
 
 @pytest.mark.parametrize("cls", [CASNSC, ConstantVelocity])
@@ -55,7 +44,7 @@ def test_clone_refits_to_the_same_predictions(fitted_casnsc3, small_dataset):
     assert not fitted_attributes(copy)
     assert clone(fitted_casnsc3).get_params() == fitted_casnsc3.get_params()
     copy.fit(small_dataset.train, small_dataset.scene)
-    wins = _windows(small_dataset, 4)
+    wins = decision_windows(small_dataset, 4)
     args = ([w.observed for w in wins], small_dataset.scene, [w.t_now for w in wins])
     a, b = fitted_casnsc3.predict_batch(*args), copy.predict_batch(*args)
     torch.testing.assert_close(a.paths, b.paths, rtol=0, atol=1e-12)

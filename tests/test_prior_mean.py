@@ -2,11 +2,12 @@
 
 import numpy as np
 import pytest
+from helpers import decision_windows
+from reference import loop_predict
 
 from bayes_casnsc import CASNSC, ParameterError, Track
 from bayes_casnsc.casnsc.reference import gpytorch_reference_predict
 from bayes_casnsc.kinematics import causal_heading, start_direction
-from reference import loop_predict
 
 SMALL = dict(n_atoms=12, gp_iters=20, max_points_per_gp=150, dict_max_iter=80)
 
@@ -15,18 +16,6 @@ SMALL = dict(n_atoms=12, gp_iters=20, max_points_per_gp=150, dict_max_iter=80)
 def cv_casnsc3(small_dataset):
     return CASNSC(feature_set="casnsc3", prior_mean="constant_velocity", **SMALL).fit(
         small_dataset.train, small_dataset.scene)
-
-
-def _windows(ds, n):
-    out = []
-    for tr in ds.test:
-        try:
-            out.append(tr.window(tr.info["decision_time"]))
-        except ValueError:
-            continue
-        if len(out) == n:
-            break
-    return out
 
 
 def test_far_from_the_data_every_pattern_keeps_the_observed_velocity(cv_casnsc3, small_dataset):
@@ -43,7 +32,7 @@ def test_far_from_the_data_every_pattern_keeps_the_observed_velocity(cv_casnsc3,
 
 
 def test_batched_path_equals_the_references(cv_casnsc3, small_dataset):
-    for win in _windows(small_dataset, 3):
+    for win in decision_windows(small_dataset, 3):
         pred = cv_casnsc3.predict(win.observed, small_dataset.scene, win.t_now)
         k_hat, ref = loop_predict(cv_casnsc3, win.observed, small_dataset.scene, win.t_now)
         assert pred.source_atom == k_hat

@@ -4,6 +4,7 @@ gpytorch loop)."""
 import numpy as np
 import pytest
 import torch
+from helpers import decision_windows
 from reference import loop_predict
 
 from bayes_casnsc import CASNSC, Track
@@ -12,22 +13,10 @@ from bayes_casnsc.features import FeatureSet, get_feature_set, register_feature_
 from bayes_casnsc.patterns import GPBank, entry_layout
 
 
-def _windows(ds, n=6):
-    out = []
-    for tr in ds.test:
-        try:
-            out.append(tr.window(tr.info["decision_time"]))
-        except ValueError:
-            continue
-        if len(out) == n:
-            break
-    return out
-
-
 @pytest.mark.parametrize("fixture", ["fitted_asnsc", "fitted_casnsc3"])
 def test_batched_path_equals_numpy_loop(fixture, request, small_dataset):
     model = request.getfixturevalue(fixture)
-    for win in _windows(small_dataset, 4):
+    for win in decision_windows(small_dataset, 4):
         pred = model.predict(win.observed, small_dataset.scene, win.t_now)
         k_hat, ref = loop_predict(model, win.observed, small_dataset.scene, win.t_now)
         assert pred.source_atom == k_hat
@@ -40,7 +29,7 @@ def test_batched_path_equals_numpy_loop(fixture, request, small_dataset):
 
 def test_batched_path_matches_gpytorch(fitted_casnsc3, small_dataset):
     """Stated tolerance: 1e-6 m on paths and std, 1e-6 relative on log likelihoods."""
-    win = _windows(small_dataset, 1)[0]
+    win = decision_windows(small_dataset, 1)[0]
     pred = fitted_casnsc3.predict(win.observed, small_dataset.scene, win.t_now)
     ref = gpytorch_reference_predict(fitted_casnsc3, win.observed, small_dataset.scene, win.t_now)
     np.testing.assert_array_equal(pred.atoms, ref.atoms)
@@ -67,7 +56,7 @@ def test_bank_mean_and_variance_match_gpytorch(fitted_casnsc3):
 
 
 def test_predict_batch_padded_and_equal_to_predict(fitted_casnsc3, small_dataset):
-    wins = _windows(small_dataset, 6)
+    wins = decision_windows(small_dataset, 6)
     b = fitted_casnsc3.predict_batch([w.observed for w in wins], small_dataset.scene,
                                      [w.t_now for w in wins])
     P, J = b.weights.shape
@@ -83,7 +72,7 @@ def test_predict_batch_padded_and_equal_to_predict(fitted_casnsc3, small_dataset
 
 
 def test_float32_close_to_float64(fitted_casnsc3, small_dataset):
-    wins = _windows(small_dataset, 3)
+    wins = decision_windows(small_dataset, 3)
     args = ([w.observed for w in wins], small_dataset.scene, [w.t_now for w in wins])
     b64 = fitted_casnsc3.predict_batch(*args)
     b32 = fitted_casnsc3.predict_batch(*args, dtype=torch.float32)
@@ -93,7 +82,7 @@ def test_float32_close_to_float64(fitted_casnsc3, small_dataset):
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device on this machine")
 def test_cuda_same_results(fitted_casnsc3, small_dataset):  # pragma: no cover - needs a GPU
-    wins = _windows(small_dataset, 3)
+    wins = decision_windows(small_dataset, 3)
     args = ([w.observed for w in wins], small_dataset.scene, [w.t_now for w in wins])
     cpu = fitted_casnsc3.predict_batch(*args)
     gpu = fitted_casnsc3.predict_batch(*args, device="cuda")
@@ -106,7 +95,7 @@ def test_custom_feature_set_without_batch_program(small_dataset):
     register_feature_set(fs, overwrite=True)
     model = CASNSC(feature_set="test_shifted_xy", n_atoms=8, gp_iters=5, max_points_per_gp=60,
                    dict_max_iter=30).fit(small_dataset.train[:40])
-    win = _windows(small_dataset, 1)[0]
+    win = decision_windows(small_dataset, 1)[0]
     pred = model.predict(win.observed, None, win.t_now)
     k_hat, ref = loop_predict(model, win.observed, None, win.t_now)
     np.testing.assert_allclose(pred.paths[0], ref[0][2], atol=1e-9)
@@ -124,7 +113,7 @@ def test_entry_layout():
 
 
 def test_predict_batch_bad_input(fitted_casnsc3, small_dataset):
-    win = _windows(small_dataset, 1)[0]
+    win = decision_windows(small_dataset, 1)[0]
     with pytest.raises(TypeError, match="sequence of Tracks"):
         fitted_casnsc3.predict_batch(win.observed, small_dataset.scene)
     with pytest.raises(ValueError, match="at least one"):
