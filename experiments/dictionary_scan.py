@@ -28,7 +28,7 @@ def scan(tracks, scene, grid=GRID):
     truth = [tr.labels for tr in tracks]
     for K, lam in grid:
         t0 = time.perf_counter()
-        _, _, _, seg = CASNSC(n_atoms=K, lam=lam).learn_dictionary(tracks, scene)
+        seg = CASNSC(n_atoms=K, lam=lam).learn_dictionary(tracks, scene).segmentation
         runs = sum(len(s) for s in seg.sequences()) / len(tracks)
         rows.append((K, lam, purity(seg.labels, truth, mask), runs, time.perf_counter() - t0))
     return rows

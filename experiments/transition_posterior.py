@@ -42,7 +42,8 @@ def _setup():
         ds = make_dataset(seed=0)
         est = CASNSC(feature_set="casnsc3")
     t0 = time.perf_counter()
-    tracks, _, _, seg = est.learn_dictionary(ds.train, ds.scene)
+    stage = est.learn_dictionary(ds.train, ds.scene)
+    tracks, seg = stage.tracks, stage.segmentation
     return ds, tracks, seg, time.perf_counter() - t0
 
 
