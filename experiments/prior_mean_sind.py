@@ -3,7 +3,9 @@
 Each SinD recording is compared by 5-fold track cross-validation on sliding windows (the
 project's protocol and folds): ``CASNSC-3`` (the paper's zero-mean GP patterns) against
 ``CASNSC-3-CV`` (``prior_mean="constant_velocity"``: the patterns model residuals from the
-observed heading, so they keep on where their data end), with the count transition model.
+observed heading, so they keep on where their data end), with the count transition model, and
+the same pair with the Bayesian transition model and its tempering (``B-CASNSC-3``,
+``B-CASNSC-3-CV``; full size only).
 
     python experiments/prior_mean_sind.py [OUT_DIR]
 
@@ -28,13 +30,18 @@ RECORDINGS = ("Chongqing/6_22_NR_1", "Changchun/changchun_pudong_507_009")
 
 
 def methods(seed: int = 0) -> dict:
-    kw = dict(QUICK) if SMOKE else {}
-    return {
+    kw = dict(QUICK, seed=seed) if SMOKE else dict(seed=seed)
+    cv = dict(prior_mean="constant_velocity")
+    bayes = dict(transition_model="bayes")
+    rows = {
         "CVM": ConstantVelocity,
-        "CASNSC-3": lambda: CASNSC(feature_set="casnsc3", seed=seed, **kw),
-        "CASNSC-3-CV": lambda: CASNSC(feature_set="casnsc3", prior_mean="constant_velocity",
-                                      seed=seed, **kw),
+        "CASNSC-3": lambda: CASNSC(feature_set="casnsc3", **kw),
+        "CASNSC-3-CV": lambda: CASNSC(feature_set="casnsc3", **cv, **kw),
     }
+    if not SMOKE:
+        rows["B-CASNSC-3"] = lambda: CASNSC(feature_set="casnsc3", **bayes, **kw)
+        rows["B-CASNSC-3-CV"] = lambda: CASNSC(feature_set="casnsc3", **bayes, **cv, **kw)
+    return rows
 
 
 def main(argv: list[str]) -> int:
