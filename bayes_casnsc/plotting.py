@@ -166,12 +166,12 @@ def plot_reliability(curves: Mapping, ax=None, n_bins: int = 10, max_marker: flo
     """Reliability diagram of the candidate weights of one or more methods.
 
     For each method the pooled (confidence, hit) pairs are binned with
-    :func:`~bayes_casnsc.metrics.calibration_bins` (``n_bins`` equal-width bins on
+    :func:`~bayes_casnsc.evaluation.metrics.calibration_bins` (``n_bins`` equal-width bins on
     ``[0, 1]``) and the accuracy of each non-empty bin is drawn against its mean confidence,
     with the marker area proportional to the bin's share of the method's pairs (the bin
     counts). The dashed diagonal is perfect calibration: points below it are over-confident
     bins, points above under-confident ones. The legend gives each method's expected
-    calibration error (:func:`~bayes_casnsc.metrics.expected_calibration_error`) and its
+    calibration error (:func:`~bayes_casnsc.evaluation.metrics.expected_calibration_error`) and its
     number of pairs.
 
     Parameters
@@ -179,7 +179,7 @@ def plot_reliability(curves: Mapping, ax=None, n_bins: int = 10, max_marker: flo
     curves : mapping of str to (confidences, hits)
         Per method, ``confidences : (N,)`` in ``[0, 1]`` (the normalised weights of all its
         candidates over all test cases) and ``hits : (N,)`` bool (from
-        :func:`~bayes_casnsc.metrics.candidate_hits`).
+        :func:`~bayes_casnsc.evaluation.metrics.candidate_hits`).
     ax : matplotlib Axes, optional
         Drawn on; a new ``5 x 5`` inch figure when omitted.
     n_bins : int, default 10
