@@ -363,8 +363,8 @@ for _a, _b in ((0, 1), (1, 0)):
 
 for _rec in RECORDINGS:
     COMMANDS[f"prior_mean_{_rec}_sliding.json"] = (
-        f"CASNSC-3 with and without the constant-velocity prior mean on SinD {CITY[_rec]}, "
-        "sliding protocol, beside CVM",
+        f"(B-)CASNSC-3 with and without the constant-velocity prior mean on SinD "
+        f"{CITY[_rec]}, sliding protocol, beside CVM",
         "python experiments/prior_mean_sind.py out/prior_mean_sind")
 
 FIGURE_COMMANDS = {
@@ -946,8 +946,9 @@ def sec_prior_mean(inp: dict) -> list[str]:
         "so a pattern's mean is the pedestrian's own heading where the pattern has no data "
         "(the paper's zero mean makes the direction follow the kernel tail of the nearest "
         "training points there). `python experiments/prior_mean_sind.py out/prior_mean_sind`: "
-        "CVM, CASNSC-3 and CASNSC-3-CV (count transition model) on the project's 5 folds, "
-        "sliding windows.")
+        "CVM, CASNSC-3 and CASNSC-3-CV (count transition model), B-CASNSC-3 and B-CASNSC-3-CV "
+        "(Bayesian transition model, tempered) on the project's 5 folds, sliding windows. The "
+        "rows without the prior mean reproduce those of the Table I files above.")
     tabs = inp["tables"]
     for rec in RECORDINGS:
         name = f"prior_mean_{rec}_sliding.json"
@@ -971,10 +972,14 @@ def sec_prior_mean(inp: dict) -> list[str]:
             f"{f(u, 'CVM')} m. On turning windows it is at "
             f"{a(t, 'CASNSC-3-CV', 'turning')}% against {a(t, 'CVM', 'turning')}% (Chongqing) "
             f"and {a(u, 'CASNSC-3-CV', 'turning')}% against {a(u, 'CVM', 'turning')}% "
-            "(Changchun), with overlapping intervals; the count weights stay over-confident "
-            "(NLL far above CVM's): no win over CVM yet. "
-            "The strata here still use the last-0.5 s heading, CVM's own estimator, so CVM is "
-            "100% on straight windows by construction.")
+            "(Changchun), with overlapping intervals. With count weights the mixture NLL stays "
+            f"far above CVM's ({num(val(t, 'CASNSC-3-CV', 'nll'), 2)} against "
+            f"{num(val(t, 'CVM', 'nll'), 2)} on Chongqing); the tempered Bayesian transition "
+            f"model brings it to {num(val(t, 'B-CASNSC-3-CV', 'nll'), 2)} and "
+            f"{num(val(u, 'B-CASNSC-3-CV', 'nll'), 2)} (CVM {num(val(t, 'CVM', 'nll'), 2)} and "
+            f"{num(val(u, 'CVM', 'nll'), 2)}), still above. Parity, not yet a win. The strata "
+            "here still use the last-0.5 s heading, CVM's own estimator, so CVM is 100% on "
+            "straight windows by construction.")
 
     out += note(reading)
     return out
