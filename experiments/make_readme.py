@@ -704,7 +704,7 @@ def sec_marginal(inp: dict) -> list[str]:
     out += ["```python",
             "from bayes_casnsc import CASNSC",
             "from bayes_casnsc.data.spec import load_data_spec",
-            "from bayes_casnsc.evaluation.cross_validation import cross_validate",
+            "from bayes_casnsc.evaluation import cross_validate",
             "",
             "data = load_data_spec(\"synthetic\")",
             "res = cross_validate({\"B-CASNSC-3-marg\": lambda: CASNSC(",

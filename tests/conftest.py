@@ -36,7 +36,7 @@ def fitted_casnsc3(small_dataset):
 @pytest.fixture(scope="session")
 def fitted_bcasnsc3(small_dataset):
     from bayes_casnsc import CASNSC
-    from bayes_casnsc.transitions.bayes import TransitionModelConfig
+    from bayes_casnsc.transitions import TransitionModelConfig
 
     return CASNSC(feature_set="casnsc3", transition_model="bayes", **TEST_FIT,
                   transition_config=TransitionModelConfig(svi_steps=400, num_samples=200)

@@ -26,24 +26,9 @@ from ..data.tracks import TrackSet, as_trackset
 from ..exceptions import DataError
 from ..scene.scene import Scene
 from ..validation import check_instance, check_number
-
-# decision_cases, sliding_cases, evaluate_case and table_markdown lived in this module before
-# it was split; they stay importable from here under their old path.
-from .protocols import (
-    Case,
-    cases_by_track,
-    decision_cases,  # noqa: F401
-    kfold_split,
-    make_cases,
-    sliding_cases,  # noqa: F401
-)
-from .scoring import evaluate_case, score_cases  # noqa: F401
-from .tables import (
-    reliability_pairs,
-    results_table,
-    summarize_records,
-    table_markdown,  # noqa: F401
-)
+from .protocols import Case, cases_by_track, kfold_split, make_cases
+from .scoring import score_cases
+from .tables import reliability_pairs, results_table, summarize_records
 
 __all__ = ["FoldModels", "EvaluationResult", "cross_validate", "evaluate_transfer",
            "FitHook", "PredictionHook"]

@@ -9,7 +9,8 @@
 - :mod:`.reports`: its Markdown summary and context-effect plot.
 """
 
-from .bayes import BayesianTransitionModel, TransitionModelConfig
+from .bayes import BayesianTransitionModel
+from .config import TransitionModelConfig
 from .context import CONTEXT_FEATURES, context_feature_names, transition_context
 from .counts import COUNT_FLOOR, candidate_set, count_log_prior
 from .data import TransitionData, support_from_counts, support_from_data, transition_dataset

@@ -17,27 +17,20 @@ import numpy as np
 from ..exceptions import DataError, NotFittedError
 from ..validation import check_choice, check_instance
 from .config import TransitionModelConfig
-from .context import CONTEXT_FEATURES, check_phi, context_feature_names, transition_context
+from .context import check_phi
 from .data import (
     TransitionData,
     check_source,
     check_support,
     support_counts,
-    support_from_counts,
     support_from_data,
     support_positions,
-    transition_dataset,
 )
 from .inference import fit_posterior
 from .model import SupportLayout, build_layout, model_args, pair_draws, source_proba
-from .reports import plot_context_effect, summary_markdown
+from .reports import summary_markdown
 
-__all__ = [
-    "TransitionModelConfig", "BayesianTransitionModel",
-    # still importable from here, as before the split into modules (new code: the package)
-    "CONTEXT_FEATURES", "TransitionData", "context_feature_names", "transition_context",
-    "transition_dataset", "support_from_counts", "support_from_data", "plot_context_effect",
-]
+__all__ = ["BayesianTransitionModel"]
 
 
 class BayesianTransitionModel:

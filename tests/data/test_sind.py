@@ -153,7 +153,7 @@ def test_chongqing_uses_the_pedestrian_lights(chongqing):
 
 
 def test_decision_cases(chongqing, changchun):
-    from bayes_casnsc.evaluation.cross_validation import decision_cases
+    from bayes_casnsc.evaluation.protocols import decision_cases
 
     # measured: 16 (Chongqing) and 6 (Changchun, whose tracks mostly start on the curb)
     n = {r.name: len(decision_cases(r.tracks, r.scene)) for r in (chongqing, changchun)}
@@ -163,7 +163,7 @@ def test_decision_cases(chongqing, changchun):
 @pytest.mark.slow
 def test_fit_predict_end_to_end(chongqing):
     from bayes_casnsc import CASNSC
-    from bayes_casnsc.evaluation.cross_validation import decision_cases
+    from bayes_casnsc.evaluation.protocols import decision_cases
 
     case = decision_cases(chongqing.tracks, chongqing.scene)[0]
     model = CASNSC(feature_set="casnsc3", n_atoms=8, gp_iters=10, dict_max_iter=40,
