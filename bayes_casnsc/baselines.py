@@ -10,7 +10,7 @@ import numpy as np
 
 from .base import Estimator
 from .data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, Track
-from .exceptions import DataError, NotFittedError, ParameterError
+from .exceptions import DataError, ParameterError
 from .prediction import PredictionSet
 from .validation import check_number
 
@@ -53,8 +53,7 @@ class ConstantVelocity(Estimator):
 
     def predict(self, observed: Track, scene=None, t_now: float | None = None) -> PredictionSet:
         """Predict from an observed track (uniformly sampled at ``dt``)."""
-        if not getattr(self, "fitted_", False):
-            raise NotFittedError("ConstantVelocity is not fitted; call fit() first")
+        self._check_fitted()
         if not isinstance(observed, Track):
             raise ParameterError(f"observed must be a Track, got {type(observed).__name__}")
         k = int(round(self.window_s / self.dt))

@@ -36,9 +36,7 @@ def rollout(model, gp, p0, speed: float, t_now: float, scene, init_dir):
         R = fs.rotations(p.numpy()[None], scene)
         if R is not None:
             mu = torch.from_numpy(R[0].T) @ mu  # back from the velocity frame to the world
-        if model.prior_mean == "constant_velocity":
-            mu = mu + d0  # the GPs model residuals from the start heading
-        direction = next_direction(mu, direction)
+        direction = next_direction(mu, direction, d0 if model._heading_prior else None)
         p = p + step * direction
         path[h] = p.numpy()
         var[h] = float((v[0] + gp.noise).mean())
@@ -72,3 +70,18 @@ def loop_predict(model, observed, scene, t_now):
         out.append((j, float(gp.log_likelihood(X, U)),
                     *rollout(model, gp, tr.xy[-1], v, t_now, scene, d0)))
     return k_hat, out
+
+
+def assert_predict_matches_loop(model, win, scene):
+    """``model.predict`` equals :func:`loop_predict` on window ``win``: the same source atom
+    and candidates, log likelihoods to 1e-9 (relative), paths to 1e-9 m, std to 1e-9
+    (relative). Returns the prediction."""
+    pred = model.predict(win.observed, scene, win.t_now)
+    k_hat, ref = loop_predict(model, win.observed, scene, win.t_now)
+    assert pred.source_atom == k_hat
+    assert pred.atoms.tolist() == [r[0] for r in ref]
+    for j, (_, ll, path, std) in enumerate(ref):
+        np.testing.assert_allclose(pred.log_likelihoods[j], ll, rtol=1e-9, atol=1e-8)
+        np.testing.assert_allclose(pred.paths[j], path, atol=1e-9)
+        np.testing.assert_allclose(pred.std[j], std, rtol=1e-9, atol=1e-12)
+    return pred

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from helpers import decision_windows
-from reference import loop_predict
+from reference import assert_predict_matches_loop
 
 from bayes_casnsc import CASNSC, ParameterError, Track
 from bayes_casnsc.casnsc.reference import gpytorch_reference_predict
@@ -33,14 +33,7 @@ def test_far_from_the_data_every_pattern_keeps_the_observed_velocity(cv_casnsc3,
 
 def test_batched_path_equals_the_references(cv_casnsc3, small_dataset):
     for win in decision_windows(small_dataset, 3):
-        pred = cv_casnsc3.predict(win.observed, small_dataset.scene, win.t_now)
-        k_hat, ref = loop_predict(cv_casnsc3, win.observed, small_dataset.scene, win.t_now)
-        assert pred.source_atom == k_hat
-        assert pred.atoms.tolist() == [r[0] for r in ref]
-        for j, (_, ll, path, std) in enumerate(ref):
-            np.testing.assert_allclose(pred.log_likelihoods[j], ll, rtol=1e-9, atol=1e-8)
-            np.testing.assert_allclose(pred.paths[j], path, atol=1e-9)
-            np.testing.assert_allclose(pred.std[j], std, rtol=1e-9, atol=1e-12)
+        pred = assert_predict_matches_loop(cv_casnsc3, win, small_dataset.scene)
     g = gpytorch_reference_predict(cv_casnsc3, win.observed, small_dataset.scene, win.t_now)
     np.testing.assert_allclose(pred.paths, g.paths, atol=1e-6)
     np.testing.assert_allclose(pred.weights, g.weights, atol=1e-6)

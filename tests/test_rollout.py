@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 from helpers import decision_windows
-from reference import loop_predict
+from reference import assert_predict_matches_loop, loop_predict
 
 from bayes_casnsc import CASNSC, Track
 from bayes_casnsc.casnsc.reference import gpytorch_reference_predict
@@ -17,14 +17,7 @@ from bayes_casnsc.patterns import GPBank, entry_layout
 def test_batched_path_equals_numpy_loop(fixture, request, small_dataset):
     model = request.getfixturevalue(fixture)
     for win in decision_windows(small_dataset, 4):
-        pred = model.predict(win.observed, small_dataset.scene, win.t_now)
-        k_hat, ref = loop_predict(model, win.observed, small_dataset.scene, win.t_now)
-        assert pred.source_atom == k_hat
-        assert pred.atoms.tolist() == [r[0] for r in ref]
-        for j, (_, ll, path, std) in enumerate(ref):
-            np.testing.assert_allclose(pred.log_likelihoods[j], ll, rtol=1e-9, atol=1e-8)
-            np.testing.assert_allclose(pred.paths[j], path, atol=1e-9)
-            np.testing.assert_allclose(pred.std[j], std, rtol=1e-9, atol=1e-12)
+        assert_predict_matches_loop(model, win, small_dataset.scene)
 
 
 def test_batched_path_matches_gpytorch(fitted_casnsc3, small_dataset):

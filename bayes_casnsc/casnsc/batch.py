@@ -24,9 +24,10 @@ import torch
 
 from ..data.tracks import Track
 from ..exceptions import DataError, ParameterError
-from ..features import FeatureSet, to_velocity_frame
-from ..kinematics import causal_heading, observed_speed, start_direction, unit_velocity
+from ..features import FeatureSet
+from ..kinematics import observed_speed, start_direction, unit_velocity
 from ..patterns.bank import GPEntries
+from ..patterns.data import velocity_targets
 from ..prediction import BatchPrediction
 from .candidates import CandidateRows
 
@@ -117,10 +118,7 @@ def observe(tracks: Sequence[Track], fs: FeatureSet, scene, t_now, *, dt: float,
     u, speed, moving = unit_velocity(xy, dt, min_speed)
     kw = dict(dtype=dtype, device=device)
     X = fs(xy.reshape(-1, 2), ts.reshape(-1), scene)  # (P*n, d)
-    R = fs.rotations(xy.reshape(-1, 2), scene)
-    U = to_velocity_frame(R, u.reshape(-1, 2))
-    if heading_prior:
-        U = U - to_velocity_frame(R, causal_heading(xy).reshape(-1, 2))
+    U = velocity_targets(xy, u, fs.rotations(xy.reshape(-1, 2), scene), heading_prior)
     return Observation(
         xy=xy, t=ts, X=torch.as_tensor(X, **kw).reshape(P, n, -1),
         U=torch.as_tensor(U, **kw).reshape(P, n, 2),

@@ -293,7 +293,7 @@ class CASNSC(Estimator):
     def source_log_likelihoods(self, observed: Track, scene: Scene | None = None) -> np.ndarray:
         """``log P(t' | GP^uni_k)`` for every atom ``k``: ``(K,)`` (``-inf`` without a pattern)."""
         with torch.inference_mode():
-            _, ll = self._observe_sources([observed], scene, None, torch.float64, "cpu", 64.0)
+            _, _, ll = self._observe_sources([observed], scene, None, torch.float64, "cpu", 64.0)
         return ll[0].numpy()
 
     def gp_bank(self, dtype: torch.dtype = torch.float64,
@@ -323,19 +323,21 @@ class CASNSC(Estimator):
 
     def _observe_sources(self, observed_tracks, scene, t_now, dtype, device, memory_mb,
                          lap=lambda name: None):
-        """Stages 1-2: the observation and the source log likelihoods ``(P, K)``."""
+        """Stages 1-2: the bank state, the observation and the source log likelihoods
+        ``(P, K)``."""
         self._check_fitted()
         fs = get_feature_set(self.feature_set)
         if fs.needs_scene and scene is None:
             raise ParameterError(f"feature set {fs.name!r} needs a scene to predict; got None")
         if isinstance(observed_tracks, Track):
             raise ParameterError("predict_batch takes a sequence of Tracks; use predict for one")
-        bank, _, uni_k, uni = self._bank_state(dtype, device)
+        state = self._bank_state(dtype, device)
+        bank, _, uni_k, uni = state
         obs = B.observe(observed_tracks, fs, scene, t_now, dt=self.dt, obs_s=self.obs_s,
                         min_speed=self.min_speed, dtype=dtype, device=bank.device,
                         heading_prior=self._heading_prior)
         lap("observed_s")
-        return obs, B.source_log_likelihoods(uni, uni_k, self.n_atoms_, obs, memory_mb)
+        return state, obs, B.source_log_likelihoods(uni, uni_k, self.n_atoms_, obs, memory_mb)
 
     @torch.inference_mode()
     def predict_batch(self, observed_tracks: Sequence[Track], scene: Scene | None = None,
@@ -366,9 +368,8 @@ class CASNSC(Estimator):
         def lap(name: str) -> None:
             timing[name] = time.perf_counter() - t_start - sum(timing.values())
 
-        obs, ll_src = self._observe_sources(observed_tracks, scene, t_now, dtype, device,
-                                            memory_mb, lap)  # (P, K)
-        bank, gidx, _, _ = self._bank_state(dtype, device)
+        (bank, gidx, _, _), obs, ll_src = self._observe_sources(
+            observed_tracks, scene, t_now, dtype, device, memory_mb, lap)  # ll_src (P, K)
         fs = get_feature_set(self.feature_set)
         k_hat = ll_src.argmax(1).cpu().numpy()
         lap("source_s")

@@ -19,7 +19,7 @@ from ..data.tracks import Track, TrackSet, as_trackset
 from ..dictionary.grid import GridSpec, encode_tracks
 from ..dictionary.segmentation import Segmentation, segment_tracks
 from ..dictionary.sparse_coding import DictionaryConfig, SparseDictionary
-from ..exceptions import DataError, ParameterError
+from ..exceptions import DataError
 from ..features import FeatureSet
 from ..patterns.data import pattern_data
 from ..patterns.gp import GPConfig, GPPosterior, fit_motion_gps
@@ -132,10 +132,9 @@ def fit_transition_model(tracks: TrackSet, seg: Segmentation, scene: Scene,
                          support: Mapping[int, list[int]], features: tuple[str, ...],
                          config: Any, seed: int):
     """The Pyro transition model on this segmentation, over the estimator's candidates
-    ``support`` (``{k: candidates(k)}``); rows whose target is not a candidate are dropped."""
-    if scene is None:
-        raise ParameterError("transition_model='bayes' needs a scene (its context features "
-                             "read the signals and the corners)")
+    ``support`` (``{k: candidates(k)}``); rows whose target is not a candidate are dropped.
+    The context features read ``scene`` (its signals and corners): :meth:`CASNSC.fit` refuses
+    a missing scene before any fitting."""
     cfg = config or TransitionModelConfig(seed=int(seed))
     data = transition_dataset(tracks, seg.labels, scene, features=features)
     return BayesianTransitionModel(cfg).fit(data, dict(support), unsupported="drop")

@@ -13,8 +13,9 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from ..features import get_feature_set, to_velocity_frame
-from ..kinematics import causal_heading, observed_speed, start_direction, unit_velocity
+from ..features import get_feature_set
+from ..kinematics import observed_speed, start_direction, unit_velocity
+from ..patterns.data import velocity_targets
 from ..patterns.gp import velocity_log_likelihood
 from ..prediction import PredictionSet
 from ..transitions.counts import count_log_prior
@@ -31,10 +32,7 @@ def observed_features(model, tr, scene) -> tuple[torch.Tensor, torch.Tensor]:
     u, _, moving = unit_velocity(tr.xy, model.dt, model.min_speed)
     m = likelihood_mask(moving)
     X = fs(tr.xy[m], tr.t[m], scene)
-    R = fs.rotations(tr.xy[m], scene)
-    U = to_velocity_frame(R, u[m])
-    if model.prior_mean == "constant_velocity":  # residuals from the heading, as fitted
-        U = U - to_velocity_frame(R, causal_heading(tr.xy)[m])
+    U = velocity_targets(tr.xy, u, fs.rotations(tr.xy, scene), model._heading_prior)[m]
     return torch.from_numpy(X), torch.from_numpy(U)
 
 
@@ -90,9 +88,7 @@ def gpytorch_reference_predict(model, observed, scene=None, t_now: float | None 
             R = fs.rotations(p.numpy()[None], scene)
             if R is not None:
                 mu = torch.from_numpy(R[0].T) @ mu
-            if model.prior_mean == "constant_velocity":
-                mu = mu + d0
-            direction = next_direction(mu, direction)
+            direction = next_direction(mu, direction, d0 if model._heading_prior else None)
             p = p + step * direction
             path[h], var[h] = p.numpy(), float(v[0].mean()) + noise
         paths.append(path)

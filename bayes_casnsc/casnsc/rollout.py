@@ -37,18 +37,23 @@ __all__ = ["next_direction", "positional_std", "rollout_entries", "MIN_MEAN_NORM
 MIN_MEAN_NORM = 1e-6
 
 
-def next_direction(mean: torch.Tensor, direction: torch.Tensor) -> torch.Tensor:
+def next_direction(mean: torch.Tensor, direction: torch.Tensor,
+                   prior: torch.Tensor | None = None) -> torch.Tensor:
     """The heading of the next step: ``mu / |mu|``, or ``direction`` where ``|mu| <= 1e-6``.
 
     Parameters
     ----------
-    mean : (..., 2) predicted mean velocity in the world frame
+    mean : (..., 2) predicted mean velocity (or residual, with ``prior``) in the world frame
     direction : (..., 2) current unit direction
+    prior : (..., 2) the prior mean the GP residuals are added to (the constant-velocity
+        prior: the start direction ``d_0``), or None (zero mean)
 
     Returns
     -------
     (..., 2) unit direction
     """
+    if prior is not None:
+        mean = mean + prior
     nrm = mean.norm(dim=-1, keepdim=True)
     return torch.where(nrm > MIN_MEAN_NORM, mean / nrm.clamp_min(1e-12), direction)
 
@@ -113,9 +118,7 @@ def rollout_entries(entries: GPEntries, program, p0: torch.Tensor, ped: torch.Te
         mean = entries.mean(X, ones)  # (E, c, 2)
         if R is not None:  # back from the velocity frame: mu_world = R^T mu
             mean = (mean.reshape(-1, 1, 2) @ R).reshape(E, c, 2)
-        if heading_prior:
-            mean = mean + init_dir
-        direction = next_direction(mean, direction)
+        direction = next_direction(mean, direction, init_dir if heading_prior else None)
         p = p + step[..., None] * direction
         paths[:, :, h] = p
     var = torch.empty(E, c, H, dtype=p.dtype, device=p.device)

@@ -22,7 +22,31 @@ from ..features import FeatureSet, to_velocity_frame
 from ..kinematics import causal_heading, unit_velocity
 from ..scene.scene import Scene
 
-__all__ = ["pattern_data"]
+__all__ = ["pattern_data", "velocity_targets"]
+
+
+def velocity_targets(xy: np.ndarray, u: np.ndarray, R: np.ndarray | None,
+                     heading_prior: bool) -> np.ndarray:
+    """The GP targets of a track's samples: unit velocities in the velocity frame, or with
+    ``heading_prior`` their residuals ``R_t (u_t - h_t)`` from the causal heading ``h_t``.
+
+    The one implementation of the rule, for the training data, the observations and the
+    references.
+
+    Parameters
+    ----------
+    xy, u : (..., T, 2) positions and unit velocities of uniformly sampled tracks
+    R : (N, 2, 2) velocity frames of the ``N = prod(...) T`` samples, or None (world frame)
+    heading_prior : subtract the causal heading
+
+    Returns
+    -------
+    (N, 2) array
+    """
+    U = to_velocity_frame(R, np.asarray(u).reshape(-1, 2))
+    if heading_prior:
+        U = U - to_velocity_frame(R, causal_heading(xy).reshape(-1, 2))
+    return U
 
 
 def pattern_data(tracks: Sequence, labels: Sequence[np.ndarray], feature_set: FeatureSet,
@@ -47,10 +71,7 @@ def pattern_data(tracks: Sequence, labels: Sequence[np.ndarray], feature_set: Fe
     data: dict[tuple[int, int], list[tuple[np.ndarray, np.ndarray]]] = {}
     for tr, lab in zip(tracks, labels):
         u, _, moving = unit_velocity(tr.xy, dt, min_speed)
-        R = feature_set.rotations(tr.xy, scene)
-        u = to_velocity_frame(R, u)
-        if heading_prior:
-            u = u - to_velocity_frame(R, causal_heading(tr.xy))
+        u = velocity_targets(tr.xy, u, feature_set.rotations(tr.xy, scene), heading_prior)
         X = feature_set(tr.xy, tr.t, scene)  # (T, d)
         rs = runs(lab)
         for r, (atom, a, b) in enumerate(rs):
