@@ -4,8 +4,10 @@ import numpy as np
 import pytest
 
 from bayes_casnsc import ConstantVelocity
+from bayes_casnsc.data.tracks import Track
 from bayes_casnsc.evaluation import (
     FoldModels,
+    case_stratum,
     cross_validate,
     decision_cases,
     evaluate_transfer,
@@ -57,6 +59,34 @@ def test_sliding_cases_and_strata(small_dataset):
     assert np.all(d >= 1.0 - 1e-6) and np.allclose(d, np.round(d), atol=1e-6)
 
 
+def _window(heading_last_deg: float, future_deg: float, future_speed: float):
+    """An observation walking east at 1.3 m/s whose last 0.5 s turn to ``heading_last_deg``,
+    then a future at ``future_speed`` towards ``future_deg``."""
+    dt = 0.1
+    obs = [np.zeros(2)]
+    for i in range(25):
+        a = np.radians(heading_last_deg) if i >= 20 else 0.0
+        obs.append(obs[-1] + 1.3 * dt * np.array([np.cos(a), np.sin(a)]))
+    fd = np.radians(future_deg)
+    fut = [obs[-1] + (h + 1) * dt * future_speed * np.array([np.cos(fd), np.sin(fd)])
+           for h in range(50)]
+    xy = np.array(obs + fut)
+    tr = Track("t", dt * np.arange(len(xy)), xy)
+    return tr.window(2.5)
+
+
+def test_case_stratum_reads_the_ground_truth_only():
+    assert case_stratum(_window(0.0, 0.0, 1.3)) == "straight"
+    assert case_stratum(_window(0.0, 60.0, 1.3)) == "turning"
+    assert case_stratum(_window(0.0, 10.0, 0.2)) == "stopping"
+    # a pedestrian already turning at the end of the observation and going on that way:
+    # the constant-velocity heading (last 0.5 s) points at 60 deg, the observed chord near 0:
+    # the future at 60 deg is a turn from the chord, whatever CVM's heading says
+    assert case_stratum(_window(60.0, 60.0, 1.3)) == "turning"
+    assert case_stratum(_window(0.0, 29.0, 1.3)) == "straight"
+    assert case_stratum(_window(0.0, 31.0, 1.3), turn_deg=30.0) == "turning"
+
+
 def test_cross_validate_cvm_table_follows_the_contract(small_dataset):
     tracks = small_dataset.train.concat(small_dataset.test)
     res = cross_validate({"CVM": ConstantVelocity}, tracks, small_dataset.scene,
@@ -75,6 +105,7 @@ def test_cross_validate_cvm_table_follows_the_contract(small_dataset):
     # constant velocity is right when pedestrians walk straight, not when they turn
     assert row["strata"]["straight"]["accuracy_pct"] > 90
     assert row["strata"]["turning"]["accuracy_pct"] < row["strata"]["straight"]["accuracy_pct"] - 30
+    assert "paired" not in row  # the reference has no difference with itself
     md = table_markdown(table)
     assert "| CVM |" in md and "stratum: turning" in md
     with pytest.raises(ParameterError, match="protocol must be one of"):
@@ -172,3 +203,49 @@ def test_transfer_fits_once_and_scores_every_target_case(small_dataset):
     assert res.folds == 1 and res.n_cases == len(decision_cases(small_dataset.test,
                                                                  small_dataset.scene))
     assert set(res.fit_time_s) == {"CVM"} and len(res.fit_time_s["CVM"]) == 1
+
+
+def _record(method, case, track, stratum, acc, fde):
+    return {"method": method, "fold": 0, "case_id": case, "track_id": track, "stratum": stratum,
+            "time_s": 0.0, "accuracy_pct": acc, "mhd_m": fde, "auc_m2": 1.0, "ade_m": fde,
+            "fde_m": fde, "min_ade_m": fde, "min_fde_m": fde, "nll": 1.0, "brier": 0.0,
+            "brier_min_fde_m": fde, "calib": [(1.0, True)]}
+
+
+def test_paired_differences_against_cvm_are_per_case_and_clustered_by_track():
+    from bayes_casnsc.evaluation import results_table
+
+    rng = np.random.default_rng(0)
+    recs = []
+    for t in range(12):
+        for w in range(5):
+            cid, s = f"{t}@{w}", ("turning" if w == 0 else "straight")
+            fde = float(rng.uniform(1, 2))
+            recs.append(_record("CVM", cid, t, s, 100.0 if s == "straight" else 0.0, fde))
+            # the other method is better by 50 points on turning, 0.5 m better everywhere
+            recs.append(_record("M", cid, t, s, 100.0 if s == "straight" else 50.0, fde - 0.5))
+    table = results_table(recs, ["CVM", "M"], dataset="u", protocol="sliding", folds=2, seed=0)
+    p = table["rows"][1]["paired"]
+    assert p["vs"] == "CVM" and p["n_cases"] == 60
+    assert p["fde_m"]["diff"] == pytest.approx(-0.5) and p["fde_m"]["ci95"] == pytest.approx([-0.5, -0.5])
+    assert p["strata"]["turning"]["accuracy_pct"]["diff"] == pytest.approx(50.0)
+    assert p["strata"]["straight"]["accuracy_pct"]["diff"] == pytest.approx(0.0)
+    assert p["accuracy_pct"]["n_clusters"] == 12
+    assert "paired differences against CVM" in table_markdown(table)
+
+
+def test_paired_difference_interval_widens_when_cases_cluster():
+    from bayes_casnsc.evaluation.metrics import paired_difference
+
+    rng = np.random.default_rng(1)
+    track_effect = np.repeat(rng.normal(0, 1, 20), 10)  # 20 tracks of 10 correlated windows
+    d = track_effect + rng.normal(0, 0.1, 200)
+    per_case = paired_difference(d, np.zeros(200), np.arange(200))
+    per_track = paired_difference(d, np.zeros(200), np.repeat(np.arange(20), 10))
+    w = lambda r: r["ci95"][1] - r["ci95"][0]
+    assert per_case["diff"] == pytest.approx(per_track["diff"])
+    assert w(per_track) > 2 * w(per_case)
+    lo, hi = per_track["ci95"]
+    assert lo < d.mean() < hi
+    with pytest.raises(DataError, match="same length"):
+        paired_difference(d, d[:5], np.arange(200))

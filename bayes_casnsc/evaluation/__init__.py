@@ -26,18 +26,22 @@ from .cross_validation import (
 )
 from .protocols import (
     PROTOCOLS,
+    STOP_SPEED,
     STRATA,
     Case,
+    case_stratum,
     cases_by_track,
     decision_cases,
     kfold_split,
     make_cases,
+    future_mean_speed,
     sliding_cases,
-    turn_stratum,
 )
 from .scoring import METRIC_KEYS, evaluate_case, score_cases
 from .tables import (
+    PAIRED_KEYS,
     method_records,
+    paired_summary,
     pooled_ece,
     reliability_pairs,
     results_table,
@@ -48,12 +52,12 @@ from .tables import (
 __all__ = [
     "metrics",
     # protocols
-    "Case", "PROTOCOLS", "STRATA", "turn_stratum", "decision_cases", "sliding_cases",
-    "make_cases", "cases_by_track", "kfold_split",
+    "Case", "PROTOCOLS", "STRATA", "STOP_SPEED", "case_stratum", "future_mean_speed",
+    "decision_cases", "sliding_cases", "make_cases", "cases_by_track", "kfold_split",
     # scoring
     "METRIC_KEYS", "evaluate_case", "score_cases",
     # tables
-    "method_records", "pooled_ece", "summarize_records", "reliability_pairs", "results_table",
+    "PAIRED_KEYS", "paired_summary", "method_records", "pooled_ece", "summarize_records", "reliability_pairs", "results_table",
     "table_markdown",
     # cross-validation
     "FoldModels", "EvaluationResult", "cross_validate", "evaluate_transfer", "FitHook",

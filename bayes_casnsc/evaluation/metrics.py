@@ -42,6 +42,8 @@ Metrics
     Argoverse 2's brier-minFDE.
 :func:`bootstrap_ci`, :func:`summarize`
     Percentile bootstrap confidence interval of a mean, and a JSON-ready summary.
+:func:`paired_difference`
+    Mean paired difference between two methods with a cluster (track) bootstrap interval.
 
 References
 ----------
@@ -84,6 +86,7 @@ __all__ = [
     "expected_calibration_error",
     "brier_min_fde",
     "bootstrap_ci",
+    "paired_difference",
     "summarize",
 ]
 
@@ -1005,3 +1008,67 @@ def summarize(values: Any, level: float = 0.95, n_boot: int = 2000, seed: int | 
     x = _to_numpy(values, "values")
     lo, hi = bootstrap_ci(x, level=level, n_boot=n_boot, seed=seed)
     return {"mean": float(np.mean(x)), "ci95": [lo, hi], "n": int(x.size)}
+
+
+def paired_difference(
+    a: Any, b: Any, clusters: Any, level: float = 0.95, n_boot: int = 2000,
+    seed: int | None = 0
+) -> dict:
+    r"""Mean paired difference ``a - b`` with a cluster bootstrap confidence interval.
+
+    ``a_i`` and ``b_i`` are two methods' values on the same case ``i``; cases of the same
+    cluster ``g(i)`` (the same track: its windows overlap and are not independent) are
+    resampled together. With ``d_i = a_i - b_i``, ``S_g = \sum_{g(i) = g} d_i`` and ``n_g``
+    the cases of cluster ``g``, the statistic is the mean over cases
+
+    .. math::
+
+        \bar d = \frac{\sum_g S_g}{\sum_g n_g},
+
+    and the interval is the percentile interval of :math:`\bar d` over ``n_boot`` resamples of
+    the clusters with replacement (``scipy.stats.bootstrap`` with the paired samples
+    ``(S_g, n_g)``), which keeps the dependence within a track.
+
+    Parameters
+    ----------
+    a, b : (N,) array-like, finite
+    clusters : (N,) array-like of hashable cluster labels (e.g. track ids)
+    level : float, confidence level; n_boot : int, resamples; seed : int or None
+
+    Returns
+    -------
+    dict
+        ``{"diff": float, "ci95": [lo, hi], "n": N, "n_clusters": G}`` (JSON-ready; the key
+        is ``"ci95"`` whatever ``level`` is). With a single cluster the interval is
+        ``[diff, diff]``.
+    """
+    from scipy import stats
+
+    a = _to_numpy(a, "a")
+    b = _to_numpy(b, "b")
+    if a.ndim != 1 or a.shape != b.shape:
+        raise DataError(f"a and b must be 1-D of the same length, got {a.shape} and {b.shape}")
+    if a.size == 0:
+        raise DataError("a and b are empty; a paired difference needs at least one case")
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        raise DataError("a and b must be finite")
+    labels = np.asarray(clusters)
+    if labels.shape != a.shape:
+        raise DataError(f"clusters must have shape {a.shape}, got {labels.shape}")
+    level = float(level)
+    if not (0.0 < level < 1.0):
+        raise ParameterError(f"level must be in (0, 1), got {level!r}")
+    _, g = np.unique(labels.astype(str), return_inverse=True)
+    d = a - b
+    sums = np.bincount(g, weights=d)
+    counts = np.bincount(g).astype(np.float64)
+    diff = float(d.mean())
+    out = {"diff": diff, "ci95": [diff, diff], "n": int(d.size), "n_clusters": int(sums.size)}
+    if sums.size < 2 or np.allclose(d, d[0]):
+        return out
+    res = stats.bootstrap((sums, counts), lambda s, n, axis=-1: s.sum(axis) / n.sum(axis),
+                          paired=True, vectorized=True, n_resamples=int(n_boot),
+                          confidence_level=level, method="percentile",
+                          random_state=np.random.default_rng(seed))
+    out["ci95"] = [float(res.confidence_interval.low), float(res.confidence_interval.high)]
+    return out

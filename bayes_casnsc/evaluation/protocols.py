@@ -7,9 +7,11 @@ predicted. Tracks that do not cover the window around that moment give no case.
 ``sliding``: a window every ``step_s`` seconds wherever ``obs_s + future_s`` are available and
 the pedestrian is moving (mean observed speed >= ``min_speed``).
 
-Every case has a stratum: ``turning`` when the angle between the last observed heading
-(displacement over the last 0.5 s) and the future displacement ``f(end) - p0`` is at least
-``turn_deg`` (30 deg by default), else ``straight``.
+Every case has a stratum, read from the ground truth only (never from a method's own
+estimate, such as the constant-velocity heading): ``stopping`` when the true future's mean
+speed (path length over duration) is below ``stop_speed`` (0.3 m/s), otherwise ``turning``
+when the angle between the observed chord ``p0 - o(start)`` and the true future chord
+``f(end) - p0`` exceeds ``turn_deg`` (30 deg), else ``straight`` (:func:`case_stratum`).
 
 Splits are K-fold by track (a track is never in both train and test) with a fixed seed.
 
@@ -30,14 +32,14 @@ from ..exceptions import DataError, ParameterError
 from ..scene.scene import Scene
 from ..validation import check_choice, check_number
 
-__all__ = ["Case", "STRATA", "PROTOCOLS", "turn_stratum", "decision_cases", "sliding_cases",
+__all__ = ["Case", "STRATA", "PROTOCOLS", "STOP_SPEED", "case_stratum", "future_mean_speed", "decision_cases", "sliding_cases",
            "make_cases", "cases_by_track", "kfold_split"]
 
 PROTOCOLS = ("decision", "sliding")
-STRATA = ("straight", "turning")
+STRATA = ("straight", "turning", "stopping")
 
-#: Duration (s) of the last observed displacement that gives the heading of a case.
-_HEADING_S = 0.5
+#: A future slower than this on average (m/s) is ``stopping``.
+STOP_SPEED = 0.3
 
 
 @dataclass(frozen=True)
@@ -58,17 +60,39 @@ def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.degrees(np.arccos(c)))
 
 
-def turn_stratum(win: Window, turn_deg: float = 30.0, dt: float = DEFAULT_DT) -> str:
-    """``"turning"`` when the future turns by ``turn_deg`` or more from the observed heading.
+def future_mean_speed(future_xy: np.ndarray, duration: float) -> float:
+    """Mean speed (m/s) of a true future: its path length ``sum |f_h - f_{h-1}|`` over
+    ``duration`` (``future_xy : (H, 2)``, the first point being the last observed one or the
+    first future one)."""
+    steps = np.diff(np.asarray(future_xy, dtype=np.float64), axis=0)
+    return float(np.linalg.norm(steps, axis=-1).sum() / max(float(duration), 1e-9))
 
-    The heading is the displacement over the last 0.5 s of the observation, the turn the
-    angle between it and the displacement from the last observed point to the future's end.
+
+def case_stratum(win: Window, turn_deg: float = 30.0, stop_speed: float = STOP_SPEED) -> str:
+    r"""The stratum of a window, from its ground truth only.
+
+    With ``o`` the observed positions, ``p_0 = o_{end}`` and ``f`` the true future:
+
+    .. math::
+
+        \text{stopping} &\iff \bar v_f < v_{stop}, \qquad
+            \bar v_f = \tfrac{1}{T_f}\textstyle\sum_h |f_h - f_{h-1}|
+            \quad (f_0 = p_0) \\
+        \text{turning} &\iff \angle(p_0 - o_{start},\ f_{end} - p_0) > \text{turn\_deg}
+            \quad\text{(otherwise ``straight``)}
+
+    The observed chord is the whole observation's displacement, not a method's heading
+    estimate (the constant-velocity model's last 0.5 s), so that no method is right on a
+    stratum by construction. A zero chord gives angle 0 (``straight``).
     """
-    obs = win.observed.xy
-    k = min(len(obs) - 1, int(round(_HEADING_S / dt)))
-    heading = obs[-1] - obs[-1 - k]
-    disp = win.future.xy[-1] - obs[-1]
-    return "turning" if _angle_deg(heading, disp) >= turn_deg else "straight"
+    obs, fut = win.observed, win.future
+    path = np.vstack([obs.xy[-1:], fut.xy])
+    duration = float(fut.t[-1] - obs.t[-1])
+    if future_mean_speed(path, duration) < stop_speed:
+        return "stopping"
+    chord = obs.xy[-1] - obs.xy[0]
+    disp = fut.xy[-1] - obs.xy[-1]
+    return "turning" if _angle_deg(chord, disp) > turn_deg else "straight"
 
 
 def _check_window(obs_s: float, future_s: float, dt: float, turn_deg: float) -> None:
@@ -99,7 +123,7 @@ def decision_cases(tracks: TrackSet, scene: Scene, obs_s: float = DEFAULT_OBS_S,
         except ValueError:
             continue
         cases.append(Case(f"{tr.track_id}@{t_e:.1f}", tr.track_id, win,
-                          turn_stratum(win, turn_deg, dt)))
+                          case_stratum(win, turn_deg)))
     return cases
 
 
@@ -121,7 +145,7 @@ def sliding_cases(tracks: TrackSet, obs_s: float = DEFAULT_OBS_S,
             speed = np.linalg.norm(obs.xy[-1] - obs.xy[0]) / max(obs.duration, 1e-9)
             if speed >= min_speed:
                 cases.append(Case(f"{tr.track_id}@{win.t_now:.1f}", tr.track_id, win,
-                                  turn_stratum(win, turn_deg, dt)))
+                                  case_stratum(win, turn_deg)))
             t_now += step_s
     return cases
 

@@ -5,7 +5,10 @@ A summary row of one method holds, per metric of
 percentile-bootstrap interval over cases (``ci95``); the expected calibration error
 (``ece``) of the pooled ``(weight, hit)`` pairs of all cases, with a case bootstrap; the
 number of cases and the mean fit time. :func:`results_table` is the JSON document of a
-comparison: one row per method, with the rows per stratum under ``strata``.
+comparison: one row per method, with the rows per stratum under ``strata``, and for every
+method but the reference (``CVM``) its paired difference against the reference on the same
+cases (``paired``: :data:`PAIRED_KEYS`, track-clustered bootstrap interval,
+:func:`~bayes_casnsc.evaluation.metrics.paired_difference`).
 """
 
 from __future__ import annotations
@@ -18,8 +21,13 @@ import numpy as np
 from . import metrics as M
 from .scoring import METRIC_KEYS
 
-__all__ = ["method_records", "pooled_ece", "summarize_records", "reliability_pairs",
+__all__ = ["PAIRED_KEYS", "REFERENCE", "paired_summary", "method_records", "pooled_ece", "summarize_records", "reliability_pairs",
            "results_table", "table_markdown"]
+
+#: The metrics whose paired difference against the reference a table reports.
+PAIRED_KEYS = ("accuracy_pct", "fde_m", "ade_m", "nll", "brier")
+#: The reference row of the paired differences.
+REFERENCE = "CVM"
 
 #: Bootstrap resamples of the ECE (each pools every case's pairs, so fewer than the means).
 _ECE_BOOT_MAX = 500
@@ -80,6 +88,29 @@ def summarize_records(records: Sequence[dict], method: str, stratum: str | None 
     return out
 
 
+def paired_summary(records: Sequence[dict], method: str, reference: str = REFERENCE,
+                   stratum: str | None = None, n_boot: int = 2000,
+                   seed: int | None = 0) -> dict[str, Any]:
+    """``method - reference`` per metric of :data:`PAIRED_KEYS` on the cases both scored
+    (matched by ``case_id``; the stratum is the case's, the same for both), with a bootstrap
+    over tracks: ``{"vs": reference, "n_cases": n, key: {"diff", "ci95", "n", "n_clusters"}}``
+    (a key is None when no case has it)."""
+    ref = {r["case_id"]: r for r in method_records(records, reference, stratum)}
+    rows = [r for r in method_records(records, method, stratum) if r["case_id"] in ref]
+    out: dict[str, Any] = {"vs": reference, "n_cases": len(rows)}
+    for key in PAIRED_KEYS:
+        pairs = [(r[key], ref[r["case_id"]][key], r["track_id"]) for r in rows
+                 if r.get(key) is not None and ref[r["case_id"]].get(key) is not None]
+        if not pairs:
+            out[key] = None
+            continue
+        a, b, g = zip(*pairs)
+        out[key] = M.paired_difference(np.array(a, dtype=np.float64),
+                                       np.array(b, dtype=np.float64),
+                                       np.array([str(x) for x in g]), n_boot=n_boot, seed=seed)
+    return out
+
+
 def reliability_pairs(records: Sequence[dict], method: str,
                       stratum: str | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``(confidences, hits)`` pooled over the cases of one method (reliability diagram)."""
@@ -94,7 +125,9 @@ def results_table(records: Sequence[dict], methods: Sequence[str], *, dataset: s
     """The JSON document of a comparison: header fields and one summary row per method.
 
     Each row gets ``strata`` (a summary per stratum) for the ``sliding`` protocol or
-    whenever the records have more than one stratum.
+    whenever the records have more than one stratum, and, when the reference ``CVM`` is among
+    the methods, every other row gets ``paired`` (:func:`paired_summary`, overall and under
+    ``paired["strata"]`` per stratum).
     """
     fit_time_s = fit_time_s or {}
     strata = sorted({r["stratum"] for r in records})
@@ -105,6 +138,10 @@ def results_table(records: Sequence[dict], methods: Sequence[str], *, dataset: s
         if protocol == "sliding" or len(strata) > 1:
             row["strata"] = {s: summarize_records(records, m, s, n_boot, seed, times)
                              for s in strata}
+        if m != REFERENCE and REFERENCE in methods:
+            row["paired"] = paired_summary(records, m, REFERENCE, None, n_boot, seed)
+            row["paired"]["strata"] = {s: paired_summary(records, m, REFERENCE, s, n_boot, seed)
+                                       for s in strata}
         rows.append(row)
     return {"dataset": dataset, "protocol": protocol,
             "n_cases": len({r["case_id"] for r in records}), "folds": folds, "seed": seed,
@@ -137,6 +174,30 @@ def _md_block(rows: Sequence[Mapping[str, Any]], title: str) -> str:
     return "\n".join(lines)
 
 
+def _paired_cell(p: Mapping[str, Any] | None, nd: int) -> str:
+    if not p:
+        return "–"
+    lo, hi = p["ci95"]
+    return f"{p['diff']:+.{nd}f} [{lo:+.{nd}f}, {hi:+.{nd}f}]"
+
+
+def _paired_block(rows: Sequence[Mapping[str, Any]], strata: Sequence[str]) -> str:
+    ref = rows[0]["paired"]["vs"]
+    cols = [("accuracy_pct", "Δ accuracy (points)", 1), ("fde_m", "Δ FDE (m)", 2),
+            ("nll", "Δ NLL", 2)]
+    head = "| Method | stratum | n | " + " | ".join(c[1] for c in cols) + " |"
+    lines = [f"**paired differences against {ref}** (method − {ref}; 95% bootstrap CI over "
+             "tracks)", "", head, "|---|---|---|" + "---|" * len(cols)]
+    for r in rows:
+        for s, p in [("all", r["paired"])] + [(s, r["paired"].get("strata", {}).get(s))
+                                              for s in strata]:
+            if p:
+                lines.append(f"| {r['method']} | {s} | {p['n_cases']} | "
+                             + " | ".join(_paired_cell(p.get(k), nd) for k, _, nd in cols)
+                             + " |")
+    return "\n".join(lines)
+
+
 def table_markdown(table: Mapping[str, Any]) -> str:
     """A Markdown rendering of :func:`results_table` (means with 95% intervals)."""
     split = (f"{table['folds']}-fold track-level CV (seed {table['seed']})" if table["folds"] > 1
@@ -148,6 +209,9 @@ def table_markdown(table: Mapping[str, Any]) -> str:
     for s in strata:
         out += ["", _md_block([r["strata"][s] for r in table["rows"]
                                if s in r.get("strata", {})], f"stratum: {s}")]
+    paired = [r for r in table["rows"] if r.get("paired")]
+    if paired:
+        out += ["", _paired_block(paired, strata)]
     if table.get("skipped"):
         out += ["", "Skipped: " + "; ".join(table["skipped"])]
     return "\n".join(out) + "\n"
