@@ -11,6 +11,7 @@ import numpy as np
 from .base import Estimator
 from .data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, Track
 from .exceptions import DataError, ParameterError
+from .kinematics import chord_velocity
 from .prediction import PredictionSet
 from .validation import check_number
 
@@ -64,7 +65,7 @@ class ConstantVelocity(Estimator):
             )
         t_now = float(observed.t[-1]) if t_now is None else float(t_now)
         p0 = observed.xy[-1]
-        v = (observed.xy[-1] - observed.xy[-1 - k]) / (observed.t[-1] - observed.t[-1 - k])
+        v = chord_velocity(observed.xy, self.dt, k + 1)
         H = int(round(self.horizon_s / self.dt))
         t = self.dt * np.arange(1, H + 1)
         paths = (p0[None, :] + t[:, None] * v[None, :])[None]  # (1, H, 2)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["smoothed_velocity", "unit_velocity", "start_direction", "causal_heading",
-           "observed_speed", "START_SAMPLES"]
+           "observed_speed", "chord_velocity", "START_SAMPLES"]
 
 #: Samples whose chord gives the start direction of a rollout (0.5 s at 10 Hz).
 START_SAMPLES = 6
@@ -80,6 +80,28 @@ def start_direction(xy: np.ndarray, n_last: int = START_SAMPLES) -> np.ndarray:
     n = min(xy.shape[-2], int(n_last))
     disp = xy[..., -1, :] - xy[..., -n, :]
     return disp / np.maximum(np.linalg.norm(disp, axis=-1, keepdims=True), 1e-9)
+
+
+def chord_velocity(xy: np.ndarray, dt: float, n_last: int = START_SAMPLES) -> np.ndarray:
+    """Velocity (m/s) of the chord over the last ``n_last`` samples: the constant-velocity
+    model's velocity.
+
+    ``v = (p_T - p_{T - n + 1}) / ((n - 1) dt)`` with ``n = min(n_last, T)``, ``T >= 2``
+    (0.5 s at 10 Hz with the default ``n_last``).
+
+    Parameters
+    ----------
+    xy : (..., T, 2) uniformly sampled positions; dt : float, their step (s)
+
+    Returns
+    -------
+    (..., 2) array
+    """
+    xy = np.asarray(xy, dtype=np.float64)
+    n = min(xy.shape[-2], int(n_last))
+    if n < 2:
+        raise ValueError(f"a chord velocity needs at least 2 samples, got {xy.shape[-2]}")
+    return (xy[..., -1, :] - xy[..., -n, :]) / ((n - 1) * dt)
 
 
 def causal_heading(xy: np.ndarray, n_last: int = START_SAMPLES) -> np.ndarray:

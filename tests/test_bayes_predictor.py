@@ -38,9 +38,16 @@ def test_weights_are_posterior_predictive_times_tempered_likelihood(fitted_bcasn
     phi, _ = transition_context(win.observed.xy[-1:], np.array([win.t_now]), ds.scene,
                                 m.transition_features)
     prior = m.transition_model_.predict_proba(pred.source_atom, phi)[0]
-    logw = m.temperature_ * pred.log_likelihoods + np.log(prior)
+    # the project's model: keep and wait first, with the behaviour categorical's
+    # probabilities; the patterns share p(pattern)
+    beh = m.behaviour_model_.predict(win.observed.xy[None], np.array([win.t_now]), ds.scene)
+    assert beh.categories == ("keep", "wait", "pattern")
+    np.testing.assert_array_equal(pred.atoms[:2], [-2, -3])
+    np.testing.assert_allclose(pred.weights[:2], beh.proba[0, :2], atol=1e-12)
+    np.testing.assert_allclose(pred.paths[:2], beh.paths[0], atol=1e-12)
+    logw = m.temperature_ * pred.log_likelihoods[2:] + np.log(prior)
     w = np.exp(logw - logw.max())
-    np.testing.assert_allclose(pred.weights, w / w.sum(), atol=1e-9)
+    np.testing.assert_allclose(pred.weights[2:], beh.proba[0, 2] * w / w.sum(), atol=1e-9)
 
 
 def test_save_load_roundtrip(fitted_bcasnsc3, small_dataset, tmp_path):
@@ -60,8 +67,10 @@ def test_batch_log_prior_is_exposed(fitted_bcasnsc3, small_dataset):
     wins = [_window(ds, i) for i in range(3)]
     b = fitted_bcasnsc3.predict_batch([w.observed for w in wins], ds.scene,
                                       [w.t_now for w in wins])
-    probs = torch.exp(b.log_prior).where(b.mask, torch.zeros_like(b.log_prior))
-    torch.testing.assert_close(probs.sum(1), torch.ones(3, dtype=probs.dtype))
+    # the stored prior and likelihoods give back the weights
+    eta = fitted_bcasnsc3.temperature_ * b.log_likelihoods.nan_to_num(neginf=0.0) + b.log_prior
+    torch.testing.assert_close(torch.softmax(eta, 1), b.weights)
+    assert bool(torch.all(b.weights[~b.mask] == 0))
 
 
 def test_bad_transition_options(small_dataset):
@@ -101,7 +110,7 @@ def test_marginalized_source_atoms(fitted_bcasnsc3, small_dataset):
     for i in range(len(wins)):
         kept = [k for k in torch.argsort(-logp[i])[:3].tolist() if logp[i, k] >= np.log(1e-3)]
         n_rows = sum(len(m.candidates(k)) for k in kept)
-        assert int(b.mask[i].sum()) == n_rows
+        assert int(b.mask[i].sum()) == n_rows + 2  # and keep, wait
         if len(kept) == 1:
             np.testing.assert_allclose(b.weights[i][b.mask[i]].numpy(),
                                        a.weights[i][a.mask[i]].numpy(), atol=1e-12)

@@ -67,6 +67,7 @@ def test_all_exported():
         "expected_calibration_error",
         "brier_min_fde",
         "bootstrap_ci",
+        "paired_difference",
         "summarize",
     }
 

@@ -32,7 +32,7 @@ from ..prediction import BatchPrediction
 from .candidates import CandidateRows
 
 __all__ = ["Observation", "observation_window", "likelihood_mask", "observe",
-           "source_log_likelihoods", "candidate_log_likelihoods", "assemble"]
+           "source_log_likelihoods", "candidate_log_likelihoods", "assemble", "with_behaviours"]
 
 
 def observation_window(observed: Track, dt: float, obs_s: float) -> Track:
@@ -211,3 +211,34 @@ def assemble(rows: CandidateRows, slot: np.ndarray, paths_e: torch.Tensor, std_e
         source_log_likelihoods=ll_src, p0=torch.as_tensor(obs.xy[:, -1], **kw),
         t_now=torch.as_tensor(obs.t_now, **kw), t=torch.as_tensor(dt * np.arange(1, H + 1), **kw),
         timing=timing)
+
+
+def with_behaviours(pred: BatchPrediction, behaviour, temperature: float) -> BatchPrediction:
+    r"""Stage 6 (with behaviours): the behaviours' candidates before the patterns'.
+
+    ``behaviour`` is a :class:`~bayes_casnsc.behaviours.BehaviourPrediction` with
+    ``proba (P, B + 1)`` over ``(behaviours..., pattern)``. The weights become
+    ``(p_1, ..., p_B, p_pattern w_1, ..., p_pattern w_J)``, and the stored log prior is
+    rewritten so that ``weights = softmax(beta ll + log prior)`` still holds: a behaviour has
+    ``ll = 0`` and ``log prior = log p_b``; a pattern candidate keeps its ``ll`` and gets
+    ``lp_j + log p_pattern - logsumexp_j'(beta ll_j' + lp_j')``.
+    """
+    dev, dtype = pred.paths.device, pred.paths.dtype
+    kw = dict(dtype=dtype, device=dev)
+    P = len(pred)
+    B = int(behaviour.paths.shape[1])
+    proba = torch.as_tensor(behaviour.proba, **kw)  # (P, B + 1)
+    eta = float(temperature) * pred.log_likelihoods.nan_to_num(neginf=0.0) + pred.log_prior
+    lp_pat = pred.log_prior + torch.log(proba[:, B:]) - torch.logsumexp(eta, 1, keepdim=True)
+    lp = torch.cat([torch.log(proba[:, :B]), lp_pat], 1)  # (P, B + J)
+    ll = torch.cat([torch.zeros(P, B, **kw), pred.log_likelihoods], 1)
+    weights = torch.softmax(float(temperature) * ll.nan_to_num(neginf=0.0) + lp, dim=1)
+    atoms = torch.as_tensor(behaviour.atoms, dtype=torch.long, device=dev).expand(P, B)
+    return BatchPrediction(
+        paths=torch.cat([torch.as_tensor(behaviour.paths, **kw), pred.paths], 1),
+        std=torch.cat([torch.as_tensor(behaviour.std, **kw), pred.std], 1),
+        weights=weights, mask=torch.cat([torch.ones(P, B, dtype=torch.bool, device=dev),
+                                         pred.mask], 1),
+        atoms=torch.cat([atoms, pred.atoms], 1), log_likelihoods=ll, log_prior=lp,
+        source_atom=pred.source_atom, source_log_likelihoods=pred.source_log_likelihoods,
+        p0=pred.p0, t_now=pred.t_now, t=pred.t, timing=pred.timing)

@@ -24,6 +24,8 @@ import numpy as np
 import torch
 
 from ..base import Estimator
+from ..behaviours import BehaviourModel
+from ..behaviours.labels import check_behaviours
 from ..data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, DEFAULT_OBS_S, Track
 from ..exceptions import ParameterError
 from ..features import get_feature_set
@@ -46,8 +48,13 @@ __all__ = ["CASNSC"]
 #: reads: setting one away from its default in the other mode is an error.
 _BAYES_ONLY = ("transition_features", "transition_config", "temper", "marginalize_source")
 _COUNTS_ONLY = ("count_prior",)
-#: The GP patterns' prior means.
-PRIOR_MEANS = ("zero", "constant_velocity")
+#: The GP patterns' prior means (``"auto"``: constant velocity with the Bayesian transition
+#: model, zero, the paper's, with the counts).
+PRIOR_MEANS = ("auto", "zero", "constant_velocity")
+#: The behaviours of ``behaviours="auto"`` with the Bayesian transition model.
+PROJECT_BEHAVIOURS = ("keep", "wait")
+#: The context groups of the behaviour categorical when the feature set reads the scene.
+BEHAVIOUR_CONTEXT = ("signals", "curbs")
 
 
 class CASNSC(Estimator):
@@ -81,12 +88,22 @@ class CASNSC(Estimator):
         (Bayesian model only; :mod:`~bayes_casnsc.casnsc.tempering`)
     marginalize_source : bool, Bayesian model only: roll out the candidates of up to three
         source atoms weighted by their tempered posterior instead of the argmax ``k_hat``
-    prior_mean : ``"zero"`` (the paper) or ``"constant_velocity"``: the mean of every GP
+    prior_mean : ``"auto"`` (default: ``"constant_velocity"`` with
+        ``transition_model="bayes"``, ``"zero"`` with the counts), ``"zero"`` (the paper) or
+        ``"constant_velocity"``: the mean of every GP
         pattern is the pedestrian's observed heading in the pattern's velocity frame, so a
         pattern reverts to keeping on away from its data. Implemented by fitting the GPs on
         residuals from the heading a prediction would start from at each training sample
         (:func:`~bayes_casnsc.kinematics.causal_heading`), which leaves the GP algebra and
         the bank unchanged; used in source selection, candidate likelihoods and rollouts
+    behaviours : ``"auto"`` (default: ``("keep", "wait")`` with ``transition_model="bayes"``,
+        none with the counts) or a sequence of ``"keep"`` / ``"wait"``: candidates beside the
+        patterns, keeping on at constant velocity and decelerating to a stop, with the
+        probabilities of a Pyro categorical over ``(behaviours..., pattern)`` conditioned on
+        the observed speed, acceleration and turn (and, for feature sets that read the
+        scene, the nearest corner's signals and curb distances), fitted on every window of
+        the training tracks (:class:`~bayes_casnsc.behaviours.BehaviourModel`); the
+        patterns' candidates share ``p(pattern)``
     seed : int
     progress : bool, show tqdm progress bars while fitting
 
@@ -98,6 +115,7 @@ class CASNSC(Estimator):
     transitions_ : (K, K) int array, T; ends_ : (K,) int array
     gps_ : dict ``(i, j) -> GPPosterior`` (``(k, k)`` are the unitary patterns)
     transition_model_ : BayesianTransitionModel or None
+    behaviour_model_ : BehaviourModel or None
     temperature_ : float, ``beta`` (1 for the count model)
     temperature_scores_ : dict ``beta -> mean Brier`` on the inner split (Bayesian, tempered)
     std_scale_ : float, factor on the positional std (1 unless tempered)
@@ -113,8 +131,8 @@ class CASNSC(Estimator):
                  init_pieces: int = 3, transition_model: str = "counts",
                  transition_features: tuple[str, ...] = ("signals",),
                  transition_config: Any = None, temper: bool = True,
-                 marginalize_source: bool = False, prior_mean: str = "zero", seed: int = 0,
-                 progress: bool = False):
+                 marginalize_source: bool = False, prior_mean: str = "auto",
+                 behaviours: Any = "auto", seed: int = 0, progress: bool = False):
         self.feature_set = feature_set
         self.n_atoms = n_atoms
         self.lam = lam
@@ -136,14 +154,20 @@ class CASNSC(Estimator):
         self.temper = temper
         self.marginalize_source = marginalize_source
         self.prior_mean = prior_mean
+        self.behaviours = behaviours
         self.seed = seed
         self.progress = progress
 
     @property
     def method(self) -> str:
-        """Row name in result tables (``ASNSC``, ``CASNSC-1``, ..., ``B-CASNSC-3``)."""
+        """Row name in result tables (``ASNSC``, ``CASNSC-1``, ..., ``B-CASNSC-3``;
+        ``ASNSC-CV`` for ASNSC with the constant-velocity prior mean and behaviours)."""
         name = get_feature_set(self.feature_set).method_name
-        return "B-" + name if self.transition_model == "bayes" else name
+        if self.transition_model == "bayes":
+            return "B-" + name
+        if self.feature_set == "asnsc" and self._heading_prior and self._behaviours:
+            return name + "-CV"
+        return name
 
     def _validate_params(self) -> None:
         get_feature_set(self.feature_set)
@@ -162,6 +186,8 @@ class CASNSC(Estimator):
             check_bool(name, getattr(self, name))
         check_choice("transition_model", self.transition_model, ("counts", "bayes"))
         check_choice("prior_mean", self.prior_mean, PRIOR_MEANS)
+        if not (isinstance(self.behaviours, str) and self.behaviours == "auto"):
+            check_behaviours(self.behaviours)
         context_feature_names(self.transition_features)  # raises on unknown groups
         check_instance("transition_config", self.transition_config, TransitionModelConfig,
                        allow_none=True)
@@ -214,6 +240,7 @@ class CASNSC(Estimator):
                                  n_iter=self.gp_iters, heading_prior=self._heading_prior,
                                  progress=self.progress)
         self.transition_model_ = None
+        self.behaviour_model_ = None
         tempering = Tempering()
         if self.transition_model == "bayes":
             support = {k: self.candidates(k) for k in range(self.n_atoms_)
@@ -222,9 +249,15 @@ class CASNSC(Estimator):
                 stage.tracks, seg, scene, support, self.transition_features,
                 self.transition_config, self.seed)
             if self.temper:
-                inner = self.get_params() | {"temper": False, "progress": False}
+                inner = self.get_params() | {"temper": False, "progress": False,
+                                             "behaviours": ()}
                 tempering = fit_tempering(lambda tr: type(self)(**inner).fit(tr, scene),
                                           stage.tracks, scene, self.seed, self.n_atoms)
+        if self._behaviours:
+            self.behaviour_model_ = BehaviourModel(
+                self._behaviours, BEHAVIOUR_CONTEXT if fs.needs_scene else (),
+                self.transition_config, dt=self.dt, obs_s=self.obs_s,
+                horizon_s=self.horizon_s).fit(stage.tracks, scene)
         self.temperature_ = tempering.temperature
         self.temperature_scores_ = tempering.temperature_scores
         self.std_scale_ = tempering.std_scale
@@ -248,7 +281,15 @@ class CASNSC(Estimator):
 
     @property
     def _heading_prior(self) -> bool:
+        if self.prior_mean == "auto":
+            return self.transition_model == "bayes"
         return self.prior_mean == "constant_velocity"
+
+    @property
+    def _behaviours(self) -> tuple[str, ...]:
+        if isinstance(self.behaviours, str) and self.behaviours == "auto":
+            return PROJECT_BEHAVIOURS if self.transition_model == "bayes" else ()
+        return check_behaviours(self.behaviours)
 
     @property
     def n_atoms_(self) -> int:
@@ -392,10 +433,15 @@ class CASNSC(Estimator):
             torch.as_tensor(obs.speed[sped], **kw), torch.as_tensor(obs.start[sped], **kw),
             H, self.dt, memory_mb, heading_prior=self._heading_prior)
         lap("rollout_s")
-        timing["total_s"] = time.perf_counter() - t_start
-        return B.assemble(rows, slot, paths_e, std_e, ll_e, obs, k_hat, ll_src,
+        pred = B.assemble(rows, slot, paths_e, std_e, ll_e, obs, k_hat, ll_src,
                           temperature=self.temperature_, std_scale=self.std_scale_, dt=self.dt,
                           H=H, timing=timing)
+        if self.behaviour_model_ is not None:
+            pred = B.with_behaviours(pred, self.behaviour_model_.predict(obs.xy, obs.t_now, scene),
+                                     self.temperature_)
+            lap("behaviours_s")
+        timing["total_s"] = time.perf_counter() - t_start
+        return pred
 
     def _row_log_prior(self, rows, obs: B.Observation, scene: Scene | None) -> np.ndarray:
         """Count prior (paper) or Bayesian posterior predictive (B-CASNSC) of each row, the

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from ..behaviours import BehaviourModel
 from ..dictionary.grid import GridSpec
 from ..exceptions import DataError
 from ..patterns.gp import GPPosterior
@@ -30,6 +31,8 @@ def _params_state(params: dict[str, Any]) -> dict[str, Any]:
     if params["transition_config"] is not None:
         params["transition_config"] = asdict(params["transition_config"])
     params["transition_features"] = list(params["transition_features"])
+    if not isinstance(params.get("behaviours", "auto"), str):
+        params["behaviours"] = list(params["behaviours"])
     return params
 
 
@@ -39,6 +42,8 @@ def _params_from_state(params: dict[str, Any]) -> dict[str, Any]:
         params["transition_config"] = TransitionModelConfig(**params["transition_config"])
     if "transition_features" in params:
         params["transition_features"] = tuple(params["transition_features"])
+    if isinstance(params.get("behaviours"), list):
+        params["behaviours"] = tuple(params["behaviours"])
     return params
 
 
@@ -62,6 +67,8 @@ def model_state(model) -> dict[str, Any]:
         "temperature_scores": {str(k): float(v) for k, v in model.temperature_scores_.items()},
         "transition_model": (None if model.transition_model_ is None
                              else model.transition_model_.to_state()),
+        "behaviour_model": (None if model.behaviour_model_ is None
+                            else model.behaviour_model_.to_state()),
     }
 
 
@@ -112,4 +119,6 @@ def load_model(cls, path: str | os.PathLike):
     model.std_scale_scores_ = {float(k): v for k, v in state.get("std_scale_scores", {}).items()}
     tm = state.get("transition_model")
     model.transition_model_ = None if tm is None else BayesianTransitionModel.from_state(tm)
+    bm = state.get("behaviour_model")
+    model.behaviour_model_ = None if bm is None else BehaviourModel.from_state(bm)
     return model

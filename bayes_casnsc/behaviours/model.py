@@ -1,0 +1,234 @@
+r"""The behaviour categorical: ``p(keep | c)``, ``p(wait | c)`` and ``p(pattern | c)``.
+
+For a window with features ``x`` (:mod:`.features`, standardised with the training mean and
+std: ``phi = (x - m) / s``) the categories ``(behaviours..., pattern)`` have the
+probabilities of the Pyro model of :mod:`bayes_casnsc.transitions.model` with one source,
+
+.. math::
+
+    p(b \mid c) = \mathrm{softmax}_b\bigl(b_b + w_b \cdot \phi(c)\bigr),
+
+biases around the log smoothed label counts, context weights with pooled per-feature scales
+(:class:`~bayes_casnsc.transitions.BayesianTransitionModel`), fitted by SVI on every window
+of the training tracks with its ground-truth label (:mod:`.labels`). The predictive is the
+posterior mean over draws, so the probabilities are those of held-out labels, not a gate set
+by hand. A prediction set gives the behaviours their probability and the motion patterns'
+candidates ``p(pattern | c)`` times their own weights.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..base import Estimator
+from ..data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, DEFAULT_OBS_S, as_trackset
+from ..exceptions import DataError
+from ..kinematics import chord_velocity
+from ..scene.scene import Scene
+from ..transitions import BayesianTransitionModel, TransitionData, TransitionModelConfig
+from ..validation import check_instance, check_number
+from .features import feature_names, window_features
+from .labels import PATTERN, behaviour_labels, check_behaviours, training_windows
+from .rollouts import WaitProfile, fit_wait_profile, keep_paths, residual_std, wait_paths
+
+__all__ = ["BEHAVIOUR_ATOMS", "BehaviourPrediction", "BehaviourModel"]
+
+#: The ``atoms`` code of each behaviour's candidate in a prediction set (``-1`` is padding
+#: or "not atom-based").
+BEHAVIOUR_ATOMS = {"keep": -2, "wait": -3}
+
+#: Smallest feature scale of the standardisation (a constant feature stays 0).
+_MIN_SCALE = 1e-3
+
+
+@dataclass(frozen=True, eq=False)
+class BehaviourPrediction:
+    """The behaviours of ``P`` windows.
+
+    Attributes
+    ----------
+    proba : (P, C) array, ``p(category | c)`` over ``categories`` (behaviours, then pattern)
+    paths : (P, B, H, 2) array, the behaviours' rollouts (``B = C - 1``)
+    std : (P, B, H) array, their positional std
+    atoms : (B,) int array, :data:`BEHAVIOUR_ATOMS` of each behaviour
+    categories : tuple of C str
+    """
+
+    proba: np.ndarray
+    paths: np.ndarray
+    std: np.ndarray
+    atoms: np.ndarray
+    categories: tuple[str, ...]
+
+
+class BehaviourModel(Estimator):
+    """Keep going and waiting as categories beside the motion patterns (scikit-learn style).
+
+    Parameters
+    ----------
+    behaviours : sequence of names from ``("keep", "wait")``
+    context : transition context groups the categorical also reads (``("signals",
+        "curbs")``; needs a scene), or ``()`` for the kinematic features only
+    config : TransitionModelConfig or None (defaults), the Pyro model's inference settings
+    dt, obs_s, horizon_s : float, the predictor's step, observation and horizon (s)
+
+    Attributes (after :meth:`fit`)
+    ------------------------------
+    categories_ : tuple, ``behaviours + ("pattern",)``
+    feature_names_ : tuple of str
+    feature_mean_, feature_scale_ : (p,) arrays, the standardisation
+    categorical_ : BayesianTransitionModel, one source ``0`` over the categories
+    keep_std_ : (H,) array, the keep rollout's std (RMS residual of the ``keep`` windows)
+    wait_ : WaitProfile, the wait rollout's ``tau`` and std
+    label_counts_ : dict category -> number of training windows
+    n_windows_ : int
+    """
+
+    def __init__(self, behaviours: Sequence[str] = ("keep", "wait"),
+                 context: Sequence[str] = (), config: TransitionModelConfig | None = None,
+                 dt: float = DEFAULT_DT, obs_s: float = DEFAULT_OBS_S,
+                 horizon_s: float = DEFAULT_FUTURE_S):
+        self.behaviours = behaviours
+        self.context = context
+        self.config = config
+        self.dt = dt
+        self.obs_s = obs_s
+        self.horizon_s = horizon_s
+
+    def _is_fitted(self) -> bool:
+        return hasattr(self, "categorical_")
+
+    @property
+    def _H(self) -> int:
+        return int(round(self.horizon_s / self.dt))
+
+    def fit(self, tracks: Any, scene: Scene | None = None) -> BehaviourModel:
+        """Label every window of ``tracks`` and fit the categorical and the rollouts.
+
+        Parameters
+        ----------
+        tracks : TrackSet or list of Track
+        scene : Scene, needed when ``context`` names groups
+
+        Returns
+        -------
+        self
+        """
+        behaviours = check_behaviours(self.behaviours)
+        for name in ("dt", "obs_s", "horizon_s"):
+            check_number(name, getattr(self, name))
+        check_instance("config", self.config, TransitionModelConfig, allow_none=True)
+        context = tuple(self.context)
+        if context and scene is None:
+            raise DataError(f"the behaviour context {context} needs a scene; pass one or "
+                            "context=()")
+        cases = training_windows(as_trackset(tracks), self.obs_s, self.horizon_s, self.dt)
+        if not cases:
+            raise DataError(
+                f"no training window of {self.obs_s} + {self.horizon_s} s: the behaviours "
+                "need tracks at least that long (or leave them out: behaviours=())")
+        H = self._H
+        xy = np.stack([c.window.observed.xy for c in cases])  # (N, n, 2)
+        t_now = np.array([c.window.t_now for c in cases])
+        fut = np.stack([c.window.future.xy for c in cases])  # (N, H, 2)
+        p0, v = xy[:, -1], chord_velocity(xy, self.dt)
+        keep = keep_paths(p0, v, H, self.dt)
+        cats = behaviours + (PATTERN,)
+        labels = behaviour_labels(cases, keep, behaviours)
+        X = window_features(xy, t_now, self.dt, scene, context)
+        self.feature_mean_ = X.mean(0)
+        self.feature_scale_ = np.maximum(X.std(0), _MIN_SCALE)
+        names = feature_names(context)
+        data = TransitionData(source=np.zeros(len(cases), dtype=np.int64), target=labels,
+                              phi=self._standardise(X), feature_names=names,
+                              track=np.unique([str(c.track_id) for c in cases],
+                                              return_inverse=True)[1])
+        self.categorical_ = BayesianTransitionModel(self.config).fit(
+            data, support={0: tuple(range(len(cats)))})
+        w = labels == cats.index("wait") if "wait" in cats else np.zeros(len(cases), bool)
+        is_keep = (behaviour_labels(cases, keep, ("keep",)) == 0) & ~w  # (N,) CV hits
+        self.keep_std_ = residual_std(keep[is_keep], fut[is_keep])
+        self.wait_ = fit_wait_profile(p0[w], v[w], fut[w], self.dt, self.keep_std_)
+        self.categories_ = cats
+        self.feature_names_ = names
+        self.label_counts_ = {c: int(np.sum(labels == i)) for i, c in enumerate(cats)}
+        self.n_windows_ = len(cases)
+        return self
+
+    def _standardise(self, X: np.ndarray) -> np.ndarray:
+        return (X - self.feature_mean_) / self.feature_scale_
+
+    def predict(self, xy: np.ndarray, t_now: np.ndarray, scene: Scene | None = None
+                ) -> BehaviourPrediction:
+        """The categories' probabilities and the behaviours' rollouts of ``P`` windows.
+
+        Parameters
+        ----------
+        xy : (P, n, 2) observed positions (uniform step ``dt``); t_now : (P,) times
+        scene : Scene, when the model reads context
+
+        Returns
+        -------
+        BehaviourPrediction
+        """
+        self._check_fitted()
+        xy = np.asarray(xy, dtype=np.float64)
+        t_now = np.asarray(t_now, dtype=np.float64).reshape(-1)
+        X = window_features(xy, t_now, self.dt, scene, tuple(self.context))
+        proba = self.categorical_.predict_proba(0, self._standardise(X))  # (P, C)
+        p0, v = xy[:, -1], chord_velocity(xy, self.dt)
+        H = self._H
+        paths, std = [], []
+        for b in self.categories_[:-1]:
+            if b == "keep":
+                paths.append(keep_paths(p0, v, H, self.dt))
+                std.append(np.broadcast_to(self.keep_std_, (len(p0), H)))
+            else:
+                paths.append(wait_paths(p0, v, H, self.dt, self.wait_.tau))
+                std.append(np.broadcast_to(self.wait_.std, (len(p0), H)))
+        B = len(paths)
+        return BehaviourPrediction(
+            proba=proba,
+            paths=np.stack(paths, 1) if B else np.zeros((len(p0), 0, H, 2)),
+            std=np.stack(std, 1) if B else np.zeros((len(p0), 0, H)),
+            atoms=np.array([BEHAVIOUR_ATOMS[b] for b in self.categories_[:-1]], dtype=np.int64),
+            categories=self.categories_)
+
+    # ------------------------------------------------------------------ persistence
+    def to_state(self) -> dict:
+        """The fitted model as plain values and tensors (``torch.load(weights_only=True)``)."""
+        self._check_fitted()
+        return {"behaviours": list(self.behaviours), "context": list(self.context),
+                "dt": self.dt, "obs_s": self.obs_s, "horizon_s": self.horizon_s,
+                "categorical": self.categorical_.to_state(),
+                "feature_mean": self.feature_mean_.tolist(),
+                "feature_scale": self.feature_scale_.tolist(),
+                "keep_std": self.keep_std_.tolist(),
+                "wait": [self.wait_.tau, self.wait_.std.tolist(), self.wait_.n_tau,
+                         self.wait_.n_std],
+                "label_counts": [[k, v] for k, v in self.label_counts_.items()],
+                "n_windows": self.n_windows_}
+
+    @classmethod
+    def from_state(cls, state: dict) -> BehaviourModel:
+        """Rebuild a model written by :meth:`to_state`."""
+        cat = BayesianTransitionModel.from_state(state["categorical"])
+        model = cls(behaviours=tuple(state["behaviours"]), context=tuple(state["context"]),
+                    config=cat.config, dt=state["dt"], obs_s=state["obs_s"],
+                    horizon_s=state["horizon_s"])
+        model.categorical_ = cat
+        model.feature_mean_ = np.asarray(state["feature_mean"], dtype=np.float64)
+        model.feature_scale_ = np.asarray(state["feature_scale"], dtype=np.float64)
+        model.keep_std_ = np.asarray(state["keep_std"], dtype=np.float64)
+        tau, std, n_tau, n_std = state["wait"]
+        model.wait_ = WaitProfile(float(tau), np.asarray(std, dtype=np.float64), int(n_tau),
+                                  int(n_std))
+        model.categories_ = check_behaviours(model.behaviours) + (PATTERN,)
+        model.feature_names_ = feature_names(model.context)
+        model.label_counts_ = {str(k): int(v) for k, v in state["label_counts"]}
+        model.n_windows_ = int(state["n_windows"])
+        return model

@@ -1,0 +1,103 @@
+r"""The "keep going" and "wait" rollouts and their spreads, fitted on training windows.
+
+With ``p_0`` the last observed position, ``v`` the constant-velocity model's velocity
+(:func:`~bayes_casnsc.kinematics.chord_velocity`) and ``t_h = h dt``, ``h = 1..H``:
+
+.. math::
+
+    \text{keep:}\quad x_h = p_0 + v\, t_h, \qquad
+    \text{wait:}\quad x_h = p_0 + v\, \tau \bigl(1 - e^{-t_h / \tau}\bigr),
+
+the wait rollout decelerating exponentially to a stop ``|v| tau`` ahead. ``tau`` is fitted by
+least squares on the training windows labelled ``wait`` (:func:`fit_wait_profile`). The
+positional std of each rollout is the per-step RMS residual of its training windows per axis
+(:func:`residual_std`), so its spread is that of the data, not a set constant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["keep_paths", "wait_paths", "residual_std", "WaitProfile", "fit_wait_profile",
+           "TAU_GRID", "DEFAULT_TAU", "MIN_STD", "MIN_WINDOWS"]
+
+#: Candidate decay times ``tau`` of the wait rollout (s), log-spaced.
+TAU_GRID = tuple(float(x) for x in np.geomspace(0.1, 5.0, 40))
+#: ``tau`` when fewer than :data:`MIN_WINDOWS` moving windows end in a stop (s).
+DEFAULT_TAU = 1.0
+#: The smallest positional std of a behaviour rollout (m).
+MIN_STD = 0.05
+#: Fewest windows from which a spread or ``tau`` is estimated.
+MIN_WINDOWS = 3
+
+
+def _steps(H: int, dt: float) -> np.ndarray:
+    return dt * np.arange(1, int(H) + 1)
+
+
+def keep_paths(p0: np.ndarray, v: np.ndarray, H: int, dt: float) -> np.ndarray:
+    """Constant-velocity rollouts ``(P, H, 2)`` from ``p0 (P, 2)`` at ``v (P, 2)``."""
+    return np.asarray(p0)[:, None, :] + _steps(H, dt)[None, :, None] * np.asarray(v)[:, None, :]
+
+
+def wait_paths(p0: np.ndarray, v: np.ndarray, H: int, dt: float, tau: float) -> np.ndarray:
+    """Rollouts ``(P, H, 2)`` decelerating to a stop: ``p0 + v tau (1 - exp(-t / tau))``."""
+    s = tau * (1.0 - np.exp(-_steps(H, dt) / tau))  # (H,)
+    return np.asarray(p0)[:, None, :] + s[None, :, None] * np.asarray(v)[:, None, :]
+
+
+def residual_std(paths: np.ndarray, futures: np.ndarray, fallback: np.ndarray | None = None
+                 ) -> np.ndarray:
+    r"""Per-step RMS residual per axis, ``sigma_h = sqrt(mean_n |f_nh - x_nh|^2 / 2)``: ``(H,)``.
+
+    ``paths, futures : (N, H, 2)``; below :data:`MIN_WINDOWS` windows ``fallback`` (H,) is
+    returned (or :data:`MIN_STD` everywhere when None). Floored at :data:`MIN_STD`.
+    """
+    paths = np.asarray(paths, dtype=np.float64)
+    futures = np.asarray(futures, dtype=np.float64)
+    H = futures.shape[1] if futures.ndim == 3 else paths.shape[1]
+    if paths.shape[0] < MIN_WINDOWS:
+        return (np.full(H, MIN_STD) if fallback is None
+                else np.maximum(np.asarray(fallback, dtype=np.float64), MIN_STD))
+    r2 = np.sum((futures - paths) ** 2, axis=-1)  # (N, H)
+    return np.maximum(np.sqrt(r2.mean(0) / 2.0), MIN_STD)
+
+
+@dataclass(frozen=True)
+class WaitProfile:
+    """The fitted wait rollout: decay time ``tau`` (s), per-step std ``(H,)`` (m) and the
+    number of training windows behind each."""
+
+    tau: float
+    std: np.ndarray
+    n_tau: int
+    n_std: int
+
+
+def fit_wait_profile(p0: np.ndarray, v: np.ndarray, futures: np.ndarray, dt: float,
+                     fallback_std: np.ndarray, min_speed: float = 0.2) -> WaitProfile:
+    r"""Fit ``tau`` and the spread of the wait rollout on the windows that end in a stop.
+
+    ``tau = argmin_{tau in TAU_GRID} sum_n sum_h |f_nh - x_nh(tau)|^2`` over the windows
+    moving at ``t_now`` (``|v_n| >= min_speed``; a standing pedestrian says nothing about
+    deceleration); :data:`DEFAULT_TAU` below :data:`MIN_WINDOWS` of them. The std is
+    :func:`residual_std` over all the windows, ``fallback_std`` below :data:`MIN_WINDOWS`.
+
+    Parameters
+    ----------
+    p0 : (N, 2); v : (N, 2); futures : (N, H, 2); dt : float; fallback_std : (H,)
+    """
+    p0 = np.asarray(p0, dtype=np.float64).reshape(-1, 2)
+    v = np.asarray(v, dtype=np.float64).reshape(-1, 2)
+    futures = np.asarray(futures, dtype=np.float64)
+    H = int(np.asarray(fallback_std).shape[0])
+    moving = np.linalg.norm(v, axis=-1) >= min_speed
+    tau = DEFAULT_TAU
+    if moving.sum() >= MIN_WINDOWS:
+        sse = [np.sum((futures[moving] - wait_paths(p0[moving], v[moving], H, dt, t)) ** 2)
+               for t in TAU_GRID]
+        tau = TAU_GRID[int(np.argmin(sse))]
+    std = residual_std(wait_paths(p0, v, H, dt, tau), futures.reshape(-1, H, 2), fallback_std)
+    return WaitProfile(tau=float(tau), std=std, n_tau=int(moving.sum()), n_std=int(len(p0)))
