@@ -23,6 +23,16 @@ from .exceptions import DataError, ParameterError
 __all__ = ["main", "build_parser"]
 
 
+def _n_atoms(text: str):
+    """``--n-atoms``: a positive integer or ``auto``."""
+    if text == "auto":
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer or 'auto', got {text!r}") from None
+
+
 def _pick_cases(cases: list, n: int = 3) -> list:
     """Up to ``n`` cases spread over the fold, preferring ones where the future turns."""
     turning = [c for c in cases if c.stratum == "turning"] or cases
@@ -260,7 +270,9 @@ def build_parser() -> argparse.ArgumentParser:
     f = sub.add_parser("fit", help="fit one model and save it")
     data_args(f)
     f.add_argument("--feature-set", default="asnsc")
-    f.add_argument("--n-atoms", type=int, default=24)
+    f.add_argument("--n-atoms", type=_n_atoms, default="auto",
+                   help="dictionary size K, or 'auto' (one atom per four training tracks, "
+                        "4 to 24; default)")
     f.add_argument("--model-out", required=True)
     f.set_defaults(func=cmd_fit)
 

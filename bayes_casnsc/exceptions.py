@@ -8,7 +8,7 @@ derive from the built-in a caller would expect (``ValueError`` for bad values an
 
 from __future__ import annotations
 
-__all__ = ["BayesCasnscError", "NotFittedError", "DataError", "ParameterError"]
+__all__ = ["BayesCasnscError", "NotFittedError", "DataError", "ParameterError", "DataWarning"]
 
 
 class BayesCasnscError(Exception):
@@ -32,3 +32,7 @@ class ParameterError(BayesCasnscError, ValueError, TypeError):
     It is both a ``ValueError`` and a ``TypeError``: a wrong type and a wrong value of the
     same parameter are one kind of mistake, and callers catching either keep working.
     """
+
+
+class DataWarning(UserWarning):
+    """Data that could be used only in part: what was left out, how much and why."""

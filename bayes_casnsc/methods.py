@@ -1,8 +1,10 @@
 """The methods of the comparison table and their light ("quick") fit sizes.
 
 The rows are constant velocity (``CVM``), CASNSC with each table feature set (row names from
-the feature-set registry: :attr:`~bayes_casnsc.features.FeatureSet.method_name`) and
-B-CASNSC-3, CASNSC-3 with the Bayesian transition model.
+the feature-set registry: :attr:`~bayes_casnsc.features.FeatureSet.method_name`), ``ASNSC-CV``
+(ASNSC with the constant-velocity prior mean and the keep-going behaviour: needs no map) and
+B-CASNSC-3, the project's model (CASNSC-3 features, the Bayesian transition model, the
+constant-velocity prior mean, keep-going and waiting as categories).
 
 :data:`QUICK` holds the CASNSC parameters of a quick run (``--quick``): a smaller dictionary,
 fewer GP optimiser steps and fewer inducing points per GP pattern than the estimator's
@@ -75,6 +77,10 @@ def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool =
                            "(map and signals)")
             continue
         methods[fs.method_name] = (lambda name=fs_name: CASNSC(feature_set=name, **kw))
+        if fs_name == "asnsc":
+            make_cv = (lambda: CASNSC(feature_set="asnsc", prior_mean="constant_velocity",
+                                      behaviours=("keep",), **kw))
+            methods[make_cv().method] = make_cv  # "ASNSC-CV"
         if fs_name == "casnsc3":
             bayes_row = BAYES_PREFIX + fs.method_name
     if bayes_row is not None:

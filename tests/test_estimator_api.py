@@ -107,3 +107,24 @@ def test_every_fitted_attribute_survives_save_and_load(fixture, request, tmp_pat
     assert set(fa) == set(fb)
     for k in fa:
         _same(fa[k], fb[k], k)
+
+
+def test_auto_n_atoms_rule_and_short_tracks_left_out_with_a_count():
+    import warnings
+
+    from bayes_casnsc.casnsc.fitting import auto_n_atoms, prepare_tracks
+    from bayes_casnsc.data.tracks import Track, TrackSet
+    from bayes_casnsc.exceptions import DataError, DataWarning
+
+    assert [auto_n_atoms(n) for n in (2, 4, 15, 35, 40, 96, 240)] == [2, 4, 4, 8, 10, 24, 24]
+    t = 0.1 * np.arange(60)
+    good = [Track(f"g{i}", t, np.c_[t, np.full_like(t, i)]) for i in range(3)]
+    short = [Track(f"s{i}", t[:10], np.c_[t[:10], np.zeros(10)]) for i in range(2)]
+    with pytest.warns(DataWarning, match="left out 2 of 5 training tracks shorter than 30"):
+        out = prepare_tracks(TrackSet(good + short), 0.1, 15)
+    assert [tr.track_id for tr in out] == ["g0", "g1", "g2"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        prepare_tracks(TrackSet(good), 0.1, 15)  # nothing left out: no warning
+    with pytest.raises(DataError, match="all 2 training tracks are shorter"):
+        prepare_tracks(TrackSet(short), 0.1, 15)

@@ -1,21 +1,19 @@
 """Training windows of the behaviour categorical and their labels, from the ground truth.
 
-A window of a training track is labelled with the first of these that holds (only the
-enabled behaviours are tried):
+A window is labelled by the rule that makes a candidate "correct" in the evaluation
+(:func:`~bayes_casnsc.evaluation.metrics.correct_candidate`): among the candidates whose
+rollout heads the right way (end point within 40 deg of the true end point, seen from
+``p_0``), the one closest to the true future by modified Hausdorff distance. The candidates
+are the behaviours' rollouts and the motion patterns' candidates of a model fitted *without*
+the window's track (the estimator holds out a fifth of its training tracks), so that a
+pattern is not right merely because it memorised the track; ``pattern`` when a pattern
+candidate is correct. So the categorical's probability of a behaviour is the probability that
+it is the correct candidate, which is what the calibration metrics score. Without pattern
+candidates, ``pattern`` stands for "no behaviour heads the right way".
 
-``wait``
-    the window's stratum is ``stopping`` (true future mean speed below
-    :data:`~bayes_casnsc.evaluation.protocols.STOP_SPEED`,
-    :func:`~bayes_casnsc.evaluation.protocols.case_stratum`);
-``keep``
-    the constant-velocity rollout heads the right way: its end point lies within the
-    accuracy threshold (40 deg) of the true end point, seen from ``p_0`` (the hit of
-    :func:`~bayes_casnsc.evaluation.metrics.classification_accuracy`);
-``pattern``
-    otherwise: the pedestrian does something the current motion does not say (turns,
-    starts, swerves), which the motion patterns are there for.
-
-The rules are those of the evaluation (strata and accuracy), each kept in one place.
+The wait rollout's decay time is fitted on the windows whose stratum is ``stopping`` (true
+future mean speed below :data:`~bayes_casnsc.evaluation.protocols.STOP_SPEED`,
+:func:`~bayes_casnsc.evaluation.protocols.case_stratum`) before the labels are read.
 """
 
 from __future__ import annotations
@@ -27,7 +25,7 @@ import numpy as np
 from ..data.tracks import TrackSet
 from ..evaluation import metrics as M
 from ..evaluation.protocols import Case, sliding_cases
-from ..exceptions import ParameterError
+from ..exceptions import DataError, ParameterError
 
 __all__ = ["BEHAVIOURS", "PATTERN", "check_behaviours", "training_windows", "behaviour_labels", "WINDOW_STEP_S"]
 
@@ -62,29 +60,42 @@ def training_windows(tracks: TrackSet, obs_s: float, horizon_s: float, dt: float
                          step_s=WINDOW_STEP_S, min_speed=0.0)
 
 
-def behaviour_labels(cases: Sequence[Case], keep_paths: np.ndarray,
-                     behaviours: Sequence[str]) -> np.ndarray:
-    """The label of each window: its index in ``behaviours + ("pattern",)``.
+def behaviour_labels(cases: Sequence[Case], paths: np.ndarray,
+                     pattern_paths: Sequence[np.ndarray] | None = None) -> np.ndarray:
+    """The label of each window: the index of its correct behaviour, ``B`` (pattern) or -1.
+
+    The correct candidate (:func:`~bayes_casnsc.evaluation.metrics.correct_candidate`) is
+    taken over the behaviours' rollouts and, when given, the window's pattern candidates (a
+    model's predictions on tracks it was not fitted on): ``B`` then means that a pattern is
+    correct and ``-1`` that no candidate is (such a window says nothing about which one to
+    trust). Without ``pattern_paths``, ``B`` means that no behaviour heads the right way.
 
     Parameters
     ----------
     cases : N windows
-    keep_paths : (N, H, 2), their constant-velocity rollouts
-    behaviours : enabled behaviours (:data:`BEHAVIOURS` order)
+    paths : (N, B, H, 2), the rollouts of the ``B`` enabled behaviours
+    pattern_paths : N arrays ``(J_n, H, 2)``, optional
 
     Returns
     -------
-    (N,) int array
+    (N,) int array in ``[-1, B]``
     """
-    cats = tuple(behaviours) + (PATTERN,)
-    if not cases:
+    paths = np.asarray(paths, dtype=np.float64)
+    N, B = paths.shape[:2]
+    if N == 0:
         return np.zeros(0, dtype=np.int64)
     p0 = np.stack([c.window.observed.xy[-1] for c in cases])
     fut = np.stack([c.window.future.xy for c in cases])
-    hit = M.classification_accuracy(keep_paths[:, None], np.ones((len(cases), 1)), p0, fut) > 50
-    out = np.full(len(cases), cats.index(PATTERN), dtype=np.int64)
-    if "keep" in cats:
-        out[hit] = cats.index("keep")
-    if "wait" in cats:
-        out[np.array([c.stratum == "stopping" for c in cases])] = cats.index("wait")
+    if pattern_paths is None:
+        if B == 0:
+            return np.zeros(N, dtype=np.int64)
+        idx = np.asarray(M.correct_candidate(paths, np.ones((N, B)), p0, fut)).reshape(N)
+        return np.where(idx >= 0, idx, B).astype(np.int64)
+    if len(pattern_paths) != N:
+        raise DataError(f"{N} windows but {len(pattern_paths)} sets of pattern candidates")
+    out = np.empty(N, dtype=np.int64)
+    for n in range(N):
+        cand = np.concatenate([paths[n], np.asarray(pattern_paths[n], dtype=np.float64)])
+        i = int(M.correct_candidate(cand, np.ones(len(cand)), p0[n], fut[n]))
+        out[n] = -1 if i < 0 else min(i, B)
     return out

@@ -18,7 +18,7 @@ candidates ``p(pattern | c)`` times their own weights.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -83,9 +83,12 @@ class BehaviourModel(Estimator):
     feature_mean_, feature_scale_ : (p,) arrays, the standardisation
     categorical_ : BayesianTransitionModel, one source ``0`` over the categories
     keep_std_ : (H,) array, the keep rollout's std (RMS residual of the ``keep`` windows)
-    wait_ : WaitProfile, the wait rollout's ``tau`` and std
-    label_counts_ : dict category -> number of training windows
-    n_windows_ : int
+    wait_ : WaitProfile, the wait rollout's ``tau`` (fitted on the ``stopping`` windows) and
+        std (RMS residual of the ``wait`` windows)
+    label_counts_ : dict category -> number of labelled windows
+    n_windows_ : int, labelled windows the categorical was fitted on
+    n_unlabelled_ : int, label windows left out (no candidate correct)
+    label_source_ : ``"held-out patterns"`` or ``"behaviours only"``
     """
 
     def __init__(self, behaviours: Sequence[str] = ("keep", "wait"),
@@ -106,13 +109,20 @@ class BehaviourModel(Estimator):
     def _H(self) -> int:
         return int(round(self.horizon_s / self.dt))
 
-    def fit(self, tracks: Any, scene: Scene | None = None) -> BehaviourModel:
-        """Label every window of ``tracks`` and fit the categorical and the rollouts.
+    def fit(self, tracks: Any, scene: Scene | None = None, label_tracks: Any = None,
+            pattern_candidates: Callable[[list], list] | None = None) -> BehaviourModel:
+        """Fit the rollouts on every window of ``tracks``, then the categorical on labelled
+        windows.
 
         Parameters
         ----------
-        tracks : TrackSet or list of Track
+        tracks : TrackSet or list of Track, the windows of the rollouts' ``tau`` and spreads
         scene : Scene, needed when ``context`` names groups
+        label_tracks : tracks whose windows train the categorical (default ``tracks``)
+        pattern_candidates : callable ``cases -> list of (J_n, H, 2) arrays``, the pattern
+            candidates of a model fitted without ``label_tracks``; windows where no candidate
+            is correct are left out (:func:`~.labels.behaviour_labels`). Without it the
+            labels compare the behaviours only.
 
         Returns
         -------
@@ -137,27 +147,68 @@ class BehaviourModel(Estimator):
         fut = np.stack([c.window.future.xy for c in cases])  # (N, H, 2)
         p0, v = xy[:, -1], chord_velocity(xy, self.dt)
         keep = keep_paths(p0, v, H, self.dt)
+        cv_hit = behaviour_labels(cases, keep[:, None]) == 0  # (N,)
+        stop = np.array([c.stratum == "stopping" for c in cases])
+        keep_std = residual_std(keep[cv_hit & ~stop], fut[cv_hit & ~stop])
+        stops = fit_wait_profile(p0[stop], v[stop], fut[stop], self.dt, keep_std)
+        tau = stops.tau
+        rollouts = {"keep": keep, "wait": wait_paths(p0, v, H, self.dt, tau)}
         cats = behaviours + (PATTERN,)
-        labels = behaviour_labels(cases, keep, behaviours)
+        labels = behaviour_labels(cases, np.stack([rollouts[b] for b in behaviours], 1)
+                                  if behaviours else np.zeros((len(cases), 0, H, 2)))
+        self.keep_std_, self.wait_ = self._spreads(labels, behaviours, keep, keep_std,
+                                                   rollouts["wait"], fut, stop, stops)
+        lab_cases = cases
+        if label_tracks is not None:
+            lab_cases = training_windows(as_trackset(label_tracks), self.obs_s, self.horizon_s,
+                                         self.dt)
+        if pattern_candidates is not None and lab_cases:
+            xy = np.stack([c.window.observed.xy for c in lab_cases])
+            t_now = np.array([c.window.t_now for c in lab_cases])
+            p0, v = xy[:, -1], chord_velocity(xy, self.dt)
+            ro = {"keep": keep_paths(p0, v, H, self.dt),
+                  "wait": wait_paths(p0, v, H, self.dt, tau)}
+            labels = behaviour_labels(
+                lab_cases, np.stack([ro[b] for b in behaviours], 1) if behaviours
+                else np.zeros((len(lab_cases), 0, H, 2)), pattern_candidates(lab_cases))
+            self.label_source_ = "held-out patterns"
+        elif label_tracks is not None:
+            raise DataError("label_tracks needs pattern_candidates (the labels of the "
+                            "training windows are used otherwise)")
+        else:
+            self.label_source_ = "behaviours only"
+        use = labels >= 0
+        self.n_unlabelled_ = int((~use).sum())
+        if not use.any():
+            raise DataError("no labelled window: no candidate is correct on any label window")
+        lab_cases = [c for c, u in zip(lab_cases, use) if u]
+        labels, xy, t_now = labels[use], xy[use], t_now[use]
         X = window_features(xy, t_now, self.dt, scene, context)
         self.feature_mean_ = X.mean(0)
         self.feature_scale_ = np.maximum(X.std(0), _MIN_SCALE)
         names = feature_names(context)
-        data = TransitionData(source=np.zeros(len(cases), dtype=np.int64), target=labels,
+        data = TransitionData(source=np.zeros(len(lab_cases), dtype=np.int64), target=labels,
                               phi=self._standardise(X), feature_names=names,
-                              track=np.unique([str(c.track_id) for c in cases],
+                              track=np.unique([str(c.track_id) for c in lab_cases],
                                               return_inverse=True)[1])
         self.categorical_ = BayesianTransitionModel(self.config).fit(
             data, support={0: tuple(range(len(cats)))})
-        w = labels == cats.index("wait") if "wait" in cats else np.zeros(len(cases), bool)
-        is_keep = (behaviour_labels(cases, keep, ("keep",)) == 0) & ~w  # (N,) CV hits
-        self.keep_std_ = residual_std(keep[is_keep], fut[is_keep])
-        self.wait_ = fit_wait_profile(p0[w], v[w], fut[w], self.dt, self.keep_std_)
         self.categories_ = cats
         self.feature_names_ = names
         self.label_counts_ = {c: int(np.sum(labels == i)) for i, c in enumerate(cats)}
-        self.n_windows_ = len(cases)
+        self.n_windows_ = len(lab_cases)
         return self
+
+    def _spreads(self, labels, behaviours, keep, keep_std, wait, fut, stop, stops):
+        """The keep and wait rollouts' std from the windows where each is the correct
+        behaviour (the ground truth only), and the wait profile."""
+        is_b = {b: labels == i for i, b in enumerate(behaviours)}
+        keep_s = (residual_std(keep[is_b["keep"]], fut[is_b["keep"]], keep_std)
+                  if "keep" in is_b else keep_std)
+        w = is_b.get("wait", stop)
+        return keep_s, WaitProfile(tau=float(stops.tau),
+                                   std=residual_std(wait[w], fut[w], keep_s),
+                                   n_tau=stops.n_tau, n_std=int(w.sum()))
 
     def _standardise(self, X: np.ndarray) -> np.ndarray:
         return (X - self.feature_mean_) / self.feature_scale_
@@ -211,7 +262,8 @@ class BehaviourModel(Estimator):
                 "wait": [self.wait_.tau, self.wait_.std.tolist(), self.wait_.n_tau,
                          self.wait_.n_std],
                 "label_counts": [[k, v] for k, v in self.label_counts_.items()],
-                "n_windows": self.n_windows_}
+                "n_windows": self.n_windows_, "n_unlabelled": self.n_unlabelled_,
+                "label_source": self.label_source_}
 
     @classmethod
     def from_state(cls, state: dict) -> BehaviourModel:
@@ -231,4 +283,6 @@ class BehaviourModel(Estimator):
         model.feature_names_ = feature_names(model.context)
         model.label_counts_ = {str(k): int(v) for k, v in state["label_counts"]}
         model.n_windows_ = int(state["n_windows"])
+        model.n_unlabelled_ = int(state["n_unlabelled"])
+        model.label_source_ = str(state["label_source"])
         return model

@@ -9,7 +9,7 @@ With ``p_0`` the last observed position, ``v`` the constant-velocity model's vel
     \text{wait:}\quad x_h = p_0 + v\, \tau \bigl(1 - e^{-t_h / \tau}\bigr),
 
 the wait rollout decelerating exponentially to a stop ``|v| tau`` ahead. ``tau`` is fitted by
-least squares on the training windows labelled ``wait`` (:func:`fit_wait_profile`). The
+least squares on the training windows that end in a stop (:func:`fit_wait_profile`). The
 positional std of each rollout is the per-step RMS residual of its training windows per axis
 (:func:`residual_std`), so its spread is that of the data, not a set constant.
 """

@@ -40,7 +40,7 @@ from .candidates import bayes_row_log_prior, candidate_rows, count_row_log_prior
 from .fitting import DictionaryStage, fit_patterns, fit_transition_model, learn_dictionary
 from .persistence import load_model, save_model
 from .rollout import rollout_entries
-from .tempering import Tempering, fit_tempering
+from .tempering import Tempering, fit_tempering, inner_split
 
 __all__ = ["CASNSC"]
 
@@ -48,6 +48,8 @@ __all__ = ["CASNSC"]
 #: reads: setting one away from its default in the other mode is an error.
 _BAYES_ONLY = ("transition_features", "transition_config", "temper", "marginalize_source")
 _COUNTS_ONLY = ("count_prior",)
+#: Row-name suffix of ASNSC with the constant-velocity prior mean and behaviours.
+CV_SUFFIX = "-CV"
 #: The GP patterns' prior means (``"auto"``: constant velocity with the Bayesian transition
 #: model, zero, the paper's, with the counts).
 PRIOR_MEANS = ("auto", "zero", "constant_velocity")
@@ -63,7 +65,8 @@ class CASNSC(Estimator):
     Parameters
     ----------
     feature_set : str, transition features: ``"asnsc"`` or a registered name
-    n_atoms : int, dictionary size K
+    n_atoms : int or ``"auto"`` (default), dictionary size K; ``"auto"`` is one atom per four
+        training tracks, between 4 and 24 (:func:`~bayes_casnsc.casnsc.fitting.auto_n_atoms`)
     lam : float, L1 weight of the sparse coding
     cell_size : float, grid cell width w in metres
     activeness : float, activeness value alpha of a visited cell
@@ -123,7 +126,7 @@ class CASNSC(Estimator):
     n_train_tracks_ : int; fit_time_s_ : float
     """
 
-    def __init__(self, feature_set: str = "asnsc", n_atoms: int = 24, lam: float = 0.1,
+    def __init__(self, feature_set: str = "asnsc", n_atoms: int | str = "auto", lam: float = 0.1,
                  cell_size: float = 2.0, activeness: float = 1.0, min_segment: int = 15,
                  max_points_per_gp: int = 200, gp_iters: int = 40, dt: float = DEFAULT_DT,
                  obs_s: float = DEFAULT_OBS_S, horizon_s: float = DEFAULT_FUTURE_S,
@@ -166,12 +169,13 @@ class CASNSC(Estimator):
         if self.transition_model == "bayes":
             return "B-" + name
         if self.feature_set == "asnsc" and self._heading_prior and self._behaviours:
-            return name + "-CV"
+            return name + CV_SUFFIX
         return name
 
     def _validate_params(self) -> None:
         get_feature_set(self.feature_set)
-        check_number("n_atoms", self.n_atoms, 0, integer=True)
+        if not (isinstance(self.n_atoms, str) and self.n_atoms == "auto"):
+            check_number("n_atoms", self.n_atoms, 0, integer=True)
         check_number("lam", self.lam, 0, strict=False)
         for name in ("cell_size", "activeness", "dt", "obs_s", "horizon_s"):
             check_number(name, getattr(self, name))
@@ -192,6 +196,8 @@ class CASNSC(Estimator):
         check_instance("transition_config", self.transition_config, TransitionModelConfig,
                        allow_none=True)
         idle = _COUNTS_ONLY if self.transition_model == "bayes" else _BAYES_ONLY
+        if self._behaviours:  # the behaviour categorical reads transition_config too
+            idle = tuple(p for p in idle if p != "transition_config")
         wasted = sorted(set(idle) & set(self.non_default_params()))
         if wasted:
             raise ParameterError(
@@ -248,16 +254,19 @@ class CASNSC(Estimator):
             self.transition_model_ = fit_transition_model(
                 stage.tracks, seg, scene, support, self.transition_features,
                 self.transition_config, self.seed)
-            if self.temper:
-                inner = self.get_params() | {"temper": False, "progress": False,
-                                             "behaviours": ()}
-                tempering = fit_tempering(lambda tr: type(self)(**inner).fit(tr, scene),
-                                          stage.tracks, scene, self.seed, self.n_atoms)
+        inner_model, val = self._inner_fit(stage.tracks, scene)
+        if self.transition_model == "bayes" and self.temper and inner_model is not None:
+            tempering = fit_tempering(inner_model, val, scene)
         if self._behaviours:
             self.behaviour_model_ = BehaviourModel(
                 self._behaviours, BEHAVIOUR_CONTEXT if fs.needs_scene else (),
                 self.transition_config, dt=self.dt, obs_s=self.obs_s,
-                horizon_s=self.horizon_s).fit(stage.tracks, scene)
+                horizon_s=self.horizon_s).fit(
+                    stage.tracks, scene, label_tracks=None if inner_model is None else val,
+                    pattern_candidates=None if inner_model is None else (
+                        lambda cases: [p.paths for p in inner_model.predict_sets(
+                            [c.window.observed for c in cases], scene,
+                            [c.window.t_now for c in cases])]))
         self.temperature_ = tempering.temperature
         self.temperature_scores_ = tempering.temperature_scores
         self.std_scale_ = tempering.std_scale
@@ -265,6 +274,23 @@ class CASNSC(Estimator):
         self.n_train_tracks_ = len(stage.tracks)
         self.fit_time_s_ = time.perf_counter() - t0
         return self
+
+    def _inner_fit(self, tracks, scene):
+        """The model of the inner split (:func:`~.tempering.inner_split`), fitted on 80 % of
+        the training tracks without tempering and behaviours, and the 20 % validation tracks:
+        the held-out predictions that B-CASNSC's tempering and the behaviour labels need.
+        ``(None, None)`` when neither is needed or too few inner tracks (fewer than K, or 2)."""
+        if not (self._behaviours or (self.transition_model == "bayes" and self.temper)):
+            return None, None
+        inner, val = inner_split(tracks, self.seed)
+        if len(inner) < max(2, self.n_atoms_) or not len(val):
+            return None, None
+        over = {"progress": False, "behaviours": ()}
+        if self.transition_model == "bayes":
+            over["temper"] = False
+        else:
+            over["transition_config"] = None  # read only by the behaviours there
+        return type(self)(**(self.get_params() | over)).fit(inner, scene), val
 
     def learn_dictionary(self, tracks: Any, scene: Scene | None = None) -> DictionaryStage:
         """The first stage of :meth:`fit`: grid, dictionary and segmentation, no GPs.

@@ -1,6 +1,7 @@
 """The stages of :meth:`CASNSC.fit` (Algorithm 1, lines 1-10).
 
-1. :func:`prepare_tracks`: resample to ``dt``; refuse tracks too short to train on;
+1. :func:`prepare_tracks`: resample to ``dt``; leave out tracks too short to train on (with
+   a :class:`~bayes_casnsc.exceptions.DataWarning` that counts them);
 2. :func:`learn_dictionary`: the grid, the semi-nonnegative sparse dictionary (seeded from
    track pieces, :func:`seed_pieces`) and the segmentation with its transition counts;
 3. :func:`fit_patterns`: one GP pair per unitary and transition pattern;
@@ -12,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
+import warnings
 
 import numpy as np
 
@@ -19,14 +21,14 @@ from ..data.tracks import Track, TrackSet, as_trackset
 from ..dictionary.grid import GridSpec, encode_tracks
 from ..dictionary.segmentation import Segmentation, segment_tracks
 from ..dictionary.sparse_coding import DictionaryConfig, SparseDictionary
-from ..exceptions import DataError
+from ..exceptions import DataError, DataWarning
 from ..features import FeatureSet
 from ..patterns.data import pattern_data
 from ..patterns.gp import GPConfig, GPPosterior, fit_motion_gps
 from ..scene.scene import Scene
 from ..transitions import BayesianTransitionModel, TransitionModelConfig, transition_dataset
 
-__all__ = ["DictionaryStage", "prepare_tracks", "seed_pieces", "learn_dictionary",
+__all__ = ["DictionaryStage", "prepare_tracks", "auto_n_atoms", "TRACKS_PER_ATOM", "MAX_AUTO_ATOMS", "seed_pieces", "learn_dictionary",
            "fit_patterns", "fit_transition_model", "MAX_SEED_PIECES"]
 
 #: k-means++ seeding needs candidates, not all of them: beyond this many pieces a seeded
@@ -52,21 +54,50 @@ class DictionaryStage:
     segmentation: Segmentation
 
 
+#: ``n_atoms="auto"``: one atom per this many training tracks ...
+TRACKS_PER_ATOM = 4
+#: ... and at most this many atoms (the paper's K).
+MAX_AUTO_ATOMS = 24
+
+
+def auto_n_atoms(n_tracks: int) -> int:
+    r"""The dictionary size of ``n_atoms="auto"`` for ``n_tracks`` training tracks.
+
+    .. math:: K = \min\bigl(K_{max},\ \max(\min(4, n),\ \lfloor n / 4 \rfloor)\bigr),
+        \qquad K_{max} = 24,
+
+    so that each atom is backed by about four tracks: with one or two tracks per atom every
+    pattern is a memorised track and every transition is seen once (measured on SinD, see
+    ``experiments/README.md``). A rule of the training-set size only, never of test data.
+    """
+    n = int(n_tracks)
+    return int(min(MAX_AUTO_ATOMS, max(min(4, n), n // TRACKS_PER_ATOM)))
+
+
 def prepare_tracks(tracks: Any, dt: float, min_segment: int) -> TrackSet:
-    """Training tracks resampled to ``dt``; each needs ``2 min_segment`` samples."""
+    """Training tracks resampled to ``dt``; a track needs ``2 min_segment`` samples.
+
+    Shorter tracks are left out with one :class:`~bayes_casnsc.exceptions.DataWarning` that
+    counts them; :class:`~bayes_casnsc.exceptions.DataError` when none is left.
+    """
     tracks = as_trackset(tracks)
     if len(tracks) == 0:
         raise DataError("cannot fit on an empty set of tracks")
-    out = []
+    out, short = [], []
     for tr in tracks:
         if not tr.is_uniform(dt):
             tr = tr.resample(dt)
-        if len(tr) < 2 * min_segment:
-            raise DataError(
-                f"track {tr.track_id!r} has {len(tr)} samples at dt={dt}; "
-                f"training tracks need at least {2 * min_segment}"
-            )
-        out.append(tr)
+        (short if len(tr) < 2 * min_segment else out).append(tr)
+    if not out:
+        raise DataError(
+            f"all {len(tracks)} training tracks are shorter than {2 * min_segment} samples at "
+            f"dt={dt} (the longest has {max(len(t) for t in short)}); lower min_segment or "
+            "pass longer tracks")
+    if short:
+        warnings.warn(
+            f"left out {len(short)} of {len(tracks)} training tracks shorter than "
+            f"{2 * min_segment} samples at dt={dt} (e.g. {short[0].track_id!r}, "
+            f"{len(short[0])} samples); fitting on {len(out)}", DataWarning, stacklevel=3)
     return TrackSet(out)
 
 
@@ -85,13 +116,16 @@ def seed_pieces(tracks: Sequence[Track], n_pieces: int, seed: int) -> list[Track
     return out
 
 
-def learn_dictionary(tracks: Any, scene: Scene | None, *, n_atoms: int, lam: float,
+def learn_dictionary(tracks: Any, scene: Scene | None, *, n_atoms: int | str, lam: float,
                      cell_size: float, activeness: float, min_segment: int, dt: float,
                      min_speed: float, dict_max_iter: int, init_pieces: int,
                      seed: int) -> DictionaryStage:
     """Grid, dictionary and segmentation (ASNSC); the grid covers ``scene.map.roi`` (or the
-    tracks' bounding box plus one cell without a scene)."""
+    tracks' bounding box plus one cell without a scene); ``n_atoms="auto"`` is
+    :func:`auto_n_atoms` of the tracks kept."""
     tracks = prepare_tracks(tracks, dt, min_segment)
+    if n_atoms == "auto":
+        n_atoms = auto_n_atoms(len(tracks))
     if n_atoms > len(tracks):
         raise DataError(
             f"n_atoms={n_atoms} exceeds the number of training tracks ({len(tracks)})")

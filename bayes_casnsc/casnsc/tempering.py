@@ -11,7 +11,6 @@ Both are chosen on an inner split of the *training* tracks only (:func:`fit_temp
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,7 +22,8 @@ from ..evaluation.protocols import decision_cases, sliding_cases
 from ..prediction import BatchPrediction
 from ..scene.scene import Scene
 
-__all__ = ["Tempering", "fit_tempering", "TEMPERATURES", "STD_SCALES", "VALIDATION_FOLDS"]
+__all__ = ["Tempering", "fit_tempering", "inner_split", "TEMPERATURES", "STD_SCALES",
+           "VALIDATION_FOLDS"]
 
 #: The grid of ``beta`` (by mean Brier score; ties go to the larger ``beta``).
 TEMPERATURES = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0)
@@ -44,7 +44,8 @@ class Tempering:
     std_scale_scores: dict = field(default_factory=dict)
 
 
-def _inner_split(tracks: TrackSet, seed: int) -> tuple[TrackSet, TrackSet]:
+def inner_split(tracks: TrackSet, seed: int) -> tuple[TrackSet, TrackSet]:
+    """The training tracks split by track (seeded): ``(inner 80 %, validation 20 %)``."""
     ids = list(tracks.ids)
     perm = np.random.default_rng(int(seed) + 7).permutation(len(ids))
     n_val = max(1, len(ids) // VALIDATION_FOLDS)
@@ -57,13 +58,12 @@ def _tempered_weights(b: BatchPrediction, beta: float) -> np.ndarray:
                          dim=1).numpy()
 
 
-def fit_tempering(fit_inner: Callable[[TrackSet], object], tracks: TrackSet,
-                  scene: Scene | None, seed: int, min_inner: int) -> Tempering:
-    """Choose ``beta`` and the std factor on an inner split of the training tracks.
+def fit_tempering(model, val: TrackSet, scene: Scene | None) -> Tempering:
+    """Choose ``beta`` and the std factor on the validation tracks of the inner split.
 
-    The training tracks are split by track (seeded, 80/20); ``fit_inner(inner_tracks)``
-    returns an estimator fitted on the 80 % (untempered), which predicts the ``decision``
-    cases of the 20 % (plus ``sliding`` cases when there are fewer than 5). Each ``beta`` of
+    ``model`` is the estimator fitted (untempered, without behaviours) on the other 80 % of
+    the training tracks (:func:`inner_split`); it predicts the ``decision`` cases of the
+    validation tracks (plus ``sliding`` cases when there are fewer than 5). Each ``beta`` of
     :data:`TEMPERATURES` re-weights the same candidates; the one with the lowest mean Brier
     score of the weights against the correct candidate
     (:func:`~bayes_casnsc.evaluation.metrics.correct_candidate`) is kept. Then each factor of
@@ -71,20 +71,18 @@ def fit_tempering(fit_inner: Callable[[TrackSet], object], tracks: TrackSet,
 
     Parameters
     ----------
-    fit_inner : callable ``TrackSet -> fitted estimator`` with ``predict_batch``
-    tracks : the training tracks; scene : their scene
-    seed : seed of the split; min_inner : fewest inner tracks to fit on (else no tempering)
+    model : fitted estimator with ``predict_batch``
+    val : the validation tracks; scene : their scene
     """
-    inner, val = _inner_split(tracks, seed)
     try:
         cases = decision_cases(val, scene)
     except ValueError:
         cases = []
     if len(cases) < 5:
         cases += sliding_cases(val)
-    if not cases or len(inner) < max(2, int(min_inner)):
+    if not cases:
         return Tempering()
-    b = fit_inner(inner).predict_batch([c.window.observed for c in cases], scene,
+    b = model.predict_batch([c.window.observed for c in cases], scene,
                                        [c.window.t_now for c in cases])
     masks = [b.mask[i].numpy() for i in range(len(cases))]
     correct = [int(M.correct_candidate(b.paths[i].numpy()[m], np.ones(m.sum()),

@@ -343,3 +343,35 @@ def test_map_that_misses_the_tracks(tmp_path):
         r = load_recording(folder, map_path=osm, association=None)
     assert any("no stored signal association" in str(x.message) for x in w)
     assert r.association_source == "inferred" and r.name == "rec1"
+
+
+@pytest.mark.slow
+def test_a_15_track_subset_runs_end_to_end_with_defaults(chongqing):
+    """A small recording: the project's model with its defaults on 15 tracks of Chongqing
+    (n_atoms="auto"), and tracks too short to train on left out with a counted warning."""
+    import warnings
+
+    from bayes_casnsc import CASNSC
+    from bayes_casnsc.casnsc.fitting import auto_n_atoms
+    from bayes_casnsc.data.tracks import TrackSet
+    from bayes_casnsc.evaluation import sliding_cases
+    from bayes_casnsc.exceptions import DataWarning
+
+    rec = chongqing
+    long = [tr for tr in rec.tracks if tr.duration >= 12.0]
+    train = TrackSet(long[:15])
+    stub = train[0].slice_time(train[0].t[0], train[0].t[0] + 1.0)  # 11 samples
+    stub = stub.replace(track_id="stub")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        m = CASNSC(feature_set="casnsc3", transition_model="bayes").fit(
+            TrackSet(list(train) + [stub]), rec.scene)
+    msgs = [str(w.message) for w in caught if issubclass(w.category, DataWarning)]
+    assert any("left out 1 of 16 training tracks" in s for s in msgs), msgs
+    assert m.n_train_tracks_ == 15 and m.n_atoms_ == auto_n_atoms(15) == 4
+    cases = sliding_cases(TrackSet(long[15:18]))[:10]
+    sets = m.predict_sets([c.window.observed for c in cases], rec.scene,
+                          [c.window.t_now for c in cases])
+    for s in sets:
+        assert np.isclose(s.weights.sum(), 1.0) and np.all(np.isfinite(s.paths))
+        assert s.atoms[0] == -2 and s.atoms[1] == -3  # keep, wait

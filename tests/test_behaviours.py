@@ -1,0 +1,199 @@
+"""Keep going and waiting: rollouts, labels and the behaviour categorical."""
+
+import numpy as np
+import pytest
+
+from bayes_casnsc.behaviours import (
+    BEHAVIOUR_ATOMS,
+    BehaviourModel,
+    behaviour_labels,
+    fit_wait_profile,
+    keep_paths,
+    residual_std,
+    training_windows,
+    wait_paths,
+    window_features,
+)
+from bayes_casnsc.behaviours.rollouts import TAU_GRID
+from bayes_casnsc.data.tracks import Track, TrackSet
+from bayes_casnsc.exceptions import DataError, NotFittedError, ParameterError
+from bayes_casnsc.transitions import TransitionModelConfig
+
+DT = 0.1
+FAST = TransitionModelConfig(svi_steps=300, num_samples=200)
+
+
+def _walker(i, kind, rng, theta=0.0, shift=(0.0, 0.0)):
+    """A 14 s track: ``straight`` at 1.3 m/s, ``stop`` (4 s walking, then an exponential
+    stop, tau 0.8 s, and standing) or ``turn`` (a 90 deg left turn after 5 s)."""
+    t = DT * np.arange(141)
+    speed = 1.3
+    if kind == "straight":
+        s = speed * t
+        xy = np.stack([s, np.zeros_like(s)], 1)
+    elif kind == "stop":
+        t0, tau = 4.0, 0.8
+        s = np.where(t < t0, speed * t, speed * t0 + speed * tau * (1 - np.exp(-(t - t0) / tau)))
+        xy = np.stack([s, np.zeros_like(s)], 1)
+    else:
+        t0 = 5.0
+        s = speed * t
+        xy = np.where((t < t0)[:, None], np.stack([s, np.zeros_like(s)], 1),
+                      np.stack([np.full_like(s, speed * t0), s - speed * t0], 1))
+    xy = xy + rng.normal(0, 0.01, xy.shape)
+    c, sn = np.cos(theta), np.sin(theta)
+    xy = xy @ np.array([[c, sn], [-sn, c]]) + np.asarray(shift)
+    return Track(f"{kind}{i}", t, xy)
+
+
+def _tracks(n=8, seed=0, **kw):
+    rng = np.random.default_rng(seed)
+    return TrackSet([_walker(i, k, rng, **kw) for i in range(n)
+                     for k in ("straight", "stop", "turn")])
+
+
+def test_rollouts_have_known_shapes():
+    p0 = np.array([[1.0, 2.0]])
+    v = np.array([[1.0, 0.5]])
+    keep = keep_paths(p0, v, 50, DT)
+    np.testing.assert_allclose(keep[0, -1], p0[0] + 5.0 * v[0])
+    wait = wait_paths(p0, v, 50, DT, tau=0.5)
+    # the stop lies |v| tau ahead, reached within a few tau
+    np.testing.assert_allclose(wait[0, -1], p0[0] + 0.5 * v[0], atol=1e-4)
+    assert np.all(np.diff(np.linalg.norm(wait[0] - p0[0], axis=1)) >= 0)
+
+
+def test_wait_profile_recovers_the_decay_time_and_residual_std_the_noise():
+    rng = np.random.default_rng(3)
+    N, H, tau = 400, 50, 0.8
+    p0 = rng.normal(0, 5, (N, 2))
+    ang = rng.uniform(0, 2 * np.pi, N)
+    v = 1.2 * np.stack([np.cos(ang), np.sin(ang)], 1)
+    fut = wait_paths(p0, v, H, DT, tau) + rng.normal(0, 0.2, (N, H, 2))
+    prof = fit_wait_profile(p0, v, fut, DT, fallback_std=np.full(H, 9.0))
+    grid = np.array(TAU_GRID)
+    assert abs(prof.tau - tau) <= np.max(np.diff(grid)[grid[1:] > tau][:1]) + 1e-9
+    np.testing.assert_allclose(prof.std, 0.2, rtol=0.15)
+    assert prof.n_tau == N
+    # too few windows: the fallbacks
+    few = fit_wait_profile(p0[:2], v[:2], fut[:2], DT, fallback_std=np.full(H, 0.7))
+    assert few.tau == 1.0 and np.allclose(few.std, 0.7)
+    np.testing.assert_allclose(residual_std(fut[:1], fut[:1]), 0.05)  # one window: the floor
+
+
+def test_labels_follow_the_ground_truth():
+    tracks = _tracks(1)
+    cases = training_windows(tracks, 2.5, 5.0, DT)
+    xy = np.stack([c.window.observed.xy for c in cases])
+    from bayes_casnsc.kinematics import chord_velocity
+
+    p0, v = xy[:, -1], chord_velocity(xy, DT)
+    paths = np.stack([keep_paths(p0, v, 50, DT), wait_paths(p0, v, 50, DT, 0.8)], 1)
+    lab = behaviour_labels(cases, paths)
+    by = {}
+    for c, y in zip(cases, lab):
+        by.setdefault(str(c.track_id)[:-1], []).append(int(y))
+    assert set(by["straight"]) == {0}  # keep
+    assert 1 in by["stop"] and 0 in by["stop"]  # keep first, then wait as it stops
+    assert 2 in by["turn"]  # the turn is neither
+    # the label is the metric's correct candidate among the behaviours
+    from bayes_casnsc.evaluation.metrics import correct_candidate
+
+    i = int(np.flatnonzero(lab == 1)[0])
+    assert correct_candidate(paths[i], np.ones(2), p0[i], cases[i].window.future.xy) == 1
+    # keep alone: a window is keep or pattern
+    lab_k = behaviour_labels(cases, paths[:, :1])
+    assert set(lab_k.tolist()) <= {0, 1}
+    assert np.all(lab_k[lab == 2] == 1)
+
+
+@pytest.fixture(scope="module")
+def fitted_behaviours():
+    return BehaviourModel(config=FAST).fit(_tracks(8))
+
+
+def test_categorical_learns_when_pedestrians_stop(fitted_behaviours):
+    bm = fitted_behaviours
+    assert bm.categories_ == ("keep", "wait", "pattern")
+    assert bm.label_counts_["wait"] > 0 and sum(bm.label_counts_.values()) == bm.n_windows_
+    test = _tracks(2, seed=9)
+    cases = training_windows(test, 2.5, 5.0, DT)
+    xy = np.stack([c.window.observed.xy for c in cases])
+    pred = bm.predict(xy, np.array([c.window.t_now for c in cases]))
+    np.testing.assert_allclose(pred.proba.sum(1), 1.0)
+    np.testing.assert_array_equal(pred.atoms, [BEHAVIOUR_ATOMS["keep"], BEHAVIOUR_ATOMS["wait"]])
+    assert pred.paths.shape == (len(cases), 2, 50, 2) and pred.std.shape == (len(cases), 2, 50)
+    speed, accel = window_features(xy, np.zeros(len(xy)), DT)[:, :2].T
+    slowing = (speed > 0.3) & (accel < -0.2)
+    walking = np.array([str(c.track_id).startswith("straight") for c in cases])
+    # pedestrians slowing down are likely to stop; walkers at a steady pace keep going (the
+    # stop tracks walk like them before they slow down, so not always)
+    assert slowing.sum() >= 2
+    assert pred.proba[slowing, 1].mean() > 0.5
+    assert pred.proba[walking, 0].mean() > 0.5 > pred.proba[walking, 1].mean() + 0.2
+    # the wait rollout's decay time is that of the simulated stops
+    assert 0.5 < bm.wait_.tau < 1.2
+
+
+def test_behaviours_follow_a_rigid_motion_of_the_scene(fitted_behaviours):
+    a, b = _tracks(1, seed=5), _tracks(1, seed=5, theta=0.7, shift=(30.0, -12.0))
+    ca, cb = training_windows(a, 2.5, 5.0, DT), training_windows(b, 2.5, 5.0, DT)
+    xa = np.stack([c.window.observed.xy for c in ca])
+    xb = np.stack([c.window.observed.xy for c in cb])
+    pa = fitted_behaviours.predict(xa, np.zeros(len(xa)))
+    pb = fitted_behaviours.predict(xb, np.zeros(len(xb)))
+    np.testing.assert_allclose(pa.proba, pb.proba, atol=1e-9)
+    c, s = np.cos(0.7), np.sin(0.7)
+    moved = pa.paths @ np.array([[c, s], [-s, c]]) + np.array([30.0, -12.0])
+    np.testing.assert_allclose(moved, pb.paths, atol=1e-9)
+
+
+def test_state_roundtrip_and_errors(fitted_behaviours):
+    bm = fitted_behaviours
+    bm2 = BehaviourModel.from_state(bm.to_state())
+    xy = np.stack([c.window.observed.xy for c in training_windows(_tracks(1), 2.5, 5.0, DT)])
+    np.testing.assert_allclose(bm2.predict(xy, np.zeros(len(xy))).proba,
+                               bm.predict(xy, np.zeros(len(xy))).proba, atol=1e-12)
+    with pytest.raises(NotFittedError):
+        BehaviourModel().predict(xy, np.zeros(len(xy)))
+    with pytest.raises(ParameterError, match="behaviours must be"):
+        BehaviourModel(behaviours=("fly",)).fit(_tracks(1))
+    short = TrackSet([Track("s", DT * np.arange(30), np.c_[np.arange(30) * 0.13, np.zeros(30)])])
+    with pytest.raises(DataError, match="no training window"):
+        BehaviourModel().fit(short)
+    with pytest.raises(DataError, match="needs a scene"):
+        BehaviourModel(context=("curbs",)).fit(_tracks(1))
+
+
+def test_paper_rows_have_no_behaviours_and_the_project_model_has_both():
+    from bayes_casnsc import CASNSC
+
+    assert CASNSC()._behaviours == () and not CASNSC()._heading_prior
+    b = CASNSC(feature_set="casnsc3", transition_model="bayes")
+    assert b._behaviours == ("keep", "wait") and b._heading_prior
+    cv = CASNSC(prior_mean="constant_velocity", behaviours=("keep",))
+    assert cv.method == "ASNSC-CV"
+    assert CASNSC(feature_set="casnsc3", prior_mean="constant_velocity",
+                  behaviours=("keep",)).method == "CASNSC-3"
+
+
+def test_asnsc_cv_needs_no_map_and_round_trips(small_dataset, tmp_path):
+    from conftest import TEST_FIT
+
+    from bayes_casnsc import CASNSC
+
+    m = CASNSC(prior_mean="constant_velocity", behaviours=("keep",), transition_config=FAST,
+               **TEST_FIT).fit(small_dataset.train)  # no scene
+    assert m.behaviour_model_.categories_ == ("keep", "pattern")
+    assert m.behaviour_model_.feature_names_ == ("speed", "accel", "turn")
+    tr = small_dataset.test[0]
+    win = tr.window(tr.info["decision_time"])
+    pred = m.predict(win.observed, None, win.t_now)
+    assert pred.atoms[0] == BEHAVIOUR_ATOMS["keep"] and np.isclose(pred.weights.sum(), 1.0)
+    v = (win.observed.xy[-1] - win.observed.xy[-6]) / 0.5
+    np.testing.assert_allclose(pred.paths[0, -1], win.observed.xy[-1] + 5.0 * v, atol=1e-9)
+    m2 = CASNSC.load(m.save(tmp_path / "cv.pt"))
+    np.testing.assert_allclose(m2.predict(win.observed, None, win.t_now).weights, pred.weights,
+                               atol=1e-12)
+    with pytest.raises(ParameterError, match="behaviours must be"):
+        CASNSC(behaviours=("keep", "keep")).fit(small_dataset.train)
