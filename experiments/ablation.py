@@ -5,7 +5,8 @@ Rows: ``CVM``; the paper's ``ASNSC`` and ``CASNSC-3`` (count weights, zero prior
 on: Bayesian transitions, constant-velocity prior mean, keep-going and waiting as categories);
 and B-CASNSC-3 with one component off: ``-wait`` (keep-going only), ``-behaviours`` (neither
 keep-going nor waiting), ``-prior-mean`` (the zero prior mean). Every row fits with the
-estimator's defaults (``n_atoms="auto"``) and the same folds and seed.
+estimator's defaults (``n_atoms="auto"``) and the same folds and seed. On the synthetic
+intersection, whose fits are 3-4 times slower, only ``CVM``, ``ASNSC-CV`` and ``B-CASNSC-3``.
 
     python experiments/ablation.py [OUT_DIR]
 
@@ -31,7 +32,7 @@ REPO = Path(__file__).resolve().parents[1]
 RECORDINGS = ("Chongqing/6_22_NR_1", "Changchun/changchun_pudong_507_009")
 
 
-def methods(seed: int = 0) -> dict:
+def methods(seed: int = 0, synthetic: bool = False) -> dict:
     kw = dict(QUICK, seed=seed) if SMOKE else dict(seed=seed)
     b3 = dict(feature_set="casnsc3", transition_model="bayes", **kw)
     rows = {
@@ -44,13 +45,13 @@ def methods(seed: int = 0) -> dict:
         "B-CASNSC-3 -behaviours": lambda: CASNSC(behaviours=(), **b3),
         "B-CASNSC-3 -prior-mean": lambda: CASNSC(prior_mean="zero", **b3),
     }
-    if SMOKE:
+    if SMOKE or synthetic:  # the synthetic fits are 3-4x slower: the headline rows only
         rows = {k: rows[k] for k in ("CVM", "ASNSC-CV", "B-CASNSC-3")}
     return rows
 
 
 def _run(name: str, tracks, scene, protocol: str, out: Path) -> str:
-    res = cross_validate(methods(), tracks, scene, protocol=protocol, folds=2 if SMOKE else 5,
+    res = cross_validate(methods(synthetic=name == "synthetic"), tracks, scene, protocol=protocol, folds=2 if SMOKE else 5,
                          seed=0, dataset=name, progress=not SMOKE,
                          max_cases_per_fold=10 if SMOKE else None)
     table = res.table()

@@ -197,3 +197,25 @@ def test_asnsc_cv_needs_no_map_and_round_trips(small_dataset, tmp_path):
                                atol=1e-12)
     with pytest.raises(ParameterError, match="behaviours must be"):
         CASNSC(behaviours=("keep", "keep")).fit(small_dataset.train)
+
+
+def test_held_out_pattern_candidates_enter_the_labels():
+    from bayes_casnsc.kinematics import chord_velocity
+
+    cases = training_windows(_tracks(1), 2.5, 5.0, DT)
+    xy = np.stack([c.window.observed.xy for c in cases])
+    p0, v = xy[:, -1], chord_velocity(xy, DT)
+    paths = np.stack([keep_paths(p0, v, 50, DT), wait_paths(p0, v, 50, DT, 0.8)], 1)
+    truth = [c.window.future.xy[None] for c in cases]
+    backwards = [(2 * c.window.observed.xy[-1] - c.window.future.xy)[None] for c in cases]
+    # a pattern candidate equal to the future is the correct one wherever it moves
+    lab = behaviour_labels(cases, paths, truth)
+    assert np.all(lab[[not np.allclose(t, t[0, :1]) for t in truth]] >= 0)
+    assert np.mean(lab == 2) > 0.3
+    # a pattern heading backwards never is: the labels are those of the behaviours, or -1
+    # where no behaviour heads the right way either
+    lab_b = behaviour_labels(cases, paths, backwards)
+    alone = behaviour_labels(cases, paths)
+    np.testing.assert_array_equal(lab_b, np.where(alone == 2, -1, alone))
+    with pytest.raises(DataError, match="sets of pattern candidates"):
+        behaviour_labels(cases, paths, truth[:3])
