@@ -129,6 +129,50 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+#: The default rows of ``transfer``: the methods whose features do not depend on where the
+#: intersection lies in world coordinates.
+TRANSFER_METHODS = ("CVM", "CASNSC-3", "B-CASNSC-3")
+
+
+def cmd_transfer(args) -> int:
+    from .data.spec import load_data_spec
+    from .evaluation import evaluate_transfer, table_markdown
+    from .methods import standard_methods
+
+    if len(args.train) != 1:
+        raise ParameterError(
+            f"got {len(args.train)} --train specs; a model is fitted on one scene (its "
+            "dictionary grid lies in that scene's world frame), so pass one --train: pooling "
+            "several intersections needs the corner-frame model, which is not built yet")
+    train = load_data_spec(args.train[0], quick=args.quick)
+    test = load_data_spec(args.test, quick=args.quick)
+    if args.protocol == "decision" and test.scene is None:
+        raise ParameterError("the decision protocol needs a test scene with corner zones")
+    methods, skipped = standard_methods(args.quick, args.seed,
+                                        train.scene is not None and test.scene is not None,
+                                        progress=not args.no_progress)
+    methods = _select_methods(methods, args.methods or ",".join(
+        m for m in TRANSFER_METHODS if m in methods))
+    for s in skipped:
+        print(f"skipped: {s}", file=sys.stderr)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    res = evaluate_transfer(methods, train.tracks, train.scene, test.tracks, test.scene,
+                            protocol=args.protocol, dataset=f"{train.name} -> {test.name}",
+                            seed=args.seed, progress=not args.no_progress)
+    res.skipped = skipped
+    table = res.table()
+    table["train"], table["test"] = train.name, test.name
+    table["wall_time_s"] = time.perf_counter() - t0
+    (out / "table1.json").write_text(json.dumps(table, indent=1))
+    md = table_markdown(table)
+    (out / "table1.md").write_text(md)
+    print(md)
+    print(f"wrote {out / 'table1.json'} ({table['wall_time_s']:.1f} s)")
+    return 0
+
+
 def cmd_fit(args) -> int:
     from .casnsc import CASNSC
     from .data.spec import load_data_spec
@@ -177,7 +221,9 @@ def cmd_predict(args) -> int:
     if args.out:
         Path(args.out).write_text(text)
         print(f"wrote {args.out}")
-    summary = ", ".join(f"atom {a}: w={w:.3f}" for a, w in zip(pred.atoms, pred.weights))
+    names = {-2: "keep going", -3: "wait"}
+    summary = ", ".join(f"{names.get(int(a), f'atom {a}')}: w={w:.3f}"
+                        for a, w in zip(pred.atoms, pred.weights))
     print(f"{pred.method} at t={t_now:.1f} s, source atom {pred.source_atom}; {summary}")
     if args.figure:
         _prediction_figure(args.figure, model, pred, obs, tr, t_now, data)
@@ -249,7 +295,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     def data_args(sp):
         sp.add_argument("--data", default="synthetic",
-                        help="synthetic | synthetic:seed=N | csv:FILE (default: synthetic)")
+                        help="synthetic | synthetic:seed=N | csv:FILE | sind:PATH (a SinD "
+                             "recording folder; default: synthetic)")
         sp.add_argument("--scene", default=None, help="scene JSON for csv: data")
         sp.add_argument("--seed", type=int, default=0)
         sp.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -266,6 +313,19 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--max-cases-per-fold", type=int, default=None)
     r.add_argument("--no-figures", action="store_true")
     r.set_defaults(func=cmd_reproduce)
+
+    t = sub.add_parser("transfer", help="fit on one data set, test on every case of another")
+    t.add_argument("--train", action="append", required=True,
+                   help="data spec of the training data (synthetic | csv:FILE | sind:PATH)")
+    t.add_argument("--test", required=True, help="data spec of the test data")
+    t.add_argument("--protocol", choices=["decision", "sliding"], default="sliding")
+    t.add_argument("--out", default="out/transfer")
+    t.add_argument("--methods", default=None,
+                   help=f"comma-separated rows (default: {','.join(TRANSFER_METHODS)})")
+    t.add_argument("--quick", action="store_true", help="light fits")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--no-progress", action="store_true")
+    t.set_defaults(func=cmd_transfer)
 
     f = sub.add_parser("fit", help="fit one model and save it")
     data_args(f)

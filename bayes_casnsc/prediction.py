@@ -24,7 +24,8 @@ class PredictionSet:
     paths : (J, H, 2) positions at ``t_now + t`` (metres)
     std : (J, H) isotropic positional standard deviation (metres)
     weights : (J,) nonnegative, summing to 1
-    atoms : (J,) int, the next atom of each candidate (``-1`` when not atom-based)
+    atoms : (J,) int, the next atom of each candidate (``-1`` when not atom-based, ``-2``
+        keep going and ``-3`` wait: :data:`~bayes_casnsc.behaviours.BEHAVIOUR_ATOMS`)
     t : (H,) seconds after ``t_now``
     t_now : float
     p0 : (2,) last observed position
@@ -96,7 +97,8 @@ class BatchPrediction:
     std : (P, J, H) tensor, positional std (metres)
     weights : (P, J) tensor, zero for padding, each row summing to 1
     mask : (P, J) bool tensor, real candidates
-    atoms : (P, J) long tensor, next atom of each candidate (``-1`` padding)
+    atoms : (P, J) long tensor, next atom of each candidate (``-1`` padding, ``-2`` keep going,
+        ``-3`` wait)
     log_likelihoods : (P, J) tensor, GP log likelihood of the observed track per candidate
     log_prior : (P, J) tensor, the log transition prior of each candidate (counts or the
         Bayesian posterior predictive; ``-inf`` padding): ``weights = softmax(beta * ll + lp)``

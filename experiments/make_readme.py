@@ -367,6 +367,14 @@ for _rec in RECORDINGS:
         f"{CITY[_rec]}, sliding protocol, beside CVM",
         "python experiments/prior_mean_sind.py out/prior_mean_sind")
 
+ABLATION_FILES = [f"ablation_{rec}_sliding.json" for rec in RECORDINGS] + [
+    "ablation_synthetic_decision.json"]
+for _name in ABLATION_FILES:
+    _where = ("the synthetic intersection, decision protocol" if "synthetic" in _name else
+              f"SinD {CITY[_name[9:-13]]}, sliding protocol")
+    COMMANDS[_name] = (f"the ablation of the project's model on {_where}",
+                       "python experiments/ablation.py out/ablation")
+
 FIGURE_COMMANDS = {
     "synthetic_atoms.png": "`atoms.png` of `bayes-casnsc reproduce --out out` (first fold's ASNSC "
                            "dictionary)",
@@ -519,10 +527,18 @@ def sec_metrics() -> list[str]:
     out += para(
         "Protocols: `decision` takes one case per track, when the observation ends as the "
         "pedestrian first enters a corner zone (2.5 s observed, 5 s ahead); `sliding` takes a "
-        "window at regular steps wherever the pedestrian is moving. Every case is `turning` when "
-        "the future displacement turns by 30 degrees or more from the last observed heading, "
-        "else `straight`. Cross-validation is K-fold by track (a track is never in both train "
-        "and test).")
+        "window at regular steps wherever the pedestrian is moving. Strata come from the ground "
+        "truth only (`evaluation/protocols.py: case_stratum`): `stopping` when the true "
+        "future's mean speed is below 0.3 m/s, otherwise `turning` when the true future chord "
+        "is more than 30 degrees from the observed chord (the whole observation's "
+        "displacement), else `straight`. Files written before this rule (the Table I files on "
+        "SinD and the synthetic intersection, the transfer and prior-mean files) carry the "
+        "earlier strata: `turning` when the future turned by 30 degrees or more from the last "
+        "0.5 s heading, CVM's own estimate, which put CVM at 100% on `straight` by "
+        "construction. Tables written since also give every method's paired difference "
+        "against CVM on the same cases, with a 95% bootstrap interval that resamples tracks "
+        "(`evaluation/metrics.py: paired_difference`). Cross-validation is K-fold by track (a "
+        "track is never in both train and test).")
     return out
 
 
@@ -977,9 +993,99 @@ def sec_prior_mean(inp: dict) -> list[str]:
             f"{num(val(t, 'CVM', 'nll'), 2)} on Chongqing); the tempered Bayesian transition "
             f"model brings it to {num(val(t, 'B-CASNSC-3-CV', 'nll'), 2)} and "
             f"{num(val(u, 'B-CASNSC-3-CV', 'nll'), 2)} (CVM {num(val(t, 'CVM', 'nll'), 2)} and "
-            f"{num(val(u, 'CVM', 'nll'), 2)}), still above. Parity, not yet a win. The strata "
-            "here still use the last-0.5 s heading, CVM's own estimator, so CVM is 100% on "
-            "straight windows by construction.")
+            f"{num(val(u, 'CVM', 'nll'), 2)}), still above. Parity, not yet a win. These files "
+            "were written before the strata came from the ground truth: their strata use the "
+            "last-0.5 s heading, CVM's own estimator, so CVM is 100% on straight windows by "
+            "construction ([the ablation](#the-projects-model-and-its-ablation) has the "
+            "ground-truth strata).")
+
+    out += note(reading)
+    return out
+
+
+PAIRED_COLS = [("accuracy_pct", "Δ accuracy (points)", 1), ("fde_m", "Δ FDE (m)", 2),
+               ("nll", "Δ NLL", 2), ("brier", "Δ Brier", 3)]
+
+
+def paired_cell(p: dict | None, nd: int) -> str:
+    if not p:
+        return "–"
+    lo, hi = p["ci95"]
+    return f"{p['diff']:+.{nd}f} [{lo:+.{nd}f}, {hi:+.{nd}f}]"
+
+
+def paired_table(data: dict) -> list[str]:
+    """Each row's paired difference against CVM (all cases and per stratum), from the
+    ``paired`` field of a Table I file."""
+    rows = [r for r in data["rows"] if r.get("paired")]
+    if not rows:
+        return []
+    strata = sorted({s for r in rows for s in r["paired"].get("strata", {})})
+    body = []
+    for r in rows:
+        for st, p in [("all", r["paired"])] + [(x, r["paired"]["strata"].get(x))
+                                              for x in strata]:
+            if p:
+                body.append([r["method"], st, str(p["n_cases"])]
+                            + [paired_cell(p.get(k), nd) for k, _, nd in PAIRED_COLS])
+    return (["**paired differences against CVM** (method − CVM on the same cases; 95% "
+             "bootstrap interval over tracks)", ""]
+            + md_table(["Method", "stratum", "n"] + [c[1] for c in PAIRED_COLS], body))
+
+
+def paired_val(data: dict | None, method: str, key: str, stratum: str | None = None) -> dict:
+    r = row_of(data, method)
+    p = r.get("paired")
+    if p is not None and stratum is not None:
+        p = p.get("strata", {}).get(stratum)
+    if not p or not p.get(key):
+        raise Missing(f"paired {method}/{stratum}/{key}")
+    return p[key]
+
+
+def sec_ablation(inp: dict) -> list[str]:
+    out = ["## The project's model and its ablation", ""]
+    out += para(
+        "B-CASNSC-3 is the project's model: CASNSC-3 features, the Pyro transition model, the "
+        "constant-velocity prior mean of the GP patterns and two behaviours beside the "
+        "patterns, keeping on at constant velocity and decelerating to a stop, whose "
+        "probabilities come from a Pyro categorical over (keep, wait, pattern) conditioned on "
+        "the observed speed, acceleration and turn and the nearest corner's signals and curb "
+        "distances (`bayes_casnsc/behaviours/`). That categorical is fitted on the windows of "
+        "held-out training tracks, labelled with the evaluation's own correct-candidate rule "
+        "over the behaviours and the patterns of a model that did not see the track. "
+        "ASNSC-CV is ASNSC with the prior mean and keep-going (no map needed). The strata "
+        "are read from the ground truth only: `stopping` (true future mean speed below "
+        "0.3 m/s), else `turning` (the true future chord more than 30 deg from the observed "
+        "chord) or `straight`. Every row uses the estimator's defaults (`n_atoms=\"auto\"`: "
+        "one atom per four training tracks). `python experiments/ablation.py out/ablation`.")
+    tabs = inp["tables"]
+    for name in ABLATION_FILES:
+        title = ("Synthetic intersection, decision protocol" if "synthetic" in name else
+                 f"{CITY[name[9:-13]]} `{name[9:-13]}`, sliding protocol")
+        out += [f"### {title}", ""]
+        if name not in tabs:
+            out += para(f"`results/{name}` is missing; run `{COMMANDS[name][1]}`.")
+            continue
+        out += full_tables(tabs[name], name, METRICS) + [""] + paired_table(tabs[name]) + [""]
+
+    def reading() -> list[str]:
+        lines = []
+        for rec in RECORDINGS:
+            t = tabs[f"ablation_{rec}_sliding.json"]
+            d = lambda k, s=None: paired_val(t, "B-CASNSC-3", k, s)  # noqa: E731
+            acc, tur, fde, nll = d("accuracy_pct"), d("accuracy_pct", "turning"), d("fde_m"), d("nll")
+            sig = "a clear gain" if tur["ci95"][0] > 0 else "an interval that includes zero"
+            lines += bullet(
+                f"{CITY[rec]}: B-CASNSC-3 against CVM, accuracy {acc['diff']:+.2f} points "
+                f"[{acc['ci95'][0]:+.2f}, {acc['ci95'][1]:+.2f}], top-candidate FDE "
+                f"{fde['diff']:+.3f} m [{fde['ci95'][0]:+.3f}, {fde['ci95'][1]:+.3f}], mixture "
+                f"NLL {nll['diff']:+.2f} [{nll['ci95'][0]:+.2f}, {nll['ci95'][1]:+.2f}]; on "
+                f"turning windows {tur['diff']:+.2f} points [{tur['ci95'][0]:+.2f}, "
+                f"{tur['ci95'][1]:+.2f}], {sig}. ECE {num(val(t, 'B-CASNSC-3', 'ece'), 3)} "
+                f"(CVM {num(val(t, 'CVM', 'ece'), 3)}; without the behaviours "
+                f"{num(val(t, 'B-CASNSC-3 -behaviours', 'ece'), 3)}).")
+        return lines
 
     out += note(reading)
     return out
@@ -1127,7 +1233,8 @@ def render(inp: dict) -> str:
     for sec in (sec_intro(), sec_files(inp), sec_overview(inp), sec_metrics(),
                 sec_synthetic(inp), sec_calibration(inp), sec_transition(inp),
                 sec_marginal(inp), sec_ard(), sec_transfer_synthetic(inp), sec_sind(inp),
-                sec_sind_transfer(inp), sec_prior_mean(inp), sec_bench(inp), sec_others(inp)):
+                sec_sind_transfer(inp), sec_prior_mean(inp), sec_ablation(inp), sec_bench(inp),
+                sec_others(inp)):
         parts += sec
     text = "\n".join(parts)
     text = re.sub(r"\n{3,}", "\n\n", text).rstrip("\n") + "\n"

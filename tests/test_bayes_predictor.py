@@ -116,3 +116,22 @@ def test_marginalized_source_atoms(fitted_bcasnsc3, small_dataset):
                                        a.weights[i][a.mask[i]].numpy(), atol=1e-12)
     with pytest.raises(TypeError, match="marginalize_source"):
         CASNSC(marginalize_source="yes").fit(ds.train[:30])
+
+
+def test_inner_split_holds_out_a_fifth_or_cross_fits(small_dataset):
+    from bayes_casnsc.casnsc.tempering import inner_split
+
+    tracks = small_dataset.train
+    (inner, val), = inner_split(tracks, seed=0)
+    assert len(val) == len(tracks) // 5 and not set(inner.ids) & set(val.ids)
+    pairs = inner_split(tracks, seed=0, folds=5)
+    assert len(pairs) == 5
+    vals = [tid for _, v in pairs for tid in v.ids]
+    assert sorted(vals) == sorted(tracks.ids)  # every track held out exactly once
+    for inner, val in pairs:
+        assert set(inner.ids) | set(val.ids) == set(tracks.ids)
+        assert not set(inner.ids) & set(val.ids)
+    with pytest.raises(ValueError, match="held_out_folds"):
+        CASNSC(held_out_folds=0).fit(tracks)
+    with pytest.raises(ValueError, match="'held_out_folds'.* no effect"):
+        CASNSC(held_out_folds=3).fit(tracks)  # counts, no behaviours: nothing is held out

@@ -14,7 +14,9 @@ def test_standard_methods_rows_and_quick_sizes():
     methods, skipped = standard_methods(quick=True, seed=3)
     names = ["CVM"] + [get_feature_set(f).method_name
                        for f in ("asnsc", "casnsc1", "casnsc2", "casnsc3")]
-    assert list(methods) == names + ["B-CASNSC-3"]
+    assert list(methods) == names[:2] + ["ASNSC-CV"] + names[2:] + ["B-CASNSC-3"]
+    cv = methods["ASNSC-CV"]()
+    assert cv.prior_mean == "constant_velocity" and cv.behaviours == ("keep",)
     assert skipped == []
     est = methods["CASNSC-3"]()
     assert all(getattr(est, k) == v for k, v in QUICK.items())
@@ -29,7 +31,7 @@ def test_standard_methods_rows_and_quick_sizes():
 
 def test_standard_methods_without_a_scene_skip_the_context_rows():
     methods, skipped = standard_methods(scene_available=False)
-    assert list(methods) == ["CVM", "ASNSC"]
+    assert list(methods) == ["CVM", "ASNSC", "ASNSC-CV"]  # ASNSC-CV needs no map
     assert len(skipped) == 3 and all("needs a scene" in s for s in skipped)
     assert skipped[0].startswith("CASNSC-1:")
 
@@ -77,12 +79,30 @@ def test_fit_predict_and_csv_without_scene(tmp_path, capsys):
     assert "skipped: decision protocol" in capsys.readouterr().err
 
 
+@pytest.mark.slow
+def test_transfer_fits_on_one_data_set_and_tests_on_another(tmp_path, capsys):
+    out = tmp_path / "t"
+    rc = main(["transfer", "--train", SMALL, "--test", "synthetic:seed=5,n_train=20,n_test=5",
+               "--quick", "--methods", "CVM,CASNSC-3", "--out", str(out), "--no-progress"])
+    assert rc == 0
+    table = json.loads((out / "table1.json").read_text())
+    assert table["protocol"] == "sliding" and table["folds"] == 1
+    assert table["train"] == "synthetic:seed=2,quick" and table["test"].startswith("synthetic:seed=5")
+    assert [r["method"] for r in table["rows"]] == ["CVM", "CASNSC-3"]
+    row = table["rows"][1]
+    assert set(row["strata"]) <= {"straight", "turning", "stopping"}
+    assert row["paired"]["vs"] == "CVM" and row["paired"]["n_cases"] == table["n_cases"]
+    assert "paired differences against CVM" in capsys.readouterr().out
+
+
 @pytest.mark.parametrize("argv, message", [
+    (["transfer", "--train", SMALL, "--train", SMALL, "--test", SMALL], "pass one --train"),
     (["reproduce", "--data", "bogus"], "unknown data spec 'bogus'"),
     (["reproduce", "--data", "csv:/nonexistent.csv"], "not found"),
     (["reproduce", "--data", SMALL, "--methods", "NOPE"], "unknown or unavailable method"),
     (["predict", "--model", "/nonexistent.pt", "--track-id", "x"], "model file not found"),
 ])
 def test_errors_exit_2_with_a_message(argv, message, tmp_path, capsys):
-    assert main(argv + ["--out", str(tmp_path)] if argv[0] == "reproduce" else argv) == 2
+    assert main(argv + ["--out", str(tmp_path)] if argv[0] in ("reproduce", "transfer")
+                else argv) == 2
     assert message in capsys.readouterr().err

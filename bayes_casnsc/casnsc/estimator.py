@@ -107,6 +107,10 @@ class CASNSC(Estimator):
         scene, the nearest corner's signals and curb distances), fitted on every window of
         the training tracks (:class:`~bayes_casnsc.behaviours.BehaviourModel`); the
         patterns' candidates share ``p(pattern)``
+    held_out_folds : int, how the training tracks are held out for B-CASNSC's tempering and
+        the behaviour labels: ``1`` (default) one model fitted on 80 % of them predicts the
+        other 20 %; ``K >= 2`` K models cross-fitted so that every training track is
+        predicted once by a model that did not see it (K more fits, K-fold more labels)
     seed : int
     progress : bool, show tqdm progress bars while fitting
 
@@ -135,7 +139,8 @@ class CASNSC(Estimator):
                  transition_features: tuple[str, ...] = ("signals",),
                  transition_config: Any = None, temper: bool = True,
                  marginalize_source: bool = False, prior_mean: str = "auto",
-                 behaviours: Any = "auto", seed: int = 0, progress: bool = False):
+                 behaviours: Any = "auto", held_out_folds: int = 1, seed: int = 0,
+                 progress: bool = False):
         self.feature_set = feature_set
         self.n_atoms = n_atoms
         self.lam = lam
@@ -158,6 +163,7 @@ class CASNSC(Estimator):
         self.marginalize_source = marginalize_source
         self.prior_mean = prior_mean
         self.behaviours = behaviours
+        self.held_out_folds = held_out_folds
         self.seed = seed
         self.progress = progress
 
@@ -186,6 +192,7 @@ class CASNSC(Estimator):
         check_number("init_pieces", self.init_pieces, 0, integer=True)
         check_number("min_speed", self.min_speed, 0, strict=False)
         check_number("seed", self.seed, -1, integer=True, strict=True)
+        check_number("held_out_folds", self.held_out_folds, 1, integer=True, strict=False)
         for name in ("count_prior", "temper", "marginalize_source", "progress"):
             check_bool(name, getattr(self, name))
         check_choice("transition_model", self.transition_model, ("counts", "bayes"))
@@ -198,11 +205,14 @@ class CASNSC(Estimator):
         idle = _COUNTS_ONLY if self.transition_model == "bayes" else _BAYES_ONLY
         if self._behaviours:  # the behaviour categorical reads transition_config too
             idle = tuple(p for p in idle if p != "transition_config")
+        if not (self._behaviours or (self.transition_model == "bayes" and self.temper)):
+            idle += ("held_out_folds",)  # nothing is held out
         wasted = sorted(set(idle) & set(self.non_default_params()))
         if wasted:
             raise ParameterError(
                 f"{wasted} ha{'s' if len(wasted) == 1 else 've'} no effect with "
-                f"transition_model={self.transition_model!r}; leave "
+                f"transition_model={self.transition_model!r}, behaviours={self._behaviours!r}"
+                f"{'' if self.temper else ', temper=False'}; leave "
                 f"{'it' if len(wasted) == 1 else 'them'} at the default")
 
     def _is_fitted(self) -> bool:
@@ -254,19 +264,11 @@ class CASNSC(Estimator):
             self.transition_model_ = fit_transition_model(
                 stage.tracks, seg, scene, support, self.transition_features,
                 self.transition_config, self.seed)
-        inner_model, val = self._inner_fit(stage.tracks, scene)
-        if self.transition_model == "bayes" and self.temper and inner_model is not None:
-            tempering = fit_tempering(inner_model, val, scene)
+        held_out = self._held_out(stage.tracks, scene)
+        if self.transition_model == "bayes" and self.temper and held_out:
+            tempering = fit_tempering(held_out, scene)
         if self._behaviours:
-            self.behaviour_model_ = BehaviourModel(
-                self._behaviours, BEHAVIOUR_CONTEXT if fs.needs_scene else (),
-                self.transition_config, dt=self.dt, obs_s=self.obs_s,
-                horizon_s=self.horizon_s).fit(
-                    stage.tracks, scene, label_tracks=None if inner_model is None else val,
-                    pattern_candidates=None if inner_model is None else (
-                        lambda cases: [p.paths for p in inner_model.predict_sets(
-                            [c.window.observed for c in cases], scene,
-                            [c.window.t_now for c in cases])]))
+            self.behaviour_model_ = self._fit_behaviours(fs, stage.tracks, scene, held_out)
         self.temperature_ = tempering.temperature
         self.temperature_scores_ = tempering.temperature_scores
         self.std_scale_ = tempering.std_scale
@@ -275,22 +277,47 @@ class CASNSC(Estimator):
         self.fit_time_s_ = time.perf_counter() - t0
         return self
 
-    def _inner_fit(self, tracks, scene):
-        """The model of the inner split (:func:`~.tempering.inner_split`), fitted on 80 % of
-        the training tracks without tempering and behaviours, and the 20 % validation tracks:
-        the held-out predictions that B-CASNSC's tempering and the behaviour labels need.
-        ``(None, None)`` when neither is needed or too few inner tracks (fewer than K, or 2)."""
+    def _held_out(self, tracks, scene) -> list:
+        """``(model, val)`` pairs of :func:`~.tempering.inner_split` with ``held_out_folds``:
+        each model fitted on the training tracks outside ``val``, without tempering and
+        behaviours; the held-out predictions that B-CASNSC's tempering and the behaviour
+        labels need. Empty when neither is needed or a split leaves too few tracks to fit on
+        (fewer than K, or 2)."""
         if not (self._behaviours or (self.transition_model == "bayes" and self.temper)):
-            return None, None
-        inner, val = inner_split(tracks, self.seed)
-        if len(inner) < max(2, self.n_atoms_) or not len(val):
-            return None, None
-        over = {"progress": False, "behaviours": ()}
+            return []
+        splits = inner_split(tracks, self.seed, self.held_out_folds)
+        if any(len(inner) < max(2, self.n_atoms_) or not len(val) for inner, val in splits):
+            return []
+        over = {"progress": False, "behaviours": (), "held_out_folds": 1}
         if self.transition_model == "bayes":
             over["temper"] = False
         else:
             over["transition_config"] = None  # read only by the behaviours there
-        return type(self)(**(self.get_params() | over)).fit(inner, scene), val
+        params = self.get_params() | over
+        return [(type(self)(**params).fit(inner, scene), val) for inner, val in splits]
+
+    def _fit_behaviours(self, fs, tracks, scene, held_out) -> BehaviourModel:
+        """The behaviour categorical, labelled on the held-out tracks with the patterns of the
+        model that did not see them (on every training window by the behaviours alone when
+        there is no held-out model)."""
+        model_of = {tid: m for m, val in held_out for tid in val.ids}
+
+        def pattern_candidates(cases):
+            out = [None] * len(cases)
+            for m in {id(v): v for v in model_of.values()}.values():
+                idx = [i for i, c in enumerate(cases) if model_of[c.track_id] is m]
+                sets = m.predict_sets([cases[i].window.observed for i in idx], scene,
+                                      [cases[i].window.t_now for i in idx]) if idx else []
+                for i, ps in zip(idx, sets):
+                    out[i] = ps.paths
+            return out
+
+        label_tracks = tracks.subset(list(model_of)) if held_out else None
+        return BehaviourModel(
+            self._behaviours, BEHAVIOUR_CONTEXT if fs.needs_scene else (), self.transition_config,
+            dt=self.dt, obs_s=self.obs_s, horizon_s=self.horizon_s).fit(
+                tracks, scene, label_tracks=label_tracks,
+                pattern_candidates=pattern_candidates if held_out else None)
 
     def learn_dictionary(self, tracks: Any, scene: Scene | None = None) -> DictionaryStage:
         """The first stage of :meth:`fit`: grid, dictionary and segmentation, no GPs.

@@ -6,20 +6,19 @@ The weights are ``w_j ∝ p(j | k_hat, c) P(t' | GP_{k_hat j})^beta``. The GP li
 ``s`` on the positional std is chosen: the rolled-out GP variance describes heading noise
 along one pattern, not the spread of real futures.
 
-Both are chosen on an inner split of the *training* tracks only (:func:`fit_tempering`).
+Both are chosen on held-out *training* tracks only (:func:`inner_split`, :func:`fit_tempering`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-import torch
 
 from ..data.tracks import TrackSet
 from ..evaluation import metrics as M
 from ..evaluation.protocols import decision_cases, sliding_cases
-from ..prediction import BatchPrediction
 from ..scene.scene import Scene
 
 __all__ = ["Tempering", "fit_tempering", "inner_split", "TEMPERATURES", "STD_SCALES",
@@ -44,61 +43,76 @@ class Tempering:
     std_scale_scores: dict = field(default_factory=dict)
 
 
-def inner_split(tracks: TrackSet, seed: int) -> tuple[TrackSet, TrackSet]:
-    """The training tracks split by track (seeded): ``(inner 80 %, validation 20 %)``."""
+def inner_split(tracks: TrackSet, seed: int, folds: int = 1) -> list[tuple[TrackSet, TrackSet]]:
+    """The training tracks split by track (seeded) into ``(inner, validation)`` pairs.
+
+    ``folds=1``: one pair, a fifth of the tracks (at least one) held out. ``folds=K >= 2``:
+    K pairs whose validation parts partition the tracks (cross-fitting: every training track
+    is predicted once by a model that did not see it).
+    """
     ids = list(tracks.ids)
     perm = np.random.default_rng(int(seed) + 7).permutation(len(ids))
-    n_val = max(1, len(ids) // VALIDATION_FOLDS)
-    return (tracks.subset([ids[i] for i in perm[n_val:]]),
-            tracks.subset([ids[i] for i in perm[:n_val]]))
+    if int(folds) <= 1:
+        n_val = max(1, len(ids) // VALIDATION_FOLDS)
+        parts = [perm[:n_val]]
+    else:
+        parts = [p for p in np.array_split(perm, int(folds)) if len(p)]
+    out = []
+    for part in parts:
+        held = set(part.tolist())
+        out.append((tracks.subset([ids[i] for i in range(len(ids)) if i not in held]),
+                    tracks.subset([ids[i] for i in sorted(held)])))
+    return out
 
 
-def _tempered_weights(b: BatchPrediction, beta: float) -> np.ndarray:
-    return torch.softmax(beta * b.log_likelihoods.nan_to_num(neginf=0.0) + b.log_prior,
-                         dim=1).numpy()
-
-
-def fit_tempering(model, val: TrackSet, scene: Scene | None) -> Tempering:
-    """Choose ``beta`` and the std factor on the validation tracks of the inner split.
-
-    ``model`` is the estimator fitted (untempered, without behaviours) on the other 80 % of
-    the training tracks (:func:`inner_split`); it predicts the ``decision`` cases of the
-    validation tracks (plus ``sliding`` cases when there are fewer than 5). Each ``beta`` of
-    :data:`TEMPERATURES` re-weights the same candidates; the one with the lowest mean Brier
-    score of the weights against the correct candidate
-    (:func:`~bayes_casnsc.evaluation.metrics.correct_candidate`) is kept. Then each factor of
-    :data:`STD_SCALES` scales the std, scored by the mean mixture NLL of the true futures.
-
-    Parameters
-    ----------
-    model : fitted estimator with ``predict_batch``
-    val : the validation tracks; scene : their scene
-    """
+def _cases(val: TrackSet, scene: Scene | None) -> list:
     try:
         cases = decision_cases(val, scene)
     except ValueError:
         cases = []
     if len(cases) < 5:
         cases += sliding_cases(val)
-    if not cases:
+    return cases
+
+
+def _tempered(ll: np.ndarray, lp: np.ndarray, beta: float) -> np.ndarray:
+    eta = beta * np.nan_to_num(ll, neginf=0.0) + lp
+    w = np.exp(eta - eta.max())
+    return w / w.sum()
+
+
+def fit_tempering(held_out: Sequence[tuple[object, TrackSet]], scene: Scene | None) -> Tempering:
+    """Choose ``beta`` and the std factor on held-out training tracks.
+
+    ``held_out`` holds ``(model, val)`` pairs (:func:`inner_split`): each model is the
+    estimator fitted (untempered, without behaviours) on the training tracks outside its
+    ``val``, and predicts the ``decision`` cases of ``val`` (plus ``sliding`` cases when
+    there are fewer than 5). The cases of all pairs are pooled. Each ``beta`` of
+    :data:`TEMPERATURES` re-weights the same candidates; the one with the lowest mean Brier
+    score of the weights against the correct candidate
+    (:func:`~bayes_casnsc.evaluation.metrics.correct_candidate`) is kept. Then each factor of
+    :data:`STD_SCALES` scales the std, scored by the mean mixture NLL of the true futures.
+    """
+    rows = []  # per case: (paths (J, H, 2), std (J, H), ll (J,), lp (J,), future, correct)
+    for model, val in held_out:
+        cases = _cases(val, scene)
+        if not cases:
+            continue
+        b = model.predict_batch([c.window.observed for c in cases], scene,
+                                [c.window.t_now for c in cases])
+        for i, c in enumerate(cases):
+            m = b.mask[i].numpy()
+            paths = b.paths[i].numpy()[m]
+            correct = int(M.correct_candidate(paths, np.ones(m.sum()), c.window.observed.xy[-1],
+                                              c.window.future.xy))
+            rows.append((paths, b.std[i].numpy()[m], b.log_likelihoods[i].numpy()[m],
+                         b.log_prior[i].numpy()[m], c.window.future.xy, correct))
+    if not rows:
         return Tempering()
-    b = model.predict_batch([c.window.observed for c in cases], scene,
-                                       [c.window.t_now for c in cases])
-    masks = [b.mask[i].numpy() for i in range(len(cases))]
-    correct = [int(M.correct_candidate(b.paths[i].numpy()[m], np.ones(m.sum()),
-                                       c.window.observed.xy[-1], c.window.future.xy))
-               for i, (c, m) in enumerate(zip(cases, masks))]
-    scores = {}
-    for beta in TEMPERATURES:
-        w = _tempered_weights(b, beta)
-        scores[beta] = float(np.mean([M.brier_score(w[i][m], correct[i])
-                                      for i, m in enumerate(masks)]))
+    scores = {beta: float(np.mean([M.brier_score(_tempered(ll, lp, beta), k)
+                                   for _, _, ll, lp, _, k in rows])) for beta in TEMPERATURES}
     best = min(scores.values())
     beta = max(bt for bt, v in scores.items() if v <= best + 1e-12)
-    w = _tempered_weights(b, beta)
-    nll = {}
-    for sc in STD_SCALES:
-        nll[sc] = float(np.mean([
-            M.mixture_nll(b.paths[i].numpy()[m], sc * b.std[i].numpy()[m], w[i][m],
-                          c.window.future.xy) for i, (c, m) in enumerate(zip(cases, masks))]))
+    nll = {sc: float(np.mean([M.mixture_nll(p, sc * sd, _tempered(ll, lp, beta), f)
+                              for p, sd, ll, lp, f, _ in rows])) for sc in STD_SCALES}
     return Tempering(float(beta), scores, float(min(nll, key=nll.get)), nll)
