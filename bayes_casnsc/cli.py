@@ -18,9 +18,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .exceptions import DataError, ParameterError
+from .exceptions import BayesCasnscError, DataError, ParameterError
+from .outputs import RunFolder, write_atomic
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "EXIT_ERROR", "EXIT_INTERRUPTED"]
+
+#: Exit status of a refused input or a failed command (a one-line message on stderr).
+EXIT_ERROR = 2
+#: Exit status after Ctrl-C (the run folder's ``run.json`` says ``interrupted``).
+EXIT_INTERRUPTED = 130
 
 
 def _n_atoms(text: str):
@@ -40,7 +46,7 @@ def _pick_cases(cases: list, n: int = 3) -> list:
     return [turning[i] for i in idx]
 
 
-def _figures(res, scene, out: Path) -> list[str]:
+def _figures(res, scene, run) -> list[str]:
     """``atoms.png`` (ASNSC's dictionary) and ``predictions.png`` from the first fold."""
     import matplotlib
 
@@ -57,7 +63,8 @@ def _figures(res, scene, out: Path) -> list[str]:
     if atom_model is not None:
         fig, ax = plt.subplots(figsize=(7, 7))
         plot_atoms(atom_model.atoms_, atom_model.grid_, scene, ax=ax)
-        fig.savefig(out / "atoms.png", dpi=120, bbox_inches="tight")
+        run.write("atoms.png", lambda p: fig.savefig(p, format="png", dpi=120,
+                                                     bbox_inches="tight"))
         plt.close(fig)
         written.append("atoms.png")
     if fold.cases:
@@ -67,7 +74,8 @@ def _figures(res, scene, out: Path) -> list[str]:
                      for name, m in fold.models.items()}
             rows.append((c.window.observed.xy, c.window.future.xy, preds))
         fig = plot_comparison(rows, scene, fold.train)
-        fig.savefig(out / "predictions.png", dpi=110, bbox_inches="tight")
+        run.write("predictions.png", lambda p: fig.savefig(p, format="png", dpi=110,
+                                                           bbox_inches="tight"))
         plt.close(fig)
         written.append("predictions.png")
     return written
@@ -104,28 +112,29 @@ def cmd_reproduce(args) -> int:
     from .data.spec import load_data_spec
     from .evaluation import cross_validate, table_markdown
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    data = load_data_spec(args.data, args.scene, quick=args.quick)
-    protocol, methods, skipped = _reproduce_setup(args, data)
-    for s in skipped:
-        print(f"skipped: {s}", file=sys.stderr)
-    folds = args.folds if args.folds is not None else (3 if args.quick else 5)
-    t0 = time.perf_counter()
-    res = cross_validate(methods, data.tracks, data.scene, protocol=protocol, folds=folds,
-                         seed=args.seed, dataset=data.name, progress=not args.no_progress,
-                         max_cases_per_fold=args.max_cases_per_fold)
-    res.skipped = skipped
-    table = res.table()
-    table["wall_time_s"] = time.perf_counter() - t0
-    (out / "table1.json").write_text(json.dumps(table, indent=1))
-    md = table_markdown(table)
-    if not args.no_figures:
-        figs = _figures(res, data.scene, out)
-        md += "\nFigures: " + ", ".join(figs) + "\n"
-    (out / "table1.md").write_text(md)
+    if args.max_cases_per_fold is not None and args.max_cases_per_fold < 1:
+        raise ParameterError(f"--max-cases-per-fold must be >= 1, got {args.max_cases_per_fold}")
+    with RunFolder(args.out, "reproduce", vars(args)) as run:
+        data = load_data_spec(args.data, args.scene, quick=args.quick)
+        protocol, methods, skipped = _reproduce_setup(args, data)
+        for s in skipped:
+            print(f"skipped: {s}", file=sys.stderr)
+        folds = args.folds if args.folds is not None else (3 if args.quick else 5)
+        t0 = time.perf_counter()
+        res = cross_validate(methods, data.tracks, data.scene, protocol=protocol, folds=folds,
+                             seed=args.seed, dataset=data.name, progress=not args.no_progress,
+                             max_cases_per_fold=args.max_cases_per_fold)
+        res.skipped = skipped
+        table = res.table()
+        table["wall_time_s"] = time.perf_counter() - t0
+        md = table_markdown(table)
+        if not args.no_figures:
+            figs = _figures(res, data.scene, run)
+            md += "\nFigures: " + ", ".join(figs) + "\n"
+        run.write("table1.json", json.dumps(table, indent=1))
+        run.write("table1.md", md)
     print(md)
-    print(f"wrote {out / 'table1.json'} ({table['wall_time_s']:.1f} s)")
+    print(f"wrote {run.path / 'table1.json'} ({table['wall_time_s']:.1f} s)")
     return 0
 
 
@@ -155,21 +164,20 @@ def cmd_transfer(args) -> int:
         m for m in TRANSFER_METHODS if m in methods))
     for s in skipped:
         print(f"skipped: {s}", file=sys.stderr)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
-    res = evaluate_transfer(methods, train.tracks, train.scene, test.tracks, test.scene,
-                            protocol=args.protocol, dataset=f"{train.name} -> {test.name}",
-                            seed=args.seed, progress=not args.no_progress)
-    res.skipped = skipped
-    table = res.table()
-    table["train"], table["test"] = train.name, test.name
-    table["wall_time_s"] = time.perf_counter() - t0
-    (out / "table1.json").write_text(json.dumps(table, indent=1))
-    md = table_markdown(table)
-    (out / "table1.md").write_text(md)
+    with RunFolder(args.out, "transfer", vars(args)) as run:
+        t0 = time.perf_counter()
+        res = evaluate_transfer(methods, train.tracks, train.scene, test.tracks, test.scene,
+                                protocol=args.protocol, dataset=f"{train.name} -> {test.name}",
+                                seed=args.seed, progress=not args.no_progress)
+        res.skipped = skipped
+        table = res.table()
+        table["train"], table["test"] = train.name, test.name
+        table["wall_time_s"] = time.perf_counter() - t0
+        md = table_markdown(table)
+        run.write("table1.json", json.dumps(table, indent=1))
+        run.write("table1.md", md)
     print(md)
-    print(f"wrote {out / 'table1.json'} ({table['wall_time_s']:.1f} s)")
+    print(f"wrote {run.path / 'table1.json'} ({table['wall_time_s']:.1f} s)")
     return 0
 
 
@@ -219,7 +227,7 @@ def cmd_predict(args) -> int:
     d["track_id"] = args.track_id
     text = json.dumps(d)
     if args.out:
-        Path(args.out).write_text(text)
+        write_atomic(args.out, text)
         print(f"wrote {args.out}")
     names = {-2: "keep going", -3: "wait"}
     summary = ", ".join(f"{names.get(int(a), f'atom {a}')}: w={w:.3f}"
@@ -249,15 +257,15 @@ def cmd_ard(args) -> int:
         kw.update(QUICK_ARD)
     # where the data come with a training split (the simulator's), only those tracks are used
     tracks = data.tracks if data.train_ids is None else data.tracks.subset(data.train_ids)
-    models, table = ard_report(tracks, data.scene, progress=not args.no_progress, **kw)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "ard_relevance.json").write_text(json.dumps(table, indent=1))
-    md = ard_markdown(table)
-    (out / "ard_relevance.md").write_text(md)
-    ax = plot_ard(models)
-    ax.figure.savefig(out / "ard_relevance.png", dpi=120, bbox_inches="tight")
-    plt.close(ax.figure)
+    with RunFolder(args.out, "ard", vars(args)) as run:
+        models, table = ard_report(tracks, data.scene, progress=not args.no_progress, **kw)
+        md = ard_markdown(table)
+        ax = plot_ard(models)
+        run.write("ard_relevance.png", lambda p: ax.figure.savefig(p, format="png", dpi=120,
+                                                                   bbox_inches="tight"))
+        plt.close(ax.figure)
+        run.write("ard_relevance.json", json.dumps(table, indent=1))
+        run.write("ard_relevance.md", md)
     print(md)
     return 0
 
@@ -283,7 +291,7 @@ def cmd_bench(args) -> int:
     text = json.dumps(res, indent=1)
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(text)
+        write_atomic(args.json, text)
     print(text)
     return 0
 
@@ -375,9 +383,12 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, TypeError, FileNotFoundError) as exc:
+    except KeyboardInterrupt:
+        print("bayes-casnsc: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except (BayesCasnscError, ValueError, TypeError, OSError) as exc:
         print(f"bayes-casnsc: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_ERROR
 
 
 if __name__ == "__main__":  # pragma: no cover

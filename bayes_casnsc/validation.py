@@ -13,7 +13,7 @@ import numpy as np
 
 from .exceptions import ParameterError
 
-__all__ = ["check_number", "check_bool", "check_choice", "check_instance"]
+__all__ = ["check_number", "check_bool", "check_choice", "check_instance", "check_names"]
 
 
 def check_number(name: str, value: Any, lo: float = 0.0, *, integer: bool = False,
@@ -57,3 +57,25 @@ def check_instance(name: str, value: Any, types: type | tuple[type, ...],
                  else " or ".join(t.__name__ for t in types))
         raise ParameterError(f"{name} must be a {names}{' or None' if allow_none else ''}, "
                              f"got {type(value).__name__}")
+
+
+def check_names(name: str, value: Any, allowed: Iterable[str], *, allow_empty: bool = True
+                ) -> tuple[str, ...]:
+    """``value`` (one name or a sequence of names) as a tuple of distinct names from
+    ``allowed``, in the order given; :class:`ParameterError` otherwise."""
+    allowed = tuple(allowed)
+    if isinstance(value, str):
+        value = (value,)
+    try:
+        names = tuple(value)
+    except TypeError:
+        raise ParameterError(f"{name} must be a name or a sequence of names from {allowed}, "
+                             f"got {value!r}") from None
+    if not names and not allow_empty:
+        raise ParameterError(f"{name} must name at least one of {allowed}")
+    unknown = [n for n in names if n not in allowed]
+    if unknown:
+        raise ParameterError(f"{name}: unknown {unknown[0]!r}; available: {list(allowed)}")
+    if len(set(names)) != len(names):
+        raise ParameterError(f"{name} repeats a name: {names}")
+    return names

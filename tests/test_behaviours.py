@@ -156,7 +156,7 @@ def test_state_roundtrip_and_errors(fitted_behaviours):
                                bm.predict(xy, np.zeros(len(xy))).proba, atol=1e-12)
     with pytest.raises(NotFittedError):
         BehaviourModel().predict(xy, np.zeros(len(xy)))
-    with pytest.raises(ParameterError, match="behaviours must be"):
+    with pytest.raises(ParameterError, match="behaviours: unknown 'fly'"):
         BehaviourModel(behaviours=("fly",)).fit(_tracks(1))
     short = TrackSet([Track("s", DT * np.arange(30), np.c_[np.arange(30) * 0.13, np.zeros(30)])])
     with pytest.raises(DataError, match="no training window"):
@@ -195,7 +195,7 @@ def test_asnsc_cv_needs_no_map_and_round_trips(small_dataset, tmp_path):
     m2 = CASNSC.load(m.save(tmp_path / "cv.pt"))
     np.testing.assert_allclose(m2.predict(win.observed, None, win.t_now).weights, pred.weights,
                                atol=1e-12)
-    with pytest.raises(ParameterError, match="behaviours must be"):
+    with pytest.raises(ParameterError, match="behaviours repeats a name"):
         CASNSC(behaviours=("keep", "keep")).fit(small_dataset.train)
 
 

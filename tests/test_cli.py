@@ -95,12 +95,21 @@ def test_transfer_fits_on_one_data_set_and_tests_on_another(tmp_path, capsys):
     assert "paired differences against CVM" in capsys.readouterr().out
 
 
+def test_out_that_is_a_file_is_refused_before_any_computation(tmp_path, capsys):
+    f = tmp_path / "taken"
+    f.write_text("x")
+    assert main(["reproduce", "--data", SMALL, "--quick", "--out", str(f)]) == 2
+    assert "is not a directory" in capsys.readouterr().err
+    assert f.read_text() == "x"
+
+
 @pytest.mark.parametrize("argv, message", [
     (["transfer", "--train", SMALL, "--train", SMALL, "--test", SMALL], "pass one --train"),
     (["reproduce", "--data", "bogus"], "unknown data spec 'bogus'"),
     (["reproduce", "--data", "csv:/nonexistent.csv"], "not found"),
     (["reproduce", "--data", SMALL, "--methods", "NOPE"], "unknown or unavailable method"),
     (["predict", "--model", "/nonexistent.pt", "--track-id", "x"], "model file not found"),
+    (["reproduce", "--data", SMALL, "--max-cases-per-fold", "-1"], "--max-cases-per-fold must be"),
 ])
 def test_errors_exit_2_with_a_message(argv, message, tmp_path, capsys):
     assert main(argv + ["--out", str(tmp_path)] if argv[0] in ("reproduce", "transfer")

@@ -105,7 +105,7 @@ def test_transition_context_encoding(small_dataset):
 
     g = corner_signal_levels(scene, scene.map.nearest_corner(tr.xy), tr.t)
     np.testing.assert_allclose(phi, 2 * g - 1)
-    with pytest.raises(ValueError, match="unknown context feature 'speed'"):
+    with pytest.raises(ValueError, match="context features: unknown 'speed'"):
         transition_context(tr.xy, tr.t, scene, ("speed",))
 
 

@@ -25,7 +25,8 @@ import numpy as np
 from ..data.tracks import TrackSet
 from ..evaluation import metrics as M
 from ..evaluation.protocols import Case, sliding_cases
-from ..exceptions import DataError, ParameterError
+from ..exceptions import DataError
+from ..validation import check_names
 
 __all__ = ["BEHAVIOURS", "PATTERN", "check_behaviours", "training_windows", "behaviour_labels", "WINDOW_STEP_S"]
 
@@ -39,17 +40,7 @@ WINDOW_STEP_S = 0.5
 
 def check_behaviours(behaviours: Sequence[str]) -> tuple[str, ...]:
     """``behaviours`` as a tuple in :data:`BEHAVIOURS` order, checked."""
-    if isinstance(behaviours, str):
-        behaviours = (behaviours,)
-    try:
-        names = tuple(behaviours)
-    except TypeError:
-        raise ParameterError(f"behaviours must be a sequence of names from {BEHAVIOURS}, "
-                             f"got {behaviours!r}") from None
-    bad = [b for b in names if b not in BEHAVIOURS]
-    if bad or len(set(names)) != len(names):
-        raise ParameterError(f"behaviours must be distinct names from {BEHAVIOURS}, got "
-                             f"{behaviours!r}")
+    names = check_names("behaviours", behaviours, BEHAVIOURS)
     return tuple(b for b in BEHAVIOURS if b in names)
 
 

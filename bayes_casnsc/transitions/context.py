@@ -14,7 +14,7 @@ import numpy as np
 from ..exceptions import DataError, ParameterError
 from ..features import corner_signal_levels, curb_distance_features
 from ..scene.scene import Scene
-from ..validation import check_instance, check_number
+from ..validation import check_instance, check_names, check_number
 
 __all__ = ["CONTEXT_FEATURES", "context_feature_names", "transition_context", "check_phi"]
 
@@ -27,22 +27,7 @@ CONTEXT_FEATURES: dict[str, tuple[str, ...]] = {
 
 def _features_tuple(features: Any) -> tuple[str, ...]:
     """``features`` (a group name or a sequence of names) as a checked tuple of group names."""
-    if isinstance(features, str):
-        features = (features,)
-    try:
-        feats = tuple(features)
-    except TypeError:
-        raise ParameterError(f"features must be a name or a sequence of names, got "
-                             f"{features!r}") from None
-    if not feats:
-        raise ParameterError("features must name at least one context feature group")
-    for f in feats:
-        if f not in CONTEXT_FEATURES:
-            raise ParameterError(f"unknown context feature {f!r}; available: "
-                                 f"{sorted(CONTEXT_FEATURES)}")
-    if len(set(feats)) != len(feats):
-        raise ParameterError(f"context features repeated: {feats}")
-    return feats
+    return check_names("context features", features, CONTEXT_FEATURES, allow_empty=False)
 
 
 def context_feature_names(features: Any = ("signals",)) -> tuple[str, ...]:
