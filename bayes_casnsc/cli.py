@@ -36,7 +36,8 @@ def _n_atoms(text: str):
     try:
         return int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer or 'auto', got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"expected a positive integer or 'auto', got {text!r}") from None
 
 
 def _pick_cases(cases: list, n: int = 3) -> list:
@@ -115,7 +116,8 @@ def cmd_reproduce(args) -> int:
     if args.max_cases_per_fold is not None and args.max_cases_per_fold < 1:
         raise ParameterError(f"--max-cases-per-fold must be >= 1, got {args.max_cases_per_fold}")
     with RunFolder(args.out, "reproduce", vars(args)) as run:
-        data = load_data_spec(args.data, args.scene, quick=args.quick)
+        data = load_data_spec(args.data, args.scene, quick=args.quick,
+                              time_unit=args.time_unit)
         protocol, methods, skipped = _reproduce_setup(args, data)
         for s in skipped:
             print(f"skipped: {s}", file=sys.stderr)
@@ -185,7 +187,7 @@ def cmd_fit(args) -> int:
     from .casnsc import CASNSC
     from .data.spec import load_data_spec
 
-    data = load_data_spec(args.data, args.scene, quick=False)
+    data = load_data_spec(args.data, args.scene, quick=False, time_unit=args.time_unit)
     model = CASNSC(feature_set=args.feature_set, n_atoms=args.n_atoms, seed=args.seed,
                    progress=not args.no_progress).fit(data.tracks, data.scene)
     path = model.save(args.model_out)
@@ -214,7 +216,7 @@ def cmd_predict(args) -> int:
     from .data.spec import load_data_spec
 
     model = CASNSC.load(args.model)
-    data = load_data_spec(args.data, args.scene, quick=False)
+    data = load_data_spec(args.data, args.scene, quick=False, time_unit=args.time_unit)
     try:
         tr = data.tracks.by_id(args.track_id)
     except KeyError:
@@ -249,7 +251,8 @@ def cmd_ard(args) -> int:
     from .methods import QUICK_ARD
     from .relevance import ard_markdown, ard_report, plot_ard
 
-    data = load_data_spec(args.data, args.scene, quick=args.quick)
+    data = load_data_spec(args.data, args.scene, quick=args.quick,
+                          time_unit=args.time_unit)
     if data.scene is None:
         raise DataError("ARD relevance of the context feature sets needs a scene (--scene)")
     kw = dict(seed=args.seed)
@@ -306,6 +309,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="synthetic | synthetic:seed=N | csv:FILE | sind:PATH (a SinD "
                              "recording folder; default: synthetic)")
         sp.add_argument("--scene", default=None, help="scene JSON for csv: data")
+        sp.add_argument("--time-unit", choices=["s", "ms"], default="s",
+                        help="unit of the t column of csv: data (default s)")
         sp.add_argument("--seed", type=int, default=0)
         sp.add_argument("--no-progress", action="store_true", help="no progress bars")
 

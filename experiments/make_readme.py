@@ -375,6 +375,11 @@ for _name in ABLATION_FILES:
     COMMANDS[_name] = (f"the ablation of the project's model on {_where}",
                        "python experiments/ablation.py out/ablation")
 
+COMMANDS["oracle_synthetic_decision.json"] = (
+    "the route oracle (true route probabilities over the routes) beside CVM, synthetic "
+    "intersection, decision protocol, Table I folds",
+    "python experiments/oracle_synthetic.py out/oracle")
+
 FIGURE_COMMANDS = {
     "synthetic_atoms.png": "`atoms.png` of `bayes-casnsc reproduce --out out` (first fold's ASNSC "
                            "dictionary)",
@@ -1060,7 +1065,20 @@ def sec_ablation(inp: dict) -> list[str]:
         "chord) or `straight`. Every row uses the estimator's defaults (`n_atoms=\"auto\"`: "
         "one atom per four training tracks). `python experiments/ablation.py out/ablation`.")
     tabs = inp["tables"]
-    for name in ABLATION_FILES:
+    for name in ABLATION_FILES + ["oracle_synthetic_decision.json"]:
+        if name.startswith("oracle"):
+            out += ["### The route oracle on the synthetic intersection", ""]
+            out += para(
+                "`Oracle` weights one candidate per first-decision route by the simulator's "
+                "true route probabilities (the route taken is its true future, the others walk "
+                "their nominal centre lines): the best a predictor of the route can reach in "
+                "expectation, on the same folds and cases as the synthetic rows above "
+                "(`python experiments/oracle_synthetic.py out/oracle`).")
+            if name in tabs:
+                out += full_tables(tabs[name], name, METRICS) + [""]
+            else:
+                out += para(f"`results/{name}` is missing; run `{COMMANDS[name][1]}`.")
+            continue
         title = ("Synthetic intersection, decision protocol" if "synthetic" in name else
                  f"{CITY[name[9:-13]]} `{name[9:-13]}`, sliding protocol")
         out += [f"### {title}", ""]

@@ -28,7 +28,8 @@ from ..evaluation.protocols import Case, sliding_cases
 from ..exceptions import DataError
 from ..validation import check_names
 
-__all__ = ["BEHAVIOURS", "PATTERN", "check_behaviours", "training_windows", "behaviour_labels", "WINDOW_STEP_S"]
+__all__ = ["BEHAVIOURS", "PATTERN", "check_behaviours", "training_windows", "behaviour_labels",
+           "WINDOW_STEP_S"]
 
 #: The behaviours that can be enabled, in output order.
 BEHAVIOURS = ("keep", "wait")

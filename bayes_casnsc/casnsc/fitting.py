@@ -28,7 +28,8 @@ from ..patterns.gp import GPConfig, GPPosterior, fit_motion_gps
 from ..scene.scene import Scene
 from ..transitions import BayesianTransitionModel, TransitionModelConfig, transition_dataset
 
-__all__ = ["DictionaryStage", "prepare_tracks", "auto_n_atoms", "TRACKS_PER_ATOM", "MAX_AUTO_ATOMS", "seed_pieces", "learn_dictionary",
+__all__ = ["DictionaryStage", "prepare_tracks", "auto_n_atoms", "TRACKS_PER_ATOM",
+           "MAX_AUTO_ATOMS", "seed_pieces", "learn_dictionary",
            "fit_patterns", "fit_transition_model", "MAX_SEED_PIECES"]
 
 #: k-means++ seeding needs candidates, not all of them: beyond this many pieces a seeded

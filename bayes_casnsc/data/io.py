@@ -6,8 +6,12 @@ A header row, then one row per sample::
 
     track_id,t,x,y[,extra columns...]
 
-``track_id`` is a string (kept as written), ``t`` seconds, ``x``/``y`` metres in the scene
-frame. Rows of one track need not be contiguous; within a track they are sorted by ``t``
+``track_id`` is a string (kept as written), ``t`` seconds (or milliseconds with
+``time_unit="ms"``), ``x``/``y`` metres in the scene frame. The units are checked when the
+file is read (:func:`check_track_units`): a median sampling interval or a walking speed that
+no pedestrian recording has is refused with the likely cause, never guessed. A UTF-8 byte-
+order mark is accepted, and ``.csv.gz`` files are read through gzip. Rows of one track need
+not be contiguous; within a track they are sorted by ``t``
 (times must then be strictly increasing: duplicates are an error). Optional columns:
 ``scene_id`` (string, one value per track), ``label`` (integer ground-truth segment id per
 sample). Other extra columns are ignored on read.
@@ -32,6 +36,8 @@ Corner frames (``e_l``, ``e_r``) are not stored: they are derived from the curbs
 from __future__ import annotations
 
 import csv
+import gzip
+import io
 import json
 import os
 from collections import defaultdict
@@ -39,28 +45,98 @@ from pathlib import Path
 
 import numpy as np
 
+from ..exceptions import DataError
 from ..scene.scene import Scene
+from ..validation import check_choice
 from .tracks import Track, TrackSet, as_trackset
 
-__all__ = ["read_tracks_csv", "write_tracks_csv", "read_scene_json", "write_scene_json"]
+__all__ = ["read_tracks_csv", "write_tracks_csv", "read_scene_json", "write_scene_json",
+           "check_track_units", "TIME_UNITS", "DT_RANGE_S", "SPEED_RANGE"]
 
 REQUIRED_COLUMNS = ("track_id", "t", "x", "y")
+#: Time units of a track CSV's ``t`` column and their length in seconds.
+TIME_UNITS = {"s": 1.0, "ms": 1e-3}
+#: Plausible median sampling interval of a pedestrian recording (s): 1 kHz to one per 5 s.
+DT_RANGE_S = (1e-3, 5.0)
+#: Plausible 90th percentile of the step speeds (m/s): pedestrians walk at 0.5-2 m/s.
+SPEED_RANGE = (0.2, 10.0)
 
 
-def read_tracks_csv(path: str | os.PathLike) -> TrackSet:
+def check_track_units(tracks: TrackSet, source: str = "tracks") -> None:
+    """Refuse tracks whose units cannot be seconds and metres, naming the likely cause.
+
+    The median sampling interval over all tracks must lie in :data:`DT_RANGE_S`, and the 90th
+    percentile of the step speeds ``|p_{k+1} - p_k| / (t_{k+1} - t_k)`` (the walking
+    speed; the median would be that of pedestrians waiting) in :data:`SPEED_RANGE`.
+    """
+    dts = np.concatenate([np.diff(tr.t) for tr in tracks if len(tr) > 1] or [np.zeros(0)])
+    if dts.size == 0:
+        return
+    dt = float(np.median(dts))
+    lo, hi = DT_RANGE_S
+    if dt > hi:
+        if 10.0 <= dt <= 5000.0:
+            raise DataError(f"{source}: t looks like milliseconds: median sampling interval "
+                            f"{dt:g}; pass time_unit='ms' (--time-unit ms)")
+        raise DataError(f"{source}: median sampling interval {dt:g} s; is t in seconds?")
+    if dt < lo:
+        raise DataError(f"{source}: median sampling interval {dt:g} s is below {lo:g} s; is t "
+                        "in seconds (not minutes or hours)?")
+    steps = [np.linalg.norm(np.diff(tr.xy, axis=0), axis=1) / np.diff(tr.t)
+             for tr in tracks if len(tr) > 1]
+    v90 = float(np.percentile(np.concatenate(steps), 90))
+    lo, hi = SPEED_RANGE
+    if v90 > hi:
+        raise DataError(f"{source}: pedestrians walk at {v90:.3g} m/s (90th percentile of the "
+                        f"step speeds, above {hi:g}); are x, y in metres (not centimetres or "
+                        "millimetres) and t in seconds?")
+    if v90 < lo:
+        raise DataError(f"{source}: pedestrians walk at {v90:.3g} m/s (90th percentile of the "
+                        f"step speeds, below {lo:g}); are x, y in metres (not kilometres or "
+                        "degrees) and t in seconds (not milliseconds)?")
+
+
+def _open_text(path: Path):
+    """The file as text: gzip for ``.gz``, the UTF-8 byte-order mark dropped."""
+    if path.suffix == ".gz":
+        return io.TextIOWrapper(gzip.open(path, "rb"), encoding="utf-8-sig", newline="")
+    return path.open(newline="", encoding="utf-8-sig")
+
+
+def read_tracks_csv(path: str | os.PathLike, time_unit: str = "s",
+                    check_units: bool = True) -> TrackSet:
     """Read tracks from a CSV file (format in the module docstring).
+
+    Parameters
+    ----------
+    path : the CSV (``.csv`` or ``.csv.gz``)
+    time_unit : ``"s"`` (default) or ``"ms"``, the unit of the ``t`` column
+    check_units : refuse implausible units (:func:`check_track_units`)
 
     Raises
     ------
     FileNotFoundError
         When the file is missing.
     ValueError
-        On a missing column, a non-numeric value (with its line number) or invalid tracks.
+        On a missing column, a non-numeric value (with its line number), invalid tracks or
+        implausible units (:class:`~bayes_casnsc.exceptions.DataError`).
     """
     path = Path(path)
+    check_choice("time_unit", time_unit, tuple(TIME_UNITS))
     if not path.is_file():
         raise FileNotFoundError(f"track CSV not found: {path}")
-    with path.open(newline="") as fh:
+    scale = TIME_UNITS[time_unit]
+    try:
+        tracks = _read_rows(path, scale)
+    except UnicodeDecodeError:
+        raise DataError(f"{path}: not UTF-8 text (a compressed file should end in .gz)") from None
+    if check_units:
+        check_track_units(tracks, str(path))
+    return tracks
+
+
+def _read_rows(path: Path, scale: float) -> TrackSet:
+    with _open_text(path) as fh:
         reader = csv.DictReader(fh)
         cols = reader.fieldnames or []
         missing = [c for c in REQUIRED_COLUMNS if c not in cols]
@@ -72,7 +148,7 @@ def read_tracks_csv(path: str | os.PathLike) -> TrackSet:
         for line_no, row in enumerate(reader, start=2):
             tid = row["track_id"]
             try:
-                t, x, y = float(row["t"]), float(row["x"]), float(row["y"])
+                t, x, y = float(row["t"]) * scale, float(row["x"]), float(row["y"])
                 lab = int(row["label"]) if has_label else 0
             except (TypeError, ValueError):
                 raise ValueError(

@@ -40,7 +40,8 @@ def _parse_options(text: str, spec: str) -> dict[str, str]:
     return out
 
 
-def load_data_spec(spec: str, scene_path: str | None = None, quick: bool = False) -> LoadedData:
+def load_data_spec(spec: str, scene_path: str | None = None, quick: bool = False,
+                   time_unit: str = "s") -> LoadedData:
     """Load a data spec.
 
     Parameters
@@ -49,6 +50,7 @@ def load_data_spec(spec: str, scene_path: str | None = None, quick: bool = False
         ``sind:PATH`` (all pedestrian tracks of the recording; ``quick`` has no effect)
     scene_path : optional scene JSON for ``csv:`` data
     quick : smaller synthetic pool (90 + 30 tracks) for quick runs
+    time_unit : the unit of a ``csv:`` file's ``t`` column (``"s"`` or ``"ms"``)
     """
     if not isinstance(spec, str) or not spec:
         raise ValueError(f"data spec must be a non-empty string, got {spec!r}")
@@ -72,7 +74,7 @@ def load_data_spec(spec: str, scene_path: str | None = None, quick: bool = False
     if kind == "csv":
         if not rest:
             raise ValueError("data spec 'csv:' needs a file: csv:PATH")
-        tracks = read_tracks_csv(rest)
+        tracks = read_tracks_csv(rest, time_unit=time_unit)
         scene = read_scene_json(scene_path) if scene_path else None
         return LoadedData(tracks, scene, f"csv:{Path(rest).name}")
     if kind == "sind":

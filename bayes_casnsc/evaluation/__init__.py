@@ -57,7 +57,8 @@ __all__ = [
     # scoring
     "METRIC_KEYS", "evaluate_case", "score_cases",
     # tables
-    "PAIRED_KEYS", "paired_summary", "method_records", "pooled_ece", "summarize_records", "reliability_pairs", "results_table",
+    "PAIRED_KEYS", "paired_summary", "method_records", "pooled_ece", "summarize_records",
+    "reliability_pairs", "results_table",
     "table_markdown",
     # cross-validation
     "FoldModels", "EvaluationResult", "cross_validate", "evaluate_transfer", "FitHook",

@@ -23,6 +23,9 @@ Modules
     :func:`simulate_intersection` (one recording) and :func:`make_dataset` (a train/test split).
 :mod:`.classify`
     :func:`classify_first_route`: which first route a future path takes.
+:mod:`.oracle`
+    :class:`RouteOracle`: the true route probabilities over the routes, the best a predictor
+    of the first decision can reach.
 """
 
 from .behaviour import (
@@ -45,6 +48,7 @@ from .geometry import (
     walkable_area,
 )
 from .labels import N_SEGMENTS, approach_label, crossing_label, departure_label, segment_name
+from .oracle import RouteOracle
 from .signal_plan import SignalPlan
 from .simulate import SyntheticDataset, make_dataset, simulate_intersection
 
@@ -56,5 +60,5 @@ __all__ = [
     "simulate_intersection", "make_dataset", "choice_probabilities",
     "second_choice_probabilities", "build_scene",
     "walkable_area", "segment_name", "approach_label", "crossing_label", "departure_label",
-    "classify_first_route",
+    "classify_first_route", "RouteOracle",
 ]
