@@ -125,7 +125,7 @@ def cmd_reproduce(args) -> int:
         t0 = time.perf_counter()
         res = cross_validate(methods, data.tracks, data.scene, protocol=protocol, folds=folds,
                              seed=args.seed, dataset=data.name, progress=not args.no_progress,
-                             max_cases_per_fold=args.max_cases_per_fold)
+                             max_cases_per_fold=args.max_cases_per_fold, jobs=args.jobs)
         res.skipped = skipped
         table = res.table()
         table["wall_time_s"] = time.perf_counter() - t0
@@ -324,6 +324,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "3 with --quick)")
     r.add_argument("--methods", default=None, help="comma-separated subset of rows")
     r.add_argument("--max-cases-per-fold", type=int, default=None)
+    r.add_argument("--jobs", type=int, default=1,
+                   help="worker processes for the (fold, method) fits (default 1)")
     r.add_argument("--no-figures", action="store_true")
     r.set_defaults(func=cmd_reproduce)
 

@@ -23,7 +23,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from ..data.tracks import TrackSet, as_trackset
-from ..exceptions import DataError
+from ..exceptions import DataError, ParameterError
 from ..scene.scene import Scene
 from ..validation import check_instance, check_number
 from .protocols import Case, cases_by_track, kfold_split, make_cases
@@ -136,6 +136,42 @@ def _capped(cases: list[Case], cap: int | None, rng: np.random.Generator) -> lis
     return [cases[i] for i in pick]
 
 
+def _fit_score_task(fold: int, name: str, factory, train: TrackSet, scene: Scene | None,
+                    cases: Sequence[Case], threads: int):
+    """One (fold, method) of a parallel run, in a worker: ``(records, fit time, model)``."""
+    import torch
+
+    torch.set_num_threads(int(threads))
+    t0 = time.perf_counter()
+    model = factory().fit(train, scene)
+    fit_s = time.perf_counter() - t0
+    return score_cases(model, name, fold, cases, scene), fit_s, model
+
+
+def _parallel_folds(res: EvaluationResult, methods, tracks: TrackSet, scene, splits, fold_cases,
+                    jobs: int, progress: bool) -> None:
+    """Every (fold, method) fit and scored in ``jobs`` worker processes (joblib, loky), each
+    with ``cpu_count // jobs`` torch threads; results gathered in the serial order."""
+    import os
+
+    from joblib import Parallel, delayed
+
+    threads = max(1, (os.cpu_count() or 1) // int(jobs))
+    tasks = [(f, name, factory, tracks.subset(train_ids), fold_cases[f])
+             for f, (train_ids, _) in enumerate(splits) for name, factory in methods.items()]
+    out = Parallel(n_jobs=int(jobs), backend="loky", return_as="generator")(
+        delayed(_fit_score_task)(f, name, factory, train, scene, cases, threads)
+        for f, name, factory, train, cases in tasks)
+    models: dict[str, Any] = {}
+    for (f, name, _, train, cases), (records, fit_s, model) in zip(
+            tasks, tqdm(out, total=len(tasks), desc="CV", disable=not progress)):
+        res.fit_time_s.setdefault(name, []).append(fit_s)
+        res.records += records
+        if f == 0:
+            models[name] = model
+            res.first_fold = FoldModels(models=dict(models), train=train, cases=cases)
+
+
 def cross_validate(
     methods: Mapping[str, Callable[[], Any]],
     tracks: TrackSet,
@@ -150,6 +186,7 @@ def cross_validate(
     *,
     on_fit: FitHook | None = None,
     on_prediction: PredictionHook | None = None,
+    jobs: int = 1,
 ) -> EvaluationResult:
     """Track-level K-fold comparison of several methods.
 
@@ -167,12 +204,21 @@ def cross_validate(
     case_kwargs : keyword arguments of the protocol's case function
     on_fit : ``on_fit(fold, name, model, train_tracks)``, called after each fit
     on_prediction : ``on_prediction(fold, name, case, prediction)``, after each prediction
+    jobs : worker processes (joblib): ``1`` (default) fits in this process; ``N > 1`` fits
+        and scores the (fold, method) pairs in N processes with ``cpu_count // N`` torch
+        threads each (the hooks then cannot run: they would run in the workers). The folds,
+        seeds and records are those of the serial run; the numbers agree up to the
+        floating-point order of the torch threads.
 
     Returns
     -------
     EvaluationResult, with the first fold's models in ``first_fold``
     """
     _check_run_args(methods, on_fit, on_prediction)
+    check_number("jobs", jobs, 1, integer=True, strict=False)
+    if jobs > 1 and (on_fit is not None or on_prediction is not None):
+        raise ParameterError("on_fit and on_prediction run in this process: use jobs=1 with "
+                             "hooks")
     if max_cases_per_fold is not None:
         check_number("max_cases_per_fold", max_cases_per_fold, 1, integer=True, strict=False)
     tracks = as_trackset(tracks)
@@ -184,11 +230,15 @@ def cross_validate(
                            methods=list(methods))
     splits = kfold_split(tracks.ids, folds, seed)
     rng = np.random.default_rng(seed)
+    all_cases = [_capped([c for tid in test_ids for c in by_track.get(tid, [])],
+                         max_cases_per_fold, rng) for _, test_ids in splits]
+    if jobs > 1:
+        _parallel_folds(res, methods, tracks, scene, splits, all_cases, jobs, progress)
+        return res
     bar = tqdm(total=folds * len(methods), desc=f"{protocol} CV", disable=not progress)
     for f, (train_ids, test_ids) in enumerate(splits):
         train = tracks.subset(train_ids)
-        fold_cases = _capped([c for tid in test_ids for c in by_track.get(tid, [])],
-                             max_cases_per_fold, rng)
+        fold_cases = all_cases[f]
         models = {}
         for name, factory in methods.items():
             models[name] = _fit_and_score(res, f, name, factory, train, scene, fold_cases,
