@@ -254,3 +254,49 @@ def test_state_round_trip(fitted, tmp_path):
         np.testing.assert_array_equal(back.log_count_proba(k), fitted.log_count_proba(k))
     assert back.w_summary() == fitted.w_summary()
     assert back.config == fitted.config
+
+
+def _informative_rows(n=240, seed=0):
+    rng = np.random.default_rng(seed)
+    phi = rng.normal(size=(n, 2))
+    src = rng.integers(0, 2, n)
+    tgt = np.where(src == 0, np.where(phi[:, 0] > 0, 1, 2), np.where(rng.random(n) < 0.5, 1, 3))
+    return TransitionData(source=src, target=tgt, phi=phi, feature_names=("a", "b"))
+
+
+def test_inference_data_has_named_dims_and_the_pointwise_likelihood():
+    az = pytest.importorskip("arviz")
+    cfg = TransitionModelConfig(svi_steps=300, num_samples=100)
+    m = BayesianTransitionModel(cfg).fit(_informative_rows())
+    idata = m.to_inference_data()
+    post = idata.posterior
+    assert post["w"].dims == ("chain", "draw", "pair", "feature")
+    assert list(post["feature"].values) == ["a", "b"]
+    assert list(post["pair"].values) == [f"{k}->{j}" for k, j in m.pairs_]
+    assert list(post["source"].values) == [k for k, _ in m.pairs_]
+    np.testing.assert_allclose(post["b"].values[0], m.b_samples_.numpy())
+    # the pointwise log likelihood is the log of each draw's predictive of the row's target
+    ll = idata.log_likelihood["y"].values[0]  # (S, N)
+    rows, y, phi = m.train_rows_
+    k0 = m.layout_.multi[int(rows[0])]
+    p = m.predict_proba_samples(k0, phi[:1])[:, 0, int(y[0])]
+    np.testing.assert_allclose(ll[:, 0], np.log(p), atol=1e-9)
+    assert np.isfinite(az.loo(idata).elpd_loo)
+    # persisted with the model
+    m2 = BayesianTransitionModel.from_state(m.to_state())
+    np.testing.assert_allclose(m2.pointwise_log_likelihood(), m.pointwise_log_likelihood())
+
+
+def test_compare_models_prefers_the_informative_feature():
+    pytest.importorskip("arviz")
+    from bayes_casnsc.transitions import compare_models, counts_only
+
+    cfg = TransitionModelConfig(svi_steps=300, num_samples=100)
+    data = _informative_rows()
+    models = {"context": BayesianTransitionModel(cfg).fit(data),
+              "counts": BayesianTransitionModel(cfg).fit(counts_only(data))}
+    table = compare_models(models)
+    assert list(table.index) == ["context", "counts"]
+    assert table.loc["counts", "elpd_diff"] > 10
+    with pytest.raises(ValueError, match="at least two"):
+        compare_models({"context": models["context"]})

@@ -504,6 +504,34 @@ class CASNSC(Estimator):
         phi, _ = transition_context(obs.xy[:, -1], obs.t_now, scene, self.transition_features)
         return bayes_row_log_prior(rows, self.transition_model_, phi)
 
+    def compare_transition_models(self, tracks: Any, scene: Scene,
+                                  feature_sets: Any = None, config: Any = None):
+        """PSIS-LOO comparison (``arviz.compare``) of Bayesian transition models with different
+        context features on this model's segmentation of its training ``tracks``
+        (:func:`~bayes_casnsc.transitions.compare_feature_sets`; default: counts only,
+        signals, signals and curbs). Pass the tracks the model was fitted on.
+
+        Returns
+        -------
+        (table, models) : the comparison DataFrame (best first) and the fitted models
+        """
+        from ..transitions import compare_feature_sets
+        from ..transitions.comparison import DEFAULT_FEATURE_SETS
+        from .fitting import prepare_tracks
+
+        self._check_fitted()
+        check_instance("scene", scene, Scene)
+        tracks = prepare_tracks(tracks, self.dt, self.min_segment)
+        if len(tracks) != len(self.labels_) or any(
+                len(tr) != len(lab) for tr, lab in zip(tracks, self.labels_)):
+            raise ParameterError(f"pass the {len(self.labels_)} tracks the model was fitted on "
+                                 f"(got {len(tracks)} usable tracks that do not match its "
+                                 "segmentation)")
+        support = {k: self.candidates(k) for k in range(self.n_atoms_) if (k, k) in self.gps_}
+        return compare_feature_sets(tracks, self.labels_, scene, support,
+                                    feature_sets or DEFAULT_FEATURE_SETS,
+                                    config or self.transition_config)
+
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | os.PathLike) -> Path:
         """Write the fitted model to ``path`` (see :mod:`~bayes_casnsc.casnsc.persistence`)."""

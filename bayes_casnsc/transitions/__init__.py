@@ -6,10 +6,12 @@
 - :mod:`.model`: the Pyro model and its flattened support layout;
 - :mod:`.inference`: SVI and NUTS;
 - :mod:`.bayes`: the estimator, :class:`BayesianTransitionModel`, and its configuration;
-- :mod:`.reports`: its Markdown summary and context-effect plot.
+- :mod:`.reports`: its Markdown summary and context-effect plot;
+- :mod:`.comparison`: models with different context features compared by PSIS-LOO (ArviZ).
 """
 
 from .bayes import BayesianTransitionModel
+from .comparison import compare_feature_sets, compare_models, counts_only
 from .config import TransitionModelConfig
 from .context import CONTEXT_FEATURES, context_feature_names, transition_context
 from .counts import COUNT_FLOOR, candidate_set, count_log_prior
@@ -22,4 +24,5 @@ __all__ = [
     "BayesianTransitionModel", "plot_context_effect",
     "context_feature_names", "summary_markdown",
     "COUNT_FLOOR", "candidate_set", "count_log_prior",
+    "compare_models", "compare_feature_sets", "counts_only",
 ]

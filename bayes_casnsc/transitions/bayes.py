@@ -13,6 +13,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+import torch
 
 from ..exceptions import DataError, NotFittedError
 from ..validation import check_choice, check_instance
@@ -27,7 +28,14 @@ from .data import (
     support_positions,
 )
 from .inference import fit_posterior
-from .model import SupportLayout, build_layout, model_args, pair_draws, source_proba
+from .model import (
+    SupportLayout,
+    build_layout,
+    masked_logits,
+    model_args,
+    pair_draws,
+    source_proba,
+)
 from .reports import summary_markdown
 
 __all__ = ["BayesianTransitionModel"]
@@ -58,6 +66,9 @@ class BayesianTransitionModel:
     diagnostics_ : dict site -> {"ess_min", "ess_median", "r_hat_max"} (NUTS), plus
         ``"divergences"`` and ``"step_size"``
     mcmc_samples_ : dict site -> tensor, the raw NUTS draws (None after SVI)
+    train_rows_ : ``(rows (N,), y (N,), phi (N, p))`` arrays, the modelled training rows (their
+        source's row in the layout table, the target's position in the support, the context),
+        for the pointwise log likelihood of :meth:`to_inference_data`
     fit_time_s_ : float
     """
 
@@ -113,6 +124,7 @@ class BayesianTransitionModel:
         self.mcmc_samples_ = ({k: v.clone() for k, v in samples.items()}
                               if cfg.inference == "nuts" and layout.n_pairs else None)
         self._set_layout(layout, counts)
+        self.train_rows_ = (args.rows.numpy().copy(), args.y.numpy().copy(), args.phi.numpy().copy())
         self.feature_names_ = tuple(data.feature_names)
         self.n_rows_ = int(keep.sum())
         self.n_dropped_ = int((~keep).sum())
@@ -143,6 +155,8 @@ class BayesianTransitionModel:
         state["source_rows"] = [[k, self.source_rows_[k]] for k in self.support_]
         state["phi_mean"] = [[k, self.phi_mean_[k].tolist()] for k in self.support_]
         state["feature_names_"] = list(self.feature_names_)
+        rows, y, phi = self.train_rows_
+        state["train_rows"] = [torch.from_numpy(rows), torch.from_numpy(y), torch.from_numpy(phi)]
         return state
 
     @classmethod
@@ -161,6 +175,8 @@ class BayesianTransitionModel:
             raise DataError(f"state has {model.b_samples_.shape[1]} pairs, its support "
                             f"{model.layout_.n_pairs}")
         model.losses_, model.diagnostics_, model.mcmc_samples_ = [], {}, None
+        if "train_rows" in state:
+            model.train_rows_ = tuple(x.numpy() for x in state["train_rows"])
         return model
 
     # ------------------------------------------------------------------ predict
@@ -195,6 +211,57 @@ class BayesianTransitionModel:
         k = check_source(k, self.support_)
         c = self.counts_[k] + self._config.pseudo_count
         return np.log(c / c.sum())
+
+    # ------------------------------------------------------------------ ArviZ
+    def pointwise_log_likelihood(self) -> np.ndarray:
+        """``log p(j_n | k_n, c_n, theta_s)`` of every modelled training row under every
+        posterior draw: ``(S, N)``."""
+        self._check_fitted()
+        if not hasattr(self, "train_rows_"):
+            raise NotFittedError("this model has no training rows (a file written before they "
+                                 "were stored); refit it")
+        rows, y, phi = (torch.from_numpy(a) for a in self.train_rows_)
+        lay = self.layout_
+        logits = masked_logits(self.b_samples_, self.w_samples_, phi.to(self.b_samples_.dtype),
+                               lay.table[rows], lay.mask[rows])  # (S, N, J)
+        return torch.log_softmax(logits, -1).gather(
+            -1, y.reshape(1, -1, 1).expand(logits.shape[0], -1, 1))[..., 0].numpy()
+
+    def to_inference_data(self):
+        """The posterior as an :class:`arviz.InferenceData` (one chain of the draws).
+
+        ``posterior``: ``b`` (dims ``pair``), ``w`` (``pair``, ``feature``) and, with
+        pooling, ``tau_f`` (``feature``); ``pair`` is labelled ``"k->j"`` with the coords
+        ``source`` and ``target``. ``observed_data`` and ``log_likelihood``: ``y`` over the
+        modelled training rows (dim ``transition``, with its ``source``), so that ``az.loo``
+        and ``az.compare`` work. ``attrs``: the inference method and its diagnostics.
+        Needs the ``arviz`` package.
+        """
+        import arviz as az
+
+        self._check_fitted()
+        pairs = [f"{k}->{j}" for k, j in self.pairs_]
+        post = {"b": self.b_samples_.numpy()[None], "w": self.w_samples_.numpy()[None]}
+        dims = {"b": ["pair"], "w": ["pair", "feature"], "y": ["transition"]}
+        if self.tau_samples_ is not None:
+            post["tau_f"] = self.tau_samples_.numpy()[None]
+            dims["tau_f"] = ["feature"]
+        rows, y, _ = self.train_rows_
+        multi = np.array(self.layout_.multi, dtype=np.int64)
+        idata = az.from_dict(
+            posterior=post, observed_data={"y": y},
+            log_likelihood={"y": self.pointwise_log_likelihood()[None]},
+            coords={"pair": pairs, "feature": list(self.feature_names_),
+                    "transition": np.arange(len(y))}, dims=dims,
+            attrs={"inference": self._config.inference,
+                   **{k: str(v) for k, v in self.diagnostics_.items()}})
+        src = [k for k, _ in self.pairs_]
+        tgt = [j for _, j in self.pairs_]
+        idata.posterior = idata.posterior.assign_coords(source=("pair", src),
+                                                        target=("pair", tgt))
+        idata.observed_data = idata.observed_data.assign_coords(
+            source=("transition", multi[rows] if len(rows) else multi[:0]))
+        return idata
 
     # ------------------------------------------------------------------ summaries
     def w_summary(self) -> list[dict]:
