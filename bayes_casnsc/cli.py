@@ -307,7 +307,8 @@ def build_parser() -> argparse.ArgumentParser:
     def data_args(sp):
         sp.add_argument("--data", default="synthetic",
                         help="synthetic | synthetic:seed=N | csv:FILE | sind:PATH (a SinD "
-                             "recording folder; default: synthetic)")
+                             "recording folder) | ethucy:FILE|DIR[,fps=F] (ETH/UCY text files; "
+                             "default: synthetic)")
         sp.add_argument("--scene", default=None, help="scene JSON for csv: data")
         sp.add_argument("--time-unit", choices=["s", "ms"], default="s",
                         help="unit of the t column of csv: data (default s)")

@@ -1,6 +1,7 @@
 """Data specs of the command line: ``synthetic``, ``synthetic:seed=N``, ``csv:FILE``,
 ``sind:PATH`` (a SinD recording folder, the city's lanelet2 map in its parent folder; see
-:mod:`bayes_casnsc.data.sind`).
+:mod:`bayes_casnsc.data.sind`) and ``ethucy:FILE|DIR[,fps=F]`` (the ETH/UCY benchmarks'
+``frame ped_id x y`` text files, :mod:`bayes_casnsc.data.ethucy`; no scene).
 
 For the synthetic intersection the evaluation pool is the simulator's training set (218
 tracks, as in the paper) plus its test set (55 tracks): with 5-fold track-level CV every fold
@@ -47,7 +48,8 @@ def load_data_spec(spec: str, scene_path: str | None = None, quick: bool = False
     Parameters
     ----------
     spec : ``synthetic`` | ``synthetic:seed=N[,n_train=N,n_test=N]`` | ``csv:FILE`` |
-        ``sind:PATH`` (all pedestrian tracks of the recording; ``quick`` has no effect)
+        ``sind:PATH`` (all pedestrian tracks of the recording; ``quick`` has no effect) |
+        ``ethucy:FILE|DIR[,fps=F]``
     scene_path : optional scene JSON for ``csv:`` data
     quick : smaller synthetic pool (90 + 30 tracks) for quick runs
     time_unit : the unit of a ``csv:`` file's ``t`` column (``"s"`` or ``"ms"``)
@@ -84,7 +86,22 @@ def load_data_spec(spec: str, scene_path: str | None = None, quick: bool = False
 
         rec = load_recording(rest)
         return LoadedData(rec.tracks, rec.scene, f"sind:{rec.name}")
+    if kind == "ethucy":
+        target, _, opts_text = rest.partition(",")
+        if not target:
+            raise ValueError("data spec 'ethucy:' needs a file or folder: ethucy:PATH[,fps=F]")
+        opts = _parse_options(opts_text, spec)
+        if set(opts) - {"fps"}:
+            raise ValueError(f"data spec {spec!r}: unknown option(s) {sorted(set(opts) - {'fps'})}")
+        try:
+            fps = float(opts["fps"]) if "fps" in opts else None
+        except ValueError:
+            raise ValueError(f"data spec {spec!r}: fps must be a number") from None
+        from .ethucy import read_ethucy
+
+        tracks, _ = read_ethucy(target, fps=fps)
+        return LoadedData(tracks, None, f"ethucy:{Path(target).name}")
     raise ValueError(
-        f"unknown data spec {spec!r}; expected synthetic, synthetic:seed=N, csv:FILE or "
-        "sind:PATH"
+        f"unknown data spec {spec!r}; expected synthetic, synthetic:seed=N, csv:FILE, "
+        "sind:PATH or ethucy:PATH[,fps=F]"
     )
