@@ -44,7 +44,8 @@ def _read_file(path: Path) -> np.ndarray:
             try:
                 rows.append([float(v) for v in parts[:4]])
             except ValueError:
-                raise DataError(f"{path}:{line_no}: non-numeric value in {line.strip()!r}") from None
+                raise DataError(
+                    f"{path}:{line_no}: non-numeric value in {line.strip()!r}") from None
     if not rows:
         raise DataError(f"{path}: no annotations")
     arr = np.array(rows)
@@ -74,7 +75,8 @@ def read_ethucy(path: str | os.PathLike, fps: float | None = None, max_gap_steps
     Returns
     -------
     tracks : TrackSet, times in seconds from each file's first frame
-    info : dict with ``dt`` (s) and ``frame_step`` (of the last file), ``n_pedestrians``, ``n_short`` (left out),
+    info : dict with ``dt`` (s) and ``frame_step`` (of the last file), ``n_pedestrians``,
+        ``n_short`` (left out),
         ``n_split`` (tracks cut at gaps), ``files``
     """
     path = Path(path)

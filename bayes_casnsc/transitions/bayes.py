@@ -124,7 +124,8 @@ class BayesianTransitionModel:
         self.mcmc_samples_ = ({k: v.clone() for k, v in samples.items()}
                               if cfg.inference == "nuts" and layout.n_pairs else None)
         self._set_layout(layout, counts)
-        self.train_rows_ = (args.rows.numpy().copy(), args.y.numpy().copy(), args.phi.numpy().copy())
+        self.train_rows_ = (args.rows.numpy().copy(), args.y.numpy().copy(),
+                            args.phi.numpy().copy())
         self.feature_names_ = tuple(data.feature_names)
         self.n_rows_ = int(keep.sum())
         self.n_dropped_ = int((~keep).sum())
