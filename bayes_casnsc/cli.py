@@ -186,13 +186,48 @@ def cmd_transfer(args) -> int:
 def cmd_fit(args) -> int:
     from .casnsc import CASNSC
     from .data.spec import load_data_spec
+    from .methods import QUICK
 
     data = load_data_spec(args.data, args.scene, quick=False, time_unit=args.time_unit)
-    model = CASNSC(feature_set=args.feature_set, n_atoms=args.n_atoms, seed=args.seed,
-                   progress=not args.no_progress).fit(data.tracks, data.scene)
+    kw = dict(QUICK) if args.quick else {}
+    if args.n_atoms != "auto" or not args.quick:
+        kw["n_atoms"] = args.n_atoms
+    model = CASNSC(feature_set=args.feature_set, transition_model=args.transition_model,
+                   obs_s=args.obs_s, horizon_s=args.horizon_s, seed=args.seed,
+                   progress=not args.no_progress, **kw).fit(data.tracks, data.scene)
     path = model.save(args.model_out)
     print(f"fitted {model.method} on {len(data.tracks)} tracks in {model.fit_time_s_:.1f} s: "
           f"{model.atoms_.shape[0]} atoms, {len(model.gps_)} GP patterns -> {path}")
+    return 0
+
+
+def model_info(model) -> dict:
+    """What a fitted model holds, as plain values (``bayes-casnsc info``)."""
+    from . import __version__
+
+    info = {"method": model.method, "feature_set": model.feature_set,
+            "n_atoms": model.n_atoms_, "n_gp_patterns": len(model.gps_),
+            "n_unitary_patterns": sum(i == j for i, j in model.gps_),
+            "n_train_tracks": model.n_train_tracks_, "grid": model.grid_.to_dict(),
+            "transition_model": model.transition_model,
+            "temperature": model.temperature_, "std_scale": model.std_scale_,
+            "behaviours": (None if model.behaviour_model_ is None
+                           else list(model.behaviour_model_.categories_)),
+            "fit_time_s": model.fit_time_s_, "package_version": __version__,
+            "params": {k: (v if isinstance(v, (str, int, float, bool, type(None))) else repr(v))
+                       for k, v in model.get_params().items()}}
+    if model.behaviour_model_ is not None:
+        bm = model.behaviour_model_
+        info["behaviour_labels"] = dict(bm.label_counts_)
+        info["wait_tau_s"] = bm.wait_.tau
+    return info
+
+
+def cmd_info(args) -> int:
+    from .casnsc import CASNSC
+
+    info = model_info(CASNSC.load(args.model))
+    print(json.dumps(info, indent=1))
     return 0
 
 
@@ -349,8 +384,17 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--n-atoms", type=_n_atoms, default="auto",
                    help="dictionary size K, or 'auto' (one atom per four training tracks, "
                         "4 to 24; default)")
+    f.add_argument("--transition-model", choices=["counts", "bayes"], default="counts",
+                   help="the paper's counts or the Bayesian transition model (B-CASNSC)")
+    f.add_argument("--obs-s", type=float, default=2.5, help="observation window (s)")
+    f.add_argument("--horizon-s", type=float, default=5.0, help="prediction horizon (s)")
+    f.add_argument("--quick", action="store_true", help="light fit sizes")
     f.add_argument("--model-out", required=True)
     f.set_defaults(func=cmd_fit)
+
+    i = sub.add_parser("info", help="print what a saved model holds (JSON)")
+    i.add_argument("model")
+    i.set_defaults(func=cmd_info)
 
     q = sub.add_parser("predict", help="predict one track with a saved model")
     data_args(q)

@@ -63,6 +63,11 @@ def test_fit_predict_and_csv_without_scene(tmp_path, capsys):
     model = tmp_path / "m.pt"
     assert main(["fit", "--data", f"csv:{csv}", "--n-atoms", "8", "--model-out", str(model),
                  "--no-progress"]) == 0
+    capsys.readouterr()
+    assert main(["info", str(model)]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["method"] == "ASNSC" and info["n_atoms"] == 8 and info["behaviours"] is None
+    assert info["n_train_tracks"] == 35 and info["params"]["n_atoms"] == 8
     assert main(["predict", "--model", str(model), "--data", f"csv:{csv}", "--track-id",
                  "syn0003", "--out", str(tmp_path / "p.json"),
                  "--figure", str(tmp_path / "p.png")]) == 0
