@@ -927,10 +927,12 @@ def sec_sind_transfer(inp: dict) -> list[str]:
         "The two recordings cannot be pooled into one model as the design stands: the ASNSC "
         "dictionary is a grid over one scene's world coordinates, so the atoms and transition "
         "counts of two intersections do not line up (pooling would need atoms in a "
-        "scene-relative frame). CASNSC-3 predicts from scene-relative features only, so a model "
-        "fitted on one intersection can be applied to the other: `python "
-        "experiments/transfer_sind.py out/transfer_sind` (sliding protocol, every window of the "
-        "target recording).")
+        "scene-relative frame, not built yet). CASNSC-3 and B-CASNSC-3 predict from "
+        "scene-relative features only (and B-CASNSC-3's behaviours from the pedestrian's own "
+        "motion and the nearest corner), so a model fitted on one intersection can be applied "
+        "to the other: `python experiments/transfer_sind.py out/transfer_sind` (sliding "
+        "protocol, every window of the target recording; `bayes-casnsc transfer` does the "
+        "same for any two data specs).")
     tabs = inp["tables"]
     for a, b in ((0, 1), (1, 0)):
         src, dst = RECORDINGS[a], RECORDINGS[b]
@@ -942,21 +944,35 @@ def sec_sind_transfer(inp: dict) -> list[str]:
         out += full_tables(tabs[name], name, METRICS) + [""]
 
     def reading() -> list[str]:
-        t = tabs.get(transfer_name(RECORDINGS[0], RECORDINGS[1]))
-        u = tabs.get(transfer_name(RECORDINGS[1], RECORDINGS[0]))
-        a = lambda d, m, s=None: num(val(d, m, "accuracy_pct", s), 1)  # noqa: E731
-        return para(
-            "Fitted on Chongqing, CASNSC-3 gets more of Changchun's turning windows than CVM "
-            f"({a(t, 'CASNSC-3', 'turning')}% against {a(t, 'CVM', 'turning')}%, overlapping "
-            f"intervals) and fewer straight ones ({a(t, 'CASNSC-3', 'straight')}% against "
-            f"{a(t, 'CVM', 'straight')}%), about what a model fitted on Changchun itself does; "
-            f"fitted on Changchun it fails on Chongqing ({a(u, 'CASNSC-3')}% overall). A likely "
-            "reason (not tested): Chongqing's exclusive pedestrian phase puts the `tr` feature "
-            "at values (all lights alike) that Changchun's complementary phases never show its "
-            "GPs.")
+        lines = []
+        for x, y in ((0, 1), (1, 0)):
+            t = tabs.get(transfer_name(RECORDINGS[x], RECORDINGS[y]))
+            lines += bullet(
+                f"Fitted on {CITY[RECORDINGS[x]]}, tested on {CITY[RECORDINGS[y]]}: "
+                + paired_sentence(t, "B-CASNSC-3")
+                + f" CASNSC-3 (count weights): {num(val(t, 'CASNSC-3', 'accuracy_pct'), 1)}% "
+                f"against CVM's {num(val(t, 'CVM', 'accuracy_pct'), 1)}%.")
+        return lines
 
     out += note(reading)
     return out
+
+
+def paired_sentence(t: dict | None, method: str) -> str:
+    """``method`` against CVM in words: accuracy, turning accuracy, FDE and NLL differences
+    with their intervals."""
+    d = lambda k, s=None: paired_val(t, method, k, s)  # noqa: E731
+    acc, tur, fde, nll = d("accuracy_pct"), d("accuracy_pct", "turning"), d("fde_m"), d("nll")
+
+    def iv(p, nd):
+        return f"{p['diff']:+.{nd}f} [{p['ci95'][0]:+.{nd}f}, {p['ci95'][1]:+.{nd}f}]"
+
+    sig = ("a gain whose interval excludes zero" if tur["ci95"][0] > 0 else
+           "a loss whose interval excludes zero" if tur["ci95"][1] < 0 else
+           "an interval that includes zero")
+    return (f"{method} against CVM, accuracy {iv(acc, 2)} points, top-candidate FDE "
+            f"{iv(fde, 3)} m, mixture NLL {iv(nll, 2)}; on turning windows {iv(tur, 2)} points, "
+            f"{sig}.")
 
 
 def sec_prior_mean(inp: dict) -> list[str]:
@@ -1090,22 +1106,24 @@ def sec_ablation(inp: dict) -> list[str]:
     def reading() -> list[str]:
         lines = []
         for rec in RECORDINGS:
-            t = tabs[f"ablation_{rec}_sliding.json"]
-            d = lambda k, s=None: paired_val(t, "B-CASNSC-3", k, s)  # noqa: E731
-            acc, tur, fde, nll = d("accuracy_pct"), d("accuracy_pct", "turning"), d("fde_m"), d("nll")
-            sig = "a clear gain" if tur["ci95"][0] > 0 else "an interval that includes zero"
+            t = tabs.get(f"ablation_{rec}_sliding.json")
             lines += bullet(
-                f"{CITY[rec]}: B-CASNSC-3 against CVM, accuracy {acc['diff']:+.2f} points "
-                f"[{acc['ci95'][0]:+.2f}, {acc['ci95'][1]:+.2f}], top-candidate FDE "
-                f"{fde['diff']:+.3f} m [{fde['ci95'][0]:+.3f}, {fde['ci95'][1]:+.3f}], mixture "
-                f"NLL {nll['diff']:+.2f} [{nll['ci95'][0]:+.2f}, {nll['ci95'][1]:+.2f}]; on "
-                f"turning windows {tur['diff']:+.2f} points [{tur['ci95'][0]:+.2f}, "
-                f"{tur['ci95'][1]:+.2f}], {sig}. ECE {num(val(t, 'B-CASNSC-3', 'ece'), 3)} "
+                f"{CITY[rec]}: " + paired_sentence(t, "B-CASNSC-3")
+                + f" ECE {num(val(t, 'B-CASNSC-3', 'ece'), 3)} "
                 f"(CVM {num(val(t, 'CVM', 'ece'), 3)}; without the behaviours "
                 f"{num(val(t, 'B-CASNSC-3 -behaviours', 'ece'), 3)}).")
         return lines
 
-    out += note(reading)
+    def synthetic() -> list[str]:
+        t = tabs.get("ablation_synthetic_decision.json")
+        o = tabs.get("oracle_synthetic_decision.json")
+        a = lambda d, m: num(val(d, m, "accuracy_pct"), 1)  # noqa: E731
+        return bullet(
+            f"Synthetic intersection, decision protocol: B-CASNSC-3 {a(t, 'B-CASNSC-3')}% "
+            f"(ECE {num(val(t, 'B-CASNSC-3', 'ece'), 3)}), ASNSC-CV {a(t, 'ASNSC-CV')}%, CVM "
+            f"{a(t, 'CVM')}%; the route oracle reaches {a(o, 'Oracle')}% on the same cases.")
+
+    out += note(reading) + note(synthetic)
     return out
 
 
