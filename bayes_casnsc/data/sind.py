@@ -63,6 +63,7 @@ from typing import Any
 
 import numpy as np
 
+from ..exceptions import DataWarning
 from ..scene.map import SceneMap
 from ..scene.scene import Scene
 from ..scene.signals import SignalState, SignalTimeline
@@ -290,6 +291,7 @@ def read_traffic_lights(path: str | os.PathLike, t_end: float = float("inf")) ->
     ids = [_signal_id(header[k]) for k in light_cols]
     if len(set(ids)) != len(ids):
         raise ValueError(f"{path}: light columns {[header[k] for k in light_cols]} give repeated ids {ids}")
+    derived = _derived_times(body, header, t_col, path)
     seen: set[tuple[str, ...]] = set()
     n_dup = 0
     changes: dict[str, list[tuple[float, int]]] = {s: [] for s in ids}
@@ -302,7 +304,8 @@ def read_traffic_lights(path: str | os.PathLike, t_end: float = float("inf")) ->
         seen.add(key)
         if len(row) != len(header):
             raise ValueError(f"{path}:{line}: {len(row)} fields, the header has {len(header)}")
-        t = _float(row[t_col], path, line, "timestamp(ms)") / 1000.0
+        t = (derived[line] if line in derived
+             else _float(row[t_col], path, line, "timestamp(ms)") / 1000.0)
         states = []
         for k in light_cols:
             raw = row[k].strip()
@@ -333,8 +336,48 @@ def read_traffic_lights(path: str | os.PathLike, t_end: float = float("inf")) ->
         "n_rows": len(body), "n_duplicate_rows": n_dup,
         "n_changes": {sid: len(timeline.change_times(sid)) - 1 for sid in ids},
         "first_row_s": min(by_time),
+        "n_derived_times": len(derived),
     }
     return timeline, info
+
+
+def _derived_times(body: list, header: list[str], t_col: int, path: Path) -> dict[int, float]:
+    """Times (s) of the rows whose ``timestamp(ms)`` is empty but whose ``RawFrameID`` is
+    given, from the frame clock of the other rows (``t = a + b frame``, the medians of the
+    rows with both), with a :class:`~bayes_casnsc.exceptions.DataWarning` that counts them;
+    ``{line: t}``."""
+    if "RawFrameID" not in header:
+        return {}
+    f_col = header.index("RawFrameID")
+    both, missing = [], []
+    for line, row in body:
+        if len(row) != len(header):
+            continue  # reported by the main loop
+        ts, fs = row[t_col].strip(), row[f_col].strip()
+        try:
+            frame = float(fs)
+        except ValueError:
+            continue
+        if ts:
+            try:
+                both.append((frame, float(ts) / 1000.0))
+            except ValueError:
+                continue
+        else:
+            missing.append((line, frame))
+    if not missing:
+        return {}
+    pts = np.array(sorted(set(both)))
+    if len(pts) < 2 or np.ptp(pts[:, 0]) <= 0:
+        raise ValueError(f"{path}: {len(missing)} row(s) have no timestamp(ms) and too few rows "
+                         "have both a timestamp and a RawFrameID to derive it")
+    d = np.diff(pts, axis=0)
+    rate = float(np.median(d[d[:, 0] > 0, 1] / d[d[:, 0] > 0, 0]))  # s per frame
+    a = float(np.median(pts[:, 1] - rate * pts[:, 0]))
+    warnings.warn(f"{path}: {len(missing)} row(s) without timestamp(ms) (first at line "
+                  f"{missing[0][0]}): times derived from RawFrameID at {1000 * rate:.3f} ms per "
+                  "frame", DataWarning, stacklevel=3)
+    return {line: a + rate * frame for line, frame in missing}
 
 
 # ---------------------------------------------------------------------------- files

@@ -276,6 +276,19 @@ def test_traffic_lights(tmp_path):
     assert info["n_changes"] == {"V1": 2, "P1": 1}
 
 
+def test_a_light_row_without_timestamp_gets_its_time_from_the_frame_clock(tmp_path):
+    from bayes_casnsc.exceptions import DataWarning
+
+    text = LIGHT_HEADER + "0,,0,1\n30,1001.0,3,0\n90,3003.0,1,0\n"  # 33.37 ms per frame
+    with pytest.warns(DataWarning, match="1 row\\(s\\) without timestamp.*line 2"):
+        tl, info = read_traffic_lights(_write(tmp_path / "L.csv", text), t_end=10.0)
+    assert info["n_derived_times"] == 1
+    assert info["first_row_s"] == pytest.approx(0.0, abs=1e-9)
+    assert tl.state("V1", [0.5])[0] == SignalState.RED
+    with pytest.raises(ValueError, match="too few rows"):
+        read_traffic_lights(_write(tmp_path / "M.csv", LIGHT_HEADER + "0,,0,1\n30,1001.0,3,0\n"))
+
+
 def test_bad_traffic_lights(tmp_path):
     bad = _write(tmp_path / "a.csv", LIGHT_HEADER + "0,0,0,1\n30,1001,2,0\n")
     with pytest.raises(ValueError, match=r"a.csv:3: column 'Vehicle Traffic light 1' has "
