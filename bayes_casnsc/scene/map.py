@@ -133,8 +133,13 @@ class Corner:
         object.__setattr__(self, "crosswalks", tuple(str(c) for c in self.crosswalks))
         if self.zone is not None:
             z = _points(self.zone, f"corner {self.id!r} zone", 3)
+            shape = shapely.Polygon(z)
+            if not shape.is_valid or shape.area <= 0:
+                raise ValueError(f"corner {self.id!r}: its zone is not a simple polygon of "
+                                 f"positive area ({shapely.is_valid_reason(shape)}); check "
+                                 "the order of its points")
             object.__setattr__(self, "zone", z)
-            object.__setattr__(self, "zone_shape", shapely.Polygon(z))
+            object.__setattr__(self, "zone_shape", shape)
         else:
             object.__setattr__(self, "zone_shape", None)
 

@@ -38,6 +38,14 @@ class Scene:
                 f"Scene.signals must be a SignalTimeline, got {type(self.signals).__name__}"
             )
         object.__setattr__(self, "info", dict(self.info))
+        known = set(self.signals.signal_ids)
+        if known:
+            for cw in self.map.crosswalks.values():
+                if cw.signal_id is not None and cw.signal_id not in known:
+                    raise ValueError(
+                        f"crosswalk {cw.id!r} names signal {cw.signal_id!r}, which the signal "
+                        f"timeline lacks (it has {sorted(known)}): this map does not look like "
+                        "the map of these signals")
 
     def to_dict(self) -> dict:
         """The JSON scene document (schema in :mod:`bayes_casnsc.data.io`)."""

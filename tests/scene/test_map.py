@@ -1,3 +1,5 @@
+import json
+
 import numpy as np
 import pytest
 
@@ -69,3 +71,23 @@ def test_dict_round_trip():
     assert back.orientation == pytest.approx(m.orientation)
     np.testing.assert_allclose(back.corner_list()[0].e_l, m.corner_list()[0].e_l)
     assert back.crosswalks["cw"].signal_id == "P1"
+
+
+def test_scene_checks_on_load():
+    from bayes_casnsc.data.synthetic import make_dataset
+    from bayes_casnsc.scene.scene import Scene
+
+    ds = make_dataset(seed=0, n_train=2, n_test=1)
+    d = ds.scene.to_dict()
+    # a self-intersecting corner zone (a bow tie)
+    bad = json.loads(json.dumps(d))
+    z = bad["map"]["corners"][0]["zone"]
+    bad["map"]["corners"][0]["zone"] = [z[0], z[2], z[1], z[3]]
+    with pytest.raises(ValueError, match="zone is not a simple polygon"):
+        Scene.from_dict(bad)
+    # a crosswalk naming a signal the timeline lacks
+    bad = json.loads(json.dumps(d))
+    bad["map"]["crosswalks"][0]["signal"] = "P9"
+    with pytest.raises(ValueError, match="names signal 'P9'.*does not look like the map"):
+        Scene.from_dict(bad)
+    assert Scene.from_dict(d).map.roi == ds.scene.map.roi
