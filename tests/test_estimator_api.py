@@ -128,3 +128,25 @@ def test_auto_n_atoms_rule_and_short_tracks_left_out_with_a_count():
         prepare_tracks(TrackSet(good), 0.1, 15)  # nothing left out: no warning
     with pytest.raises(DataError, match="all 2 training tracks are shorter"):
         prepare_tracks(TrackSet(short), 0.1, 15)
+
+
+def test_incomplete_or_mismatched_model_files_are_refused(fitted_asnsc, tmp_path):
+    import torch
+
+    from bayes_casnsc.casnsc.persistence import model_state
+    from bayes_casnsc.exceptions import DataError
+    from bayes_casnsc.features import FeatureSet, register_feature_set
+
+    state = model_state(fitted_asnsc)
+    del state["gps"]
+    torch.save(state, tmp_path / "a.pt")
+    with pytest.raises(DataError, match="not a complete bayes_casnsc model file.*'gps'"):
+        CASNSC.load(tmp_path / "a.pt")
+    # the same name registered with another number of features
+    register_feature_set(FeatureSet("tmp_changed", ("a",), lambda xy, t, s: xy[:, :1]),
+                         overwrite=True)
+    state = model_state(fitted_asnsc)
+    state["params"]["feature_set"] = "tmp_changed"
+    torch.save(state, tmp_path / "b.pt")
+    with pytest.raises(DataError, match="was the feature set changed"):
+        CASNSC.load(tmp_path / "b.pt")

@@ -95,9 +95,31 @@ def _read_state(path: Path) -> dict[str, Any]:
 
 
 def load_model(cls, path: str | os.PathLike):
-    """Rebuild an estimator of class ``cls`` from a file written by :func:`save_model`."""
+    """Rebuild an estimator of class ``cls`` from a file written by :func:`save_model`.
+
+    A file that lacks a part of the format, or whose GP patterns do not take the inputs of
+    its feature set as registered now, is refused with
+    :class:`~bayes_casnsc.exceptions.DataError`.
+    """
     path = Path(path)
     state = _read_state(path)
+    try:
+        model = _from_state(cls, state)
+    except KeyError as exc:
+        raise DataError(f"{path} is not a complete bayes_casnsc model file (it lacks "
+                        f"{exc.args[0]!r})") from None
+    from ..features import get_feature_set
+
+    fs = get_feature_set(model.feature_set)
+    dims = {int(gp.X.shape[1]) for gp in model.gps_.values()}
+    if dims and dims != {fs.dim}:
+        raise DataError(f"{path}: its GP patterns take {sorted(dims)} inputs but feature set "
+                        f"{fs.name!r} gives {fs.dim} ({fs.dims}); was the feature set changed "
+                        "since the model was saved?")
+    return model
+
+
+def _from_state(cls, state: dict[str, Any]):
     model = cls(**_params_from_state(state["params"]))
     model._validate_params()
     model.grid_ = GridSpec(**state["grid"])
