@@ -78,8 +78,9 @@ def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool =
             continue
         methods[fs.method_name] = (lambda name=fs_name: CASNSC(feature_set=name, **kw))
         if fs_name == "asnsc":
-            make_cv = (lambda: CASNSC(feature_set="asnsc", prior_mean="constant_velocity",
-                                      behaviours=("keep",), **kw))
+            def make_cv():
+                return CASNSC(feature_set="asnsc", prior_mean="constant_velocity",
+                              behaviours=("keep",), **kw)
             methods[make_cv().method] = make_cv  # "ASNSC-CV"
         if fs_name == "casnsc3":
             bayes_row = BAYES_PREFIX + fs.method_name

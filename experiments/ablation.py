@@ -30,6 +30,8 @@ from bayes_casnsc.methods import QUICK
 SMOKE = "CI" in os.environ
 REPO = Path(__file__).resolve().parents[1]
 RECORDINGS = ("Chongqing/6_22_NR_1", "Changchun/changchun_pudong_507_009")
+#: Worker processes of the cross-validation (the numbers do not depend on it).
+JOBS = int(os.environ.get("BAYES_CASNSC_JOBS", "2"))
 
 
 def methods(seed: int = 0, synthetic: bool = False) -> dict:
@@ -51,9 +53,10 @@ def methods(seed: int = 0, synthetic: bool = False) -> dict:
 
 
 def _run(name: str, tracks, scene, protocol: str, out: Path) -> str:
-    res = cross_validate(methods(synthetic=name == "synthetic"), tracks, scene, protocol=protocol, folds=2 if SMOKE else 5,
-                         seed=0, dataset=name, progress=not SMOKE,
-                         max_cases_per_fold=10 if SMOKE else None)
+    res = cross_validate(methods(synthetic=name == "synthetic"), tracks, scene,
+                         protocol=protocol, folds=2 if SMOKE else 5, seed=0, dataset=name,
+                         progress=not SMOKE, max_cases_per_fold=10 if SMOKE else None,
+                         jobs=1 if SMOKE else JOBS)
     table = res.table()
     stem = name.split(":", 1)[-1].split(",")[0].replace("=", "")
     (out / f"ablation_{stem}_{protocol}.json").write_text(json.dumps(table, indent=1))

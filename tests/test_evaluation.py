@@ -242,7 +242,9 @@ def test_paired_difference_interval_widens_when_cases_cluster():
     d = track_effect + rng.normal(0, 0.1, 200)
     per_case = paired_difference(d, np.zeros(200), np.arange(200))
     per_track = paired_difference(d, np.zeros(200), np.repeat(np.arange(20), 10))
-    w = lambda r: r["ci95"][1] - r["ci95"][0]
+    def w(r):
+        return r["ci95"][1] - r["ci95"][0]
+
     assert per_case["diff"] == pytest.approx(per_track["diff"])
     assert w(per_track) > 2 * w(per_case)
     lo, hi = per_track["ci95"]

@@ -32,9 +32,9 @@ from .protocols import (
     case_stratum,
     cases_by_track,
     decision_cases,
+    future_mean_speed,
     kfold_split,
     make_cases,
-    future_mean_speed,
     sliding_cases,
 )
 from .scoring import METRIC_KEYS, evaluate_case, score_cases

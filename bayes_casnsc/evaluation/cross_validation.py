@@ -236,7 +236,7 @@ def cross_validate(
         _parallel_folds(res, methods, tracks, scene, splits, all_cases, jobs, progress)
         return res
     bar = tqdm(total=folds * len(methods), desc=f"{protocol} CV", disable=not progress)
-    for f, (train_ids, test_ids) in enumerate(splits):
+    for f, (train_ids, _) in enumerate(splits):
         train = tracks.subset(train_ids)
         fold_cases = all_cases[f]
         models = {}

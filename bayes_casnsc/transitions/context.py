@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import DataError, ParameterError
+from ..exceptions import DataError
 from ..features import corner_signal_levels, curb_distance_features
 from ..scene.scene import Scene
 from ..validation import check_instance, check_names, check_number
