@@ -95,9 +95,8 @@ def test_feature_errors():
     empty = Scene(SceneMap([Curb("a", [[0, 0], [1, 0]])], roi=(-1, -1, 2, 2)), SignalTimeline({}))
     with pytest.raises(ValueError, match="has none"):
         get_feature_set("casnsc1")(np.zeros((2, 2)), 0.0, empty)
-    missing, _ = _scene(cw_signal="P9")
     with pytest.raises(ValueError, match="names signal 'P9'"):
-        get_feature_set("casnsc3")(np.zeros((2, 2)), 0.0, missing)
+        _scene(cw_signal="P9")  # refused when the scene is built, before any feature
     # outside the timeline the state is unknown (g = 0.5), not an error
     late = get_feature_set("casnsc1")(np.array([[7.0, 7.0]]), np.array([-5.0]), scene)
     assert late[0, 2] == pytest.approx(2 * 0.5 + 0.5 - 1.5)

@@ -107,7 +107,7 @@ def test_input_errors(fitted_asnsc, small_dataset):
         fitted_asnsc.predict(short)
     with pytest.raises(TypeError, match="observed must be a Track"):
         fitted_asnsc.predict(np.zeros((30, 2)))
-    with pytest.raises(ValueError, match="training tracks need at least"):
+    with pytest.raises(ValueError, match="training tracks are shorter than 30 samples"):
         CASNSC().fit([short])
 
 
