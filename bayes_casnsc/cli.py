@@ -105,7 +105,8 @@ def _reproduce_setup(args, data) -> tuple[str, dict, list[str]]:
                        "protocol instead")
         protocol = "sliding"
     methods, skipped_methods = standard_methods(args.quick, args.seed, data.scene is not None,
-                                                progress=not args.no_progress)
+                                                progress=not args.no_progress,
+                                                obs_s=args.obs_s, horizon_s=args.horizon_s)
     return protocol, _select_methods(methods, args.methods), skipped + skipped_methods
 
 
@@ -125,7 +126,8 @@ def cmd_reproduce(args) -> int:
         t0 = time.perf_counter()
         res = cross_validate(methods, data.tracks, data.scene, protocol=protocol, folds=folds,
                              seed=args.seed, dataset=data.name, progress=not args.no_progress,
-                             max_cases_per_fold=args.max_cases_per_fold, jobs=args.jobs)
+                             max_cases_per_fold=args.max_cases_per_fold, jobs=args.jobs,
+                             case_kwargs={"obs_s": args.obs_s, "future_s": args.horizon_s})
         res.skipped = skipped
         table = res.table()
         table["wall_time_s"] = time.perf_counter() - t0
@@ -252,6 +254,10 @@ def cmd_predict(args) -> int:
 
     model = CASNSC.load(args.model)
     data = load_data_spec(args.data, args.scene, quick=False, time_unit=args.time_unit)
+    if args.all:
+        return _predict_all(args, model, data)
+    if args.track_id is None:
+        raise ParameterError("predict needs --track-id ID or --all")
     try:
         tr = data.tracks.by_id(args.track_id)
     except KeyError:
@@ -273,6 +279,32 @@ def cmd_predict(args) -> int:
     if args.figure:
         _prediction_figure(args.figure, model, pred, obs, tr, t_now, data)
         print(f"wrote {args.figure}")
+    return 0
+
+
+def _predict_all(args, model, data) -> int:
+    """``predict --all``: every track (at ``obs_s`` after its start, or every track alive at
+    ``--t-now``) in one ``predict_batch``; one JSON object per line (JSON Lines)."""
+    obs, ids, times = [], [], []
+    for tr in data.tracks:
+        tr = tr if tr.is_uniform(model.dt) else tr.resample(model.dt)
+        t_now = float(tr.t[0] + model.obs_s) if args.t_now is None else float(args.t_now)
+        if t_now - model.obs_s < tr.t[0] - 1e-6 or t_now > tr.t[-1] + 1e-6:
+            continue  # not observed for obs_s at t_now
+        obs.append(tr.slice_time(t_now - model.obs_s, t_now))
+        ids.append(tr.track_id)
+        times.append(t_now)
+    if not obs:
+        raise DataError(f"no track of {data.name} is observed for {model.obs_s} s at "
+                        f"t_now={args.t_now}")
+    sets = model.predict_sets(obs, data.scene, times)
+    lines = [json.dumps(dict(ps.to_dict(), track_id=tid)) for tid, ps in zip(ids, sets)]
+    text = "\n".join(lines) + "\n"
+    if args.out:
+        write_atomic(args.out, text)
+        print(f"wrote {len(lines)} prediction sets to {args.out}")
+    else:
+        sys.stdout.write(text)
     return 0
 
 
@@ -360,6 +392,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "3 with --quick)")
     r.add_argument("--methods", default=None, help="comma-separated subset of rows")
     r.add_argument("--max-cases-per-fold", type=int, default=None)
+    r.add_argument("--obs-s", type=float, default=2.5, help="observation window (s)")
+    r.add_argument("--horizon-s", type=float, default=5.0, help="prediction horizon (s)")
     r.add_argument("--jobs", type=int, default=1,
                    help="worker processes for the (fold, method) fits (default 1)")
     r.add_argument("--no-figures", action="store_true")
@@ -399,10 +433,14 @@ def build_parser() -> argparse.ArgumentParser:
     q = sub.add_parser("predict", help="predict one track with a saved model")
     data_args(q)
     q.add_argument("--model", required=True)
-    q.add_argument("--track-id", required=True)
+    q.add_argument("--track-id", default=None)
+    q.add_argument("--all", action="store_true",
+                   help="every track (or every track observed at --t-now) in one batch, "
+                        "written as JSON Lines")
     q.add_argument("--t-now", type=float, default=None,
                    help="prediction time (default: obs_s after the track's start)")
-    q.add_argument("--out", default=None, help="write the prediction set as JSON")
+    q.add_argument("--out", default=None,
+                   help="write the prediction set as JSON (JSON Lines with --all)")
     q.add_argument("--figure", default=None, help="write a PNG of the prediction")
     q.set_defaults(func=cmd_predict)
 

@@ -38,7 +38,9 @@ BAYES_PREFIX = "B-"
 
 
 def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool = True,
-                     progress: bool = False) -> tuple[dict[str, Callable[[], Any]], list[str]]:
+                     progress: bool = False, obs_s: float | None = None,
+                     horizon_s: float | None = None
+                     ) -> tuple[dict[str, Callable[[], Any]], list[str]]:
     """Factories of the table's methods by row name, and the rows skipped (with why).
 
     Parameters
@@ -47,6 +49,8 @@ def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool =
     seed : seed of every CASNSC fit
     scene_available : without a scene, the rows whose feature set needs one are skipped
     progress : progress bars during the fits
+    obs_s, horizon_s : observation and prediction horizons of every row (seconds; default
+        the estimators' 2.5 s and 5 s)
 
     Returns
     -------
@@ -64,7 +68,13 @@ def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool =
     kw: dict[str, Any] = dict(seed=seed, progress=progress)
     if quick:
         kw.update(QUICK)
-    methods: dict[str, Callable[[], Any]] = {"CVM": ConstantVelocity}
+    horizons = {k: float(v) for k, v in (("obs_s", obs_s), ("horizon_s", horizon_s))
+                if v is not None}
+    for k, v in horizons.items():
+        check_number(k, v)
+    kw.update(horizons)
+    cvm_kw = {"horizon_s": horizons["horizon_s"]} if "horizon_s" in horizons else {}
+    methods: dict[str, Callable[[], Any]] = {"CVM": lambda: ConstantVelocity(**cvm_kw)}
     skipped = []
     bayes_row = None
     for fs_name in TABLE_FEATURE_SETS:

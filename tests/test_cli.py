@@ -73,6 +73,12 @@ def test_fit_predict_and_csv_without_scene(tmp_path, capsys):
                  "--figure", str(tmp_path / "p.png")]) == 0
     pred = json.loads((tmp_path / "p.json").read_text())
     assert np.isclose(sum(pred["weights"]), 1.0)
+    assert main(["predict", "--model", str(model), "--data", f"csv:{csv}", "--all",
+                 "--out", str(tmp_path / "all.jsonl")]) == 0
+    sets = [json.loads(x) for x in (tmp_path / "all.jsonl").read_text().splitlines()]
+    assert len(sets) == 35 and all(np.isclose(sum(s["weights"]), 1.0) for s in sets)
+    one = next(s for s in sets if s["track_id"] == "syn0003")
+    np.testing.assert_allclose(one["paths"], pred["paths"], atol=1e-9)  # batch = single
     assert np.asarray(pred["paths"]).shape[1:] == (50, 2)
     # a CSV without a scene: the decision protocol and the context rows are skipped, loudly
     out = tmp_path / "r"
@@ -120,3 +126,27 @@ def test_errors_exit_2_with_a_message(argv, message, tmp_path, capsys):
     assert main(argv + ["--out", str(tmp_path)] if argv[0] in ("reproduce", "transfer")
                 else argv) == 2
     assert message in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_reproduce_on_eth_ucy_text_with_the_literature_horizons(tmp_path):
+    rng = np.random.default_rng(0)
+    lines = []
+    for pid in range(40):
+        ang = rng.uniform(0, 2 * np.pi)
+        x0, v = rng.uniform(-5, 5, 2), 1.3 * np.array([np.cos(ang), np.sin(ang)])
+        for k in range(30):  # 12 s at 2.5 Hz, frames 10 apart
+            p = x0 + 0.4 * k * v + rng.normal(0, 0.02, 2)
+            lines.append(f"{10 * (k + pid)}\t{pid}\t{p[0]:.3f}\t{p[1]:.3f}")
+    f = tmp_path / "eth.txt"
+    f.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "r"
+    assert main(["reproduce", "--data", f"ethucy:{f}", "--quick", "--folds", "2", "--methods",
+                 "CVM,ASNSC", "--obs-s", "3.2", "--horizon-s", "4.8", "--no-figures",
+                 "--no-progress", "--out", str(out)]) == 0
+    table = json.loads((out / "table1.json").read_text())
+    assert table["protocol"] == "sliding" and table["dataset"] == "ethucy:eth.txt"
+    cvm = table["rows"][0]
+    assert cvm["method"] == "CVM" and cvm["accuracy_pct"] > 95  # straight walkers
+    run = json.loads((out / "run.json").read_text())
+    assert run["status"] == "complete" and run["arguments"]["horizon_s"] == 4.8
