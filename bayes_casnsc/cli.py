@@ -110,6 +110,14 @@ def _reproduce_setup(args, data) -> tuple[str, dict, list[str]]:
     return protocol, _select_methods(methods, args.methods), skipped + skipped_methods
 
 
+def _write_table(run, table: dict, md: str) -> None:
+    """``table1.json`` and ``table1.md`` into the run folder, and the Markdown printed."""
+    run.write("table1.json", json.dumps(table, indent=1))
+    run.write("table1.md", md)
+    print(md)
+    print(f"wrote {run.path / 'table1.json'} ({table['wall_time_s']:.1f} s)")
+
+
 def cmd_reproduce(args) -> int:
     from .data.spec import load_data_spec
     from .evaluation import cross_validate, table_markdown
@@ -135,10 +143,7 @@ def cmd_reproduce(args) -> int:
         if not args.no_figures:
             figs = _figures(res, data.scene, run)
             md += "\nFigures: " + ", ".join(figs) + "\n"
-        run.write("table1.json", json.dumps(table, indent=1))
-        run.write("table1.md", md)
-    print(md)
-    print(f"wrote {run.path / 'table1.json'} ({table['wall_time_s']:.1f} s)")
+        _write_table(run, table, md)
     return 0
 
 
@@ -178,10 +183,7 @@ def cmd_transfer(args) -> int:
         table["train"], table["test"] = train.name, test.name
         table["wall_time_s"] = time.perf_counter() - t0
         md = table_markdown(table)
-        run.write("table1.json", json.dumps(table, indent=1))
-        run.write("table1.md", md)
-    print(md)
-    print(f"wrote {run.path / 'table1.json'} ({table['wall_time_s']:.1f} s)")
+        _write_table(run, table, md)
     return 0
 
 

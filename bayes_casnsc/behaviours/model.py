@@ -136,6 +136,9 @@ class BehaviourModel(Estimator):
         if context and scene is None:
             raise DataError(f"the behaviour context {context} needs a scene; pass one or "
                             "context=()")
+        if label_tracks is not None and pattern_candidates is None:
+            raise DataError("label_tracks needs pattern_candidates (the labels of the "
+                            "training windows are used otherwise)")
         cases = training_windows(as_trackset(tracks), self.obs_s, self.horizon_s, self.dt)
         if not cases:
             raise DataError(
@@ -152,12 +155,11 @@ class BehaviourModel(Estimator):
         keep_std = residual_std(keep[cv_hit & ~stop], fut[cv_hit & ~stop])
         stops = fit_wait_profile(p0[stop], v[stop], fut[stop], self.dt, keep_std)
         tau = stops.tau
-        rollouts = {"keep": keep, "wait": wait_paths(p0, v, H, self.dt, tau)}
         cats = behaviours + (PATTERN,)
-        labels = behaviour_labels(cases, np.stack([rollouts[b] for b in behaviours], 1)
-                                  if behaviours else np.zeros((len(cases), 0, H, 2)))
+        labels = behaviour_labels(cases, self._rollouts(xy, behaviours, tau))
         self.keep_std_, self.wait_ = self._spreads(labels, behaviours, keep, keep_std,
-                                                   rollouts["wait"], fut, stop, stops)
+                                                   wait_paths(p0, v, H, self.dt, tau), fut,
+                                                   stop, stops)
         lab_cases = cases
         if label_tracks is not None:
             lab_cases = training_windows(as_trackset(label_tracks), self.obs_s, self.horizon_s,
@@ -165,16 +167,9 @@ class BehaviourModel(Estimator):
         if pattern_candidates is not None and lab_cases:
             xy = np.stack([c.window.observed.xy for c in lab_cases])
             t_now = np.array([c.window.t_now for c in lab_cases])
-            p0, v = xy[:, -1], chord_velocity(xy, self.dt)
-            ro = {"keep": keep_paths(p0, v, H, self.dt),
-                  "wait": wait_paths(p0, v, H, self.dt, tau)}
-            labels = behaviour_labels(
-                lab_cases, np.stack([ro[b] for b in behaviours], 1) if behaviours
-                else np.zeros((len(lab_cases), 0, H, 2)), pattern_candidates(lab_cases))
+            labels = behaviour_labels(lab_cases, self._rollouts(xy, behaviours, tau),
+                                      pattern_candidates(lab_cases))
             self.label_source_ = "held-out patterns"
-        elif label_tracks is not None:
-            raise DataError("label_tracks needs pattern_candidates (the labels of the "
-                            "training windows are used otherwise)")
         else:
             self.label_source_ = "behaviours only"
         use = labels >= 0
@@ -210,6 +205,13 @@ class BehaviourModel(Estimator):
                                    std=residual_std(wait[w], fut[w], keep_s),
                                    n_tau=stops.n_tau, n_std=int(w.sum()))
 
+    def _rollouts(self, xy: np.ndarray, behaviours: Sequence[str], tau: float) -> np.ndarray:
+        """The rollouts ``(N, B, H, 2)`` of ``behaviours`` from observed ``xy (N, n, 2)``."""
+        p0, v, H = xy[:, -1], chord_velocity(xy, self.dt), self._H
+        paths = [keep_paths(p0, v, H, self.dt) if b == "keep"
+                 else wait_paths(p0, v, H, self.dt, tau) for b in behaviours]
+        return np.stack(paths, 1) if paths else np.zeros((len(xy), 0, H, 2))
+
     def _standardise(self, X: np.ndarray) -> np.ndarray:
         return (X - self.feature_mean_) / self.feature_scale_
 
@@ -231,22 +233,13 @@ class BehaviourModel(Estimator):
         t_now = np.asarray(t_now, dtype=np.float64).reshape(-1)
         X = window_features(xy, t_now, self.dt, scene, tuple(self.context))
         proba = self.categorical_.predict_proba(0, self._standardise(X))  # (P, C)
-        p0, v = xy[:, -1], chord_velocity(xy, self.dt)
-        H = self._H
-        paths, std = [], []
-        for b in self.categories_[:-1]:
-            if b == "keep":
-                paths.append(keep_paths(p0, v, H, self.dt))
-                std.append(np.broadcast_to(self.keep_std_, (len(p0), H)))
-            else:
-                paths.append(wait_paths(p0, v, H, self.dt, self.wait_.tau))
-                std.append(np.broadcast_to(self.wait_.std, (len(p0), H)))
-        B = len(paths)
+        behaviours = self.categories_[:-1]
+        spread = {"keep": self.keep_std_, "wait": self.wait_.std}
+        std = [np.broadcast_to(spread[b], (len(xy), self._H)) for b in behaviours]
         return BehaviourPrediction(
-            proba=proba,
-            paths=np.stack(paths, 1) if B else np.zeros((len(p0), 0, H, 2)),
-            std=np.stack(std, 1) if B else np.zeros((len(p0), 0, H)),
-            atoms=np.array([BEHAVIOUR_ATOMS[b] for b in self.categories_[:-1]], dtype=np.int64),
+            proba=proba, paths=self._rollouts(xy, behaviours, self.wait_.tau),
+            std=np.stack(std, 1) if std else np.zeros((len(xy), 0, self._H)),
+            atoms=np.array([BEHAVIOUR_ATOMS[b] for b in behaviours], dtype=np.int64),
             categories=self.categories_)
 
     # ------------------------------------------------------------------ persistence

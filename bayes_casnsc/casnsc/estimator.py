@@ -259,10 +259,8 @@ class CASNSC(Estimator):
         self.behaviour_model_ = None
         tempering = Tempering()
         if self.transition_model == "bayes":
-            support = {k: self.candidates(k) for k in range(self.n_atoms_)
-                       if (k, k) in self.gps_}
             self.transition_model_ = fit_transition_model(
-                stage.tracks, seg, scene, support, self.transition_features,
+                stage.tracks, seg, scene, self._candidate_support(), self.transition_features,
                 self.transition_config, self.seed)
         held_out = self._held_out(stage.tracks, scene)
         if self.transition_model == "bayes" and self.temper and held_out:
@@ -300,19 +298,19 @@ class CASNSC(Estimator):
         """The behaviour categorical, labelled on the held-out tracks with the patterns of the
         model that did not see them (on every training window by the behaviours alone when
         there is no held-out model)."""
-        model_of = {tid: m for m, val in held_out for tid in val.ids}
-
         def pattern_candidates(cases):
             out = [None] * len(cases)
-            for m in {id(v): v for v in model_of.values()}.values():
-                idx = [i for i, c in enumerate(cases) if model_of[c.track_id] is m]
+            for m, val in held_out:
+                ids = set(val.ids)
+                idx = [i for i, c in enumerate(cases) if c.track_id in ids]
                 sets = m.predict_sets([cases[i].window.observed for i in idx], scene,
                                       [cases[i].window.t_now for i in idx]) if idx else []
                 for i, ps in zip(idx, sets):
                     out[i] = ps.paths
             return out
 
-        label_tracks = tracks.subset(list(model_of)) if held_out else None
+        label_tracks = (tracks.subset([tid for _, val in held_out for tid in val.ids])
+                        if held_out else None)
         return BehaviourModel(
             self._behaviours, BEHAVIOUR_CONTEXT if fs.needs_scene else (), self.transition_config,
             dt=self.dt, obs_s=self.obs_s, horizon_s=self.horizon_s).fit(
@@ -356,6 +354,11 @@ class CASNSC(Estimator):
         self._check_fitted()
         return candidate_set(self.transitions_, self.ends_, int(k_hat),
                              has_pattern=lambda k, j: (k, j) in self.gps_)
+
+    def _candidate_support(self) -> dict[int, list[int]]:
+        """``{k: candidates(k)}`` of every atom with a unitary pattern: the supports of the
+        Bayesian transition model."""
+        return {k: self.candidates(k) for k in range(self.n_atoms_) if (k, k) in self.gps_}
 
     # ------------------------------------------------------------------ predict
     def predict(self, observed: Track, scene: Scene | None = None,
@@ -527,8 +530,7 @@ class CASNSC(Estimator):
             raise ParameterError(f"pass the {len(self.labels_)} tracks the model was fitted on "
                                  f"(got {len(tracks)} usable tracks that do not match its "
                                  "segmentation)")
-        support = {k: self.candidates(k) for k in range(self.n_atoms_) if (k, k) in self.gps_}
-        return compare_feature_sets(tracks, self.labels_, scene, support,
+        return compare_feature_sets(tracks, self.labels_, scene, self._candidate_support(),
                                     feature_sets or DEFAULT_FEATURE_SETS,
                                     config or self.transition_config)
 

@@ -8,7 +8,8 @@ annotations, ``t = 0.4 (frame - frame_0) / step``. ``fps=F`` gives the frame rat
 ``t = (frame - frame_0) / F``.
 
 A pedestrian's annotations are sorted by frame; a gap of more than ``max_gap_steps`` modal
-steps splits the track into pieces (``<id>_a``, ``<id>_b``, ...). Tracks of fewer than
+steps splits the track into pieces (``<id>_a``, ``<id>_b``, ...,
+:func:`~bayes_casnsc.data.tracks.piece_ids`, as for SinD). Tracks of fewer than
 ``min_samples`` annotations are left out with a count in the returned ``info``. There is no
 scene: the ETH/UCY files carry no map or signals, so the rows that need one (CASNSC-1/2/3,
 B-CASNSC-3, the ``decision`` protocol) are skipped; CVM, ASNSC and ASNSC-CV run with the
@@ -24,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import DataError
-from .tracks import Track, TrackSet
+from .tracks import Track, TrackSet, piece_ids
 
 __all__ = ["ANNOTATION_STEP_S", "read_ethucy"]
 
@@ -113,14 +114,11 @@ def read_ethucy(path: str | os.PathLike, fps: float | None = None, max_gap_steps
             info["n_pedestrians"] += 1
             parts = _pieces(rows[:, 0], max_gap_steps * step)
             info["n_split"] += len(parts) > 1
-            letters = "abcdefghijklmnopqrstuvwxyz"
-            for i, sl in enumerate(parts):
+            for tid, sl in zip(piece_ids(f"{prefix}{pid:g}", len(parts)), parts):
                 piece = rows[sl]
                 if len(piece) < min_samples:
                     info["n_short"] += 1
                     continue
-                tid = f"{prefix}{pid:g}" + (f"_{letters[i % 26]}{i // 26 or ''}"
-                                            if len(parts) > 1 else "")
                 tracks.append(Track(tid, (piece[:, 0] - frame0) * scale, piece[:, 2:4],
                                     scene_id=f.stem))
         info["frame_step"] = step

@@ -67,7 +67,7 @@ from ..exceptions import DataWarning
 from ..scene.map import SceneMap
 from ..scene.scene import Scene
 from ..scene.signals import SignalState, SignalTimeline
-from .tracks import Track, TrackSet, as_trackset
+from .tracks import Track, TrackSet, as_trackset, piece_ids
 
 __all__ = [
     "SindRecording", "load_recording", "read_pedestrian_tracks", "read_traffic_lights",
@@ -121,13 +121,6 @@ def _float(value: str, path: Path, line: int, column: str) -> float:
     if not math.isfinite(v):
         raise ValueError(f"{path}:{line}: column {column!r} has non-finite value {value!r}")
     return v
-
-
-def _piece_ids(tid: str, n: int) -> list[str]:
-    if n == 1:
-        return [tid]
-    letters = "abcdefghijklmnopqrstuvwxyz"
-    return [f"{tid}_{letters[k]}" if n <= 26 else f"{tid}_{k + 1}" for k in range(n)]
 
 
 def read_pedestrian_tracks(path: str | os.PathLike, scene_id: str = "", max_gap_frames: int = 5,
@@ -213,7 +206,7 @@ def read_pedestrian_tracks(path: str | os.PathLike, scene_id: str = "", max_gap_
         pieces = np.split(np.arange(len(frames)), cuts)
         if len(pieces) > 1:
             n_split += 1
-        ids = _piece_ids(tid, len(pieces))
+        ids = piece_ids(tid, len(pieces))
         for pid, idx in zip(ids, pieces):
             fr, v = frames[idx], vals[idx]
             full = np.arange(fr[0], fr[-1] + 1)

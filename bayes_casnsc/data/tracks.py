@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Track", "TrackSet", "Window", "DEFAULT_DT", "DEFAULT_OBS_S", "DEFAULT_FUTURE_S"]
+__all__ = ["Track", "TrackSet", "Window", "DEFAULT_DT", "DEFAULT_OBS_S", "DEFAULT_FUTURE_S",
+           "piece_ids"]
 
 DEFAULT_DT = 0.1
 DEFAULT_OBS_S = 2.5
@@ -324,3 +325,12 @@ def as_trackset(tracks: Any, name: str = "tracks") -> TrackSet:
     if isinstance(tracks, (str, bytes)) or not isinstance(tracks, Iterable):
         raise TypeError(f"{name} must be a TrackSet or a list of Track, got {type(tracks).__name__}")
     return TrackSet(tracks)
+
+
+def piece_ids(tid: str, n: int) -> list[str]:
+    """The ids of the ``n`` pieces of track ``tid`` cut at gaps: ``tid`` itself for one
+    piece, ``tid_a, tid_b, ...`` for up to 26, ``tid_1, tid_2, ...`` beyond."""
+    if n == 1:
+        return [tid]
+    letters = "abcdefghijklmnopqrstuvwxyz"
+    return [f"{tid}_{letters[k]}" if n <= 26 else f"{tid}_{k + 1}" for k in range(n)]

@@ -111,13 +111,19 @@ def _check_run_args(methods, on_fit, on_prediction) -> None:
     check_instance("on_prediction", on_prediction, Callable, allow_none=True)
 
 
+def _timed_fit(factory, train: TrackSet, scene: Scene | None):
+    """``(factory().fit(train, scene), seconds)``."""
+    t0 = time.perf_counter()
+    model = factory().fit(train, scene)
+    return model, time.perf_counter() - t0
+
+
 def _fit_and_score(res: EvaluationResult, fold: int, name: str, factory, train: TrackSet,
                    train_scene: Scene | None, cases: Sequence[Case], test_scene: Scene | None,
                    on_fit: FitHook | None, on_prediction: PredictionHook | None):
     """Fit one method, record its fit time and the records of ``cases``; the fitted model."""
-    t0 = time.perf_counter()
-    model = factory().fit(train, train_scene)
-    res.fit_time_s.setdefault(name, []).append(time.perf_counter() - t0)
+    model, fit_s = _timed_fit(factory, train, train_scene)
+    res.fit_time_s.setdefault(name, []).append(fit_s)
     if on_fit is not None:
         on_fit(fold, name, model, train)
     hook = None
@@ -142,9 +148,7 @@ def _fit_score_task(fold: int, name: str, factory, train: TrackSet, scene: Scene
     import torch
 
     torch.set_num_threads(int(threads))
-    t0 = time.perf_counter()
-    model = factory().fit(train, scene)
-    fit_s = time.perf_counter() - t0
+    model, fit_s = _timed_fit(factory, train, scene)
     return score_cases(model, name, fold, cases, scene), fit_s, model
 
 
