@@ -14,7 +14,13 @@ Everything is measured in one process on the same fitted model and the same inpu
 * ``fit_s``: :meth:`CASNSC.fit` per feature set on the default synthetic dataset (218
   training tracks); ``fit_s_scaling``: CASNSC-3 fits on 1x, 4x and 16x as many tracks, and
   their ratio to 1x;
-* ``peak_rss_mb``: the process's peak resident memory (``ru_maxrss``).
+* ``peak_rss_mb``: the process's peak resident memory (``ru_maxrss``), read before the
+  cross-validation below (its worker processes are not counted in any case);
+* ``reproduce_quick_s``: wall time of a small ``reproduce --quick``-like cross-validation
+  (:func:`~bayes_casnsc.evaluation.cross_validate` of rows of
+  :func:`~bayes_casnsc.methods.standard_methods` with the quick sizes, decision protocol, fixed
+  tracks, folds and seed) with ``jobs=1`` and ``jobs=2`` (``jobs2`` includes starting the two
+  worker processes), and ``speedup`` = ``jobs1 / jobs2``.
 
 This is a benchmark that reports, not a test that asserts: compare figures only between runs
 on the same machine (the JSON records the device, thread count and versions).
@@ -56,13 +62,18 @@ class _Sizes:
     scale_base: int
     scales: tuple[int, ...]
     n_ref: int
+    cv_tracks: int
+    cv_folds: int
+    cv_rows: tuple[str, ...]
+    cv_max_cases: int | None
 
     @classmethod
     def of(cls, quick: bool) -> _Sizes:
         if quick:
-            return cls(60, 20, (1, 8, 32), ("casnsc3",), 30, (1, 2, 4), 2)
+            return cls(60, 20, (1, 8, 32), ("casnsc3",), 30, (1, 2, 4), 2,
+                       40, 2, ("CVM", "ASNSC"), 10)
         return cls(218, 55, (1, 64, 1024), ("asnsc", "casnsc1", "casnsc2", "casnsc3"), 218,
-                   (1, 4, 16), 5)
+                   (1, 4, 16), 5, 120, 3, ("CVM", "ASNSC", "CASNSC-3", "B-CASNSC-3"), None)
 
 
 def _decision_windows(tracks, limit: int):
@@ -186,6 +197,31 @@ def _scaling_figures(seed: int, scale_base: int, scales, fit_kw, bar) -> dict[st
             "fit_s_scaling_ratio": scaling[f"{scales[-1]}x"] / scaling["1x"]}
 
 
+def _cv_figures(ds, seed: int, sz: _Sizes, bar) -> dict[str, Any]:
+    """Wall time of the same cross-validation with ``jobs=1`` and ``jobs=2``.
+
+    The first ``sz.cv_tracks`` training tracks, the rows ``sz.cv_rows`` of the quick
+    :func:`~bayes_casnsc.methods.standard_methods`, ``sz.cv_folds`` folds with ``seed``, the
+    decision protocol and at most ``sz.cv_max_cases`` cases per fold.
+    """
+    from .evaluation import cross_validate
+    from .methods import standard_methods
+
+    rows, _ = standard_methods(quick=True, seed=seed, scene_available=ds.scene is not None)
+    methods = {name: rows[name] for name in sz.cv_rows}
+    tracks = ds.train[:sz.cv_tracks]
+    times = {}
+    for jobs in (1, 2):
+        t0 = time.perf_counter()
+        cross_validate(methods, tracks, ds.scene, protocol="decision", folds=sz.cv_folds,
+                       seed=seed, dataset="bench", max_cases_per_fold=sz.cv_max_cases,
+                       jobs=jobs)
+        times[f"jobs{jobs}"] = time.perf_counter() - t0
+        bar.update(1)
+    times["speedup"] = times["jobs1"] / times["jobs2"]
+    return {"reproduce_quick_s": times}
+
+
 def run_benchmark(quick: bool = False, seed: int = 0, device: str = "cpu",
                   dtype: str = "float64", threads: int | None = None,
                   progress: bool = True) -> dict[str, Any]:
@@ -194,7 +230,8 @@ def run_benchmark(quick: bool = False, seed: int = 0, device: str = "cpu",
     Parameters
     ----------
     quick : small sizes (CI smoke run): 60 training tracks, batches of 1/8/32, scaling at
-        1x/2x/4x of 30 tracks, one feature set fitted
+        1x/2x/4x of 30 tracks, one feature set fitted, a cross-validation of CVM and ASNSC on
+        40 tracks (2 folds, 10 cases each) for ``reproduce_quick_s``
     seed : seed of the synthetic data and the models
     device : torch device of the prediction path
     dtype : ``"float64"`` or ``"float32"`` for the prediction path
@@ -214,7 +251,7 @@ def run_benchmark(quick: bool = False, seed: int = 0, device: str = "cpu",
 
     out = _header(quick, seed, device, dtype, sz.n_train)
     ds = make_dataset(seed=seed, n_train=sz.n_train, n_test=sz.n_test)
-    bar = tqdm(total=len(sz.feature_sets) + len(sz.scales) + 4, desc="bench",
+    bar = tqdm(total=len(sz.feature_sets) + len(sz.scales) + 6, desc="bench",
                disable=not progress)
     models, out["fit_s"] = _fit_models(ds, sz.feature_sets, fit_kw, bar)
     model = models["casnsc3"]
@@ -235,5 +272,6 @@ def run_benchmark(quick: bool = False, seed: int = 0, device: str = "cpu",
     out.update(_scaling_figures(seed, sz.scale_base, sz.scales, fit_kw, bar))
     out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     bar.update(1)
+    out.update(_cv_figures(ds, seed, sz, bar))  # after peak_rss_mb: comparable to earlier runs
     bar.close()
     return out

@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -118,12 +120,39 @@ def _write_table(run, table: dict, md: str) -> None:
     print(f"wrote {run.path / 'table1.json'} ({table['wall_time_s']:.1f} s)")
 
 
+#: Environment variable of the default ``reproduce --scheduler`` (Dask's own name for it).
+SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
+
+
+def _scheduler(args, environ: Mapping[str, str] | None = None) -> str | None:
+    """The Dask scheduler of ``reproduce``: ``--scheduler``, else ``$DASK_SCHEDULER_ADDRESS``
+    unless ``--jobs`` > 1 (the local workers then win); None for none (or an empty value).
+    ``environ`` is the environment to read (default ``os.environ``).
+
+    Raises
+    ------
+    ParameterError
+        When ``--scheduler`` is given together with ``--jobs`` > 1.
+    """
+    if args.scheduler is not None:
+        if args.jobs > 1:
+            raise ParameterError(f"--scheduler {args.scheduler} and --jobs {args.jobs} both say "
+                                 "where the fits run: give one of them (with --scheduler, the "
+                                 "cluster's workers set the parallelism)")
+        return args.scheduler.strip() or None
+    if args.jobs > 1:
+        return None
+    environ = os.environ if environ is None else environ
+    return environ.get(SCHEDULER_ENV, "").strip() or None
+
+
 def cmd_reproduce(args) -> int:
     from .data.spec import load_data_spec
     from .evaluation import cross_validate, table_markdown
 
     if args.max_cases_per_fold is not None and args.max_cases_per_fold < 1:
         raise ParameterError(f"--max-cases-per-fold must be >= 1, got {args.max_cases_per_fold}")
+    args.scheduler = _scheduler(args)  # resolved, so that run.json records where it ran
     with RunFolder(args.out, "reproduce", vars(args)) as run:
         data = load_data_spec(args.data, args.scene, quick=args.quick,
                               time_unit=args.time_unit)
@@ -135,6 +164,7 @@ def cmd_reproduce(args) -> int:
         res = cross_validate(methods, data.tracks, data.scene, protocol=protocol, folds=folds,
                              seed=args.seed, dataset=data.name, progress=not args.no_progress,
                              max_cases_per_fold=args.max_cases_per_fold, jobs=args.jobs,
+                             scheduler=args.scheduler,
                              case_kwargs={"obs_s": args.obs_s, "future_s": args.horizon_s})
         res.skipped = skipped
         table = res.table()
@@ -398,6 +428,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--horizon-s", type=float, default=5.0, help="prediction horizon (s)")
     r.add_argument("--jobs", type=int, default=1,
                    help="worker processes for the (fold, method) fits (default 1)")
+    r.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run the (fold, method) fits on a Dask cluster, e.g. "
+                        "tcp://127.0.0.1:8786 (default: $DASK_SCHEDULER_ADDRESS unless --jobs "
+                        "> 1; '' for none); needs pip install \"bayes_casnsc[dask]\"")
     r.add_argument("--no-figures", action="store_true")
     r.set_defaults(func=cmd_reproduce)
 

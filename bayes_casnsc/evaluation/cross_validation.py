@@ -10,12 +10,18 @@ Two optional callbacks let a caller see more than the records without copying th
 ``on_fit(fold, name, model, train_tracks)`` after each fit (e.g. to read a fitted
 parameter), ``on_prediction(fold, name, case, prediction)`` after each prediction (e.g.
 for a metric that needs the simulator's ground truth).
+
+The (fold, method) fits can run in parallel: ``jobs=N`` in N local worker processes
+(joblib's loky backend), ``scheduler=`` on a Dask cluster (joblib's dask backend; needs the
+``[dask]`` extra). Either way the folds, seeds and records are those of the serial run.
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -31,12 +37,15 @@ from .scoring import score_cases
 from .tables import reliability_pairs, results_table, summarize_records
 
 __all__ = ["FoldModels", "EvaluationResult", "cross_validate", "evaluate_transfer",
-           "FitHook", "PredictionHook"]
+           "FitHook", "PredictionHook", "DASK_INSTALL_HINT"]
 
 #: ``on_fit(fold, name, model, train_tracks)``: called after each fit.
 FitHook = Callable[[int, str, Any, TrackSet], None]
 #: ``on_prediction(fold, name, case, prediction)``: called after each prediction.
 PredictionHook = Callable[[int, str, Case, Any], None]
+
+#: How to install the optional dependencies of ``cross_validate(..., scheduler=...)``.
+DASK_INSTALL_HINT = 'pip install "bayes_casnsc[dask]"'
 
 
 @dataclass(frozen=True)
@@ -142,33 +151,90 @@ def _capped(cases: list[Case], cap: int | None, rng: np.random.Generator) -> lis
     return [cases[i] for i in pick]
 
 
-def _fit_score_task(fold: int, name: str, factory, train: TrackSet, scene: Scene | None,
-                    cases: Sequence[Case], threads: int):
-    """One (fold, method) of a parallel run, in a worker: ``(records, fit time, model)``."""
+def _fit_score_task(index: int, fold: int, name: str, factory, train: TrackSet,
+                    scene: Scene | None, cases: Sequence[Case], threads: int):
+    """One (fold, method) of a parallel run, in a worker: ``(index, records, fit time, model)``
+    (``index``: the task's place in the serial order)."""
     import torch
 
     torch.set_num_threads(int(threads))
     model, fit_s = _timed_fit(factory, train, scene)
-    return score_cases(model, name, fold, cases, scene), fit_s, model
+    return index, score_cases(model, name, fold, cases, scene), fit_s, model
+
+
+def _import_distributed():
+    """The ``distributed`` module, or a :class:`ParameterError` saying how to install it."""
+    try:
+        import distributed
+    except ImportError as exc:
+        raise ParameterError(f"a Dask scheduler was given, but Dask is not installed ({exc}): "
+                             f"{DASK_INSTALL_HINT}") from None
+    return distributed
+
+
+def _check_scheduler(scheduler) -> None:
+    """``scheduler`` is None, a non-empty address or a ``distributed.Client``."""
+    if scheduler is None:
+        return
+    distributed = _import_distributed()
+    if isinstance(scheduler, str):
+        if not scheduler.strip():
+            raise ParameterError("scheduler is an empty string: give a Dask scheduler address "
+                                 "such as 'tcp://127.0.0.1:8786', a distributed.Client or None")
+        return
+    if not isinstance(scheduler, distributed.Client):
+        raise ParameterError("scheduler must be a Dask scheduler address (str), a "
+                             f"distributed.Client or None, got {type(scheduler).__name__}")
+
+
+@contextlib.contextmanager
+def _dask_client(scheduler) -> Iterator[Any]:
+    """A ``distributed.Client`` of ``scheduler``: the given client, or one connected to the
+    address for the duration of the block (and closed after it)."""
+    distributed = _import_distributed()
+    if isinstance(scheduler, distributed.Client):
+        yield scheduler
+        return
+    try:
+        client = distributed.Client(scheduler, set_as_default=False)
+    except OSError as exc:
+        raise OSError(f"could not connect to the Dask scheduler at {scheduler!r} (is it "
+                      f"running and reachable from here?): {exc}") from exc
+    try:
+        yield client
+    finally:
+        client.close()
 
 
 def _parallel_folds(res: EvaluationResult, methods, tracks: TrackSet, scene, splits, fold_cases,
-                    jobs: int, progress: bool) -> None:
-    """Every (fold, method) fit and scored in ``jobs`` worker processes (joblib, loky), each
-    with ``cpu_count // jobs`` torch threads; results gathered in the serial order."""
-    import os
+                    jobs: int, progress: bool, client=None) -> None:
+    """Every (fold, method) fitted and scored in worker processes; gathered in serial order.
 
-    from joblib import Parallel, delayed
+    With ``client`` None: ``jobs`` local processes (joblib, loky), each task with
+    ``cpu_count // jobs`` torch threads. With a ``distributed.Client``: the cluster's workers
+    (joblib's dask backend), one torch thread per task (a worker runs as many tasks at once
+    as it has threads). The progress bar counts tasks as they complete, in any order.
+    """
+    from joblib import Parallel, delayed, parallel_config
 
-    threads = max(1, (os.cpu_count() or 1) // int(jobs))
+    if client is None:
+        n_jobs, threads = int(jobs), max(1, (os.cpu_count() or 1) // int(jobs))
+        config = parallel_config(backend="loky")
+    else:
+        n_jobs, threads = -1, 1  # -1: every thread of every worker
+        config = parallel_config(backend="dask", client=client)
     tasks = [(f, name, factory, tracks.subset(train_ids), fold_cases[f])
              for f, (train_ids, _) in enumerate(splits) for name, factory in methods.items()]
-    out = Parallel(n_jobs=int(jobs), backend="loky", return_as="generator")(
-        delayed(_fit_score_task)(f, name, factory, train, scene, cases, threads)
-        for f, name, factory, train, cases in tasks)
+    done: list[Any] = [None] * len(tasks)
+    with config:
+        out = Parallel(n_jobs=n_jobs, return_as="generator_unordered", batch_size=1)(
+            delayed(_fit_score_task)(i, f, name, factory, train, scene, cases, threads)
+            for i, (f, name, factory, train, cases) in enumerate(tasks))
+        for i, records, fit_s, model in tqdm(out, total=len(tasks), desc="CV",
+                                             disable=not progress):
+            done[i] = (records, fit_s, model if tasks[i][0] == 0 else None)
     models: dict[str, Any] = {}
-    for (f, name, _, train, cases), (records, fit_s, model) in zip(
-            tasks, tqdm(out, total=len(tasks), desc="CV", disable=not progress)):
+    for (f, name, _, train, cases), (records, fit_s, model) in zip(tasks, done):
         res.fit_time_s.setdefault(name, []).append(fit_s)
         res.records += records
         if f == 0:
@@ -191,6 +257,7 @@ def cross_validate(
     on_fit: FitHook | None = None,
     on_prediction: PredictionHook | None = None,
     jobs: int = 1,
+    scheduler: Any = None,
 ) -> EvaluationResult:
     """Track-level K-fold comparison of several methods.
 
@@ -212,7 +279,13 @@ def cross_validate(
         and scores the (fold, method) pairs in N processes with ``cpu_count // N`` torch
         threads each (the hooks then cannot run: they would run in the workers). The folds,
         seeds and records are those of the serial run; the numbers agree up to the
-        floating-point order of the torch threads.
+        floating-point order of the torch threads (equal with the same thread count).
+    scheduler : None (default), a Dask scheduler address (``"tcp://127.0.0.1:8786"``) or a
+        ``distributed.Client``: the (fold, method) pairs then run on that cluster's workers
+        (joblib's dask backend) with one torch thread per task, a worker running as many
+        tasks at once as it has threads. The workers need ``bayes_casnsc`` installed. An
+        address is connected to for this call only; a given client is left open. Needs the
+        ``[dask]`` extra; not with ``jobs > 1`` nor with the hooks.
 
     Returns
     -------
@@ -220,9 +293,15 @@ def cross_validate(
     """
     _check_run_args(methods, on_fit, on_prediction)
     check_number("jobs", jobs, 1, integer=True, strict=False)
-    if jobs > 1 and (on_fit is not None or on_prediction is not None):
+    if scheduler is not None and jobs > 1:
+        raise ParameterError(f"jobs={jobs} and scheduler={scheduler!r} both say where the fits "
+                             "run: give jobs=1 with a scheduler (its workers set the "
+                             "parallelism), or no scheduler")
+    _check_scheduler(scheduler)
+    if (jobs > 1 or scheduler is not None) and (on_fit is not None
+                                               or on_prediction is not None):
         raise ParameterError("on_fit and on_prediction run in this process: use jobs=1 with "
-                             "hooks")
+                             "hooks (and no scheduler)")
     if max_cases_per_fold is not None:
         check_number("max_cases_per_fold", max_cases_per_fold, 1, integer=True, strict=False)
     tracks = as_trackset(tracks)
@@ -236,6 +315,11 @@ def cross_validate(
     rng = np.random.default_rng(seed)
     all_cases = [_capped([c for tid in test_ids for c in by_track.get(tid, [])],
                          max_cases_per_fold, rng) for _, test_ids in splits]
+    if scheduler is not None:
+        with _dask_client(scheduler) as client:
+            _parallel_folds(res, methods, tracks, scene, splits, all_cases, jobs, progress,
+                            client)
+        return res
     if jobs > 1:
         _parallel_folds(res, methods, tracks, scene, splits, all_cases, jobs, progress)
         return res

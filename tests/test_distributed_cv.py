@@ -1,0 +1,139 @@
+"""Cross-validation on a Dask cluster (``scheduler=``, ``reproduce --scheduler``): the serial
+table, the refusals, and the one-line install hint without Dask."""
+
+import argparse
+import os
+import sys
+
+import pytest
+
+from bayes_casnsc import ConstantVelocity
+from bayes_casnsc.cli import main
+from bayes_casnsc.evaluation import cross_validate
+from bayes_casnsc.evaluation.cross_validation import DASK_INSTALL_HINT
+from bayes_casnsc.exceptions import ParameterError
+
+SMALL = "synthetic:seed=2,n_train=40,n_test=10"
+KW = dict(protocol="sliding", folds=2, seed=1, max_cases_per_fold=8)
+TIMINGS = ("time_s", "fit_time_s")
+
+
+def _without_timings(obj):
+    """``obj`` (a table, a record list) without its wall-time fields, at every depth."""
+    if isinstance(obj, dict):
+        return {k: _without_timings(v) for k, v in obj.items() if k not in TIMINGS}
+    if isinstance(obj, list):
+        return [_without_timings(v) for v in obj]
+    return obj
+
+
+@pytest.fixture
+def one_torch_thread():
+    """This process's torch on one thread (the workers' count), restored after the test."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+@pytest.fixture
+def no_dask(monkeypatch):
+    """``import distributed`` fails, as where the ``[dask]`` extra is not installed."""
+    monkeypatch.setitem(sys.modules, "distributed", None)
+
+
+def test_scheduler_without_dask_names_the_extra(no_dask, small_dataset):
+    with pytest.raises(ParameterError, match="Dask is not installed") as err:
+        cross_validate({"CVM": ConstantVelocity}, small_dataset.train[:20], small_dataset.scene,
+                       scheduler="tcp://127.0.0.1:8786", **KW)
+    assert DASK_INSTALL_HINT in str(err.value)
+    assert DASK_INSTALL_HINT == 'pip install "bayes_casnsc[dask]"'
+
+
+@pytest.mark.parametrize("how", ["option", "environment"])
+def test_reproduce_scheduler_without_dask_is_one_line(how, no_dask, monkeypatch, tmp_path,
+                                                      capsys):
+    argv = ["reproduce", "--data", SMALL, "--quick", "--folds", "2", "--methods", "CVM",
+            "--no-progress", "--no-figures", "--out", str(tmp_path)]
+    if how == "option":
+        argv += ["--scheduler", "tcp://127.0.0.1:8786"]
+    else:
+        monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", "tcp://127.0.0.1:8786")
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert 'pip install "bayes_casnsc[dask]"' in err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_scheduler_with_jobs_is_refused(tmp_path, capsys, small_dataset):
+    assert main(["reproduce", "--data", SMALL, "--quick", "--jobs", "2", "--scheduler",
+                 "tcp://127.0.0.1:8786", "--out", str(tmp_path)]) == 2
+    assert "--scheduler tcp://127.0.0.1:8786 and --jobs 2" in capsys.readouterr().err
+    with pytest.raises(ParameterError, match="give jobs=1 with a scheduler"):
+        cross_validate({"CVM": ConstantVelocity}, small_dataset.train[:20], small_dataset.scene,
+                       jobs=2, scheduler="tcp://127.0.0.1:8786", **KW)
+
+
+def test_reproduce_scheduler_default_is_the_environment_unless_jobs():
+    from bayes_casnsc.cli import _scheduler
+
+    env = {"DASK_SCHEDULER_ADDRESS": "tcp://10.0.0.1:8786"}
+    ns = argparse.Namespace
+    assert _scheduler(ns(scheduler=None, jobs=1), env) == "tcp://10.0.0.1:8786"
+    assert _scheduler(ns(scheduler=None, jobs=2), env) is None  # the local workers win
+    assert _scheduler(ns(scheduler="tcp://h:1", jobs=1), env) == "tcp://h:1"
+    assert _scheduler(ns(scheduler="", jobs=1), env) is None  # '' turns the default off
+    assert _scheduler(ns(scheduler=None, jobs=1), {}) is None
+
+
+def test_scheduler_argument_is_checked(small_dataset):
+    pytest.importorskip("distributed")
+    tracks = small_dataset.train[:20]
+    with pytest.raises(ParameterError, match="got int"):
+        cross_validate({"CVM": ConstantVelocity}, tracks, small_dataset.scene, scheduler=8786,
+                       **KW)
+    with pytest.raises(ParameterError, match="empty string"):
+        cross_validate({"CVM": ConstantVelocity}, tracks, small_dataset.scene, scheduler=" ",
+                       **KW)
+    with pytest.raises(ParameterError, match="use jobs=1 with hooks"):
+        cross_validate({"CVM": ConstantVelocity}, tracks, small_dataset.scene,
+                       scheduler="tcp://127.0.0.1:8786", on_fit=lambda *a: None, **KW)
+
+
+@pytest.mark.slow
+def test_jobs_and_a_dask_cluster_give_the_serial_table(small_dataset, one_torch_thread,
+                                                       monkeypatch, capsys):
+    distributed = pytest.importorskip("distributed")
+    from bayes_casnsc import CASNSC
+    from bayes_casnsc.methods import QUICK
+
+    tracks = small_dataset.train[:40]
+    methods = {"CVM": ConstantVelocity,
+               "ASNSC": lambda: CASNSC(feature_set="asnsc", seed=0, **QUICK)}
+    serial = cross_validate(methods, tracks, small_dataset.scene, **KW)
+    with monkeypatch.context() as m:
+        m.setattr(os, "cpu_count", lambda: 2)  # jobs=2 -> one torch thread each, as serial
+        par = cross_validate(methods, tracks, small_dataset.scene, jobs=2, **KW)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        dask = cross_validate(methods, tracks, small_dataset.scene,
+                              scheduler=cluster.scheduler_address, **KW)
+        with distributed.Client(cluster) as client:
+            capsys.readouterr()
+            cvm = cross_validate({"CVM": ConstantVelocity}, tracks, small_dataset.scene,
+                                 scheduler=client, progress=True, **KW)
+            assert client.status == "running"  # a given client is left open
+            assert "2/2" in capsys.readouterr().err  # the bar counts the completed tasks
+    expected = _without_timings(serial.table())
+    assert len(serial.records) > 0 and expected["rows"][1]["method"] == "ASNSC"
+    for res in (par, dask):
+        assert _without_timings(res.table()) == expected
+        assert _without_timings(res.records) == _without_timings(serial.records)
+        assert set(res.first_fold.models) == {"CVM", "ASNSC"}
+        assert [len(v) for v in res.fit_time_s.values()] == [2, 2]
+        assert ([c.case_id for c in res.first_fold.cases]
+                == [c.case_id for c in serial.first_fold.cases])
+    assert _without_timings(cvm.records) == _without_timings(
+        [r for r in serial.records if r["method"] == "CVM"])
