@@ -2,7 +2,8 @@
 
 ``reproduce``  Table I: cross-validated comparison, ``table1.json`` / ``table1.md`` / figures.
 ``fit``        fit one model on a data spec and save it.
-``predict``    load a model and predict one track's future at a given time.
+``predict``    load a model and predict one track's future at a given time (``--all``: every
+               track, as JSON Lines or CSV).
 ``ard``        ARD length-scale relevance of each feature set.
 ``simulate``   write the synthetic intersection to ``tracks.csv`` + ``scene.json``.
 ``bench``      the speed benchmark (fixed seeded inputs), printed as JSON.
@@ -11,11 +12,13 @@
 from __future__ import annotations
 
 import argparse
+import csv
+import io
 import json
 import os
 import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +26,8 @@ import numpy as np
 from .exceptions import BayesCasnscError, DataError, ParameterError
 from .outputs import RunFolder, write_atomic
 
-__all__ = ["main", "build_parser", "EXIT_ERROR", "EXIT_INTERRUPTED"]
+__all__ = ["main", "build_parser", "predictions_csv", "EXIT_ERROR", "EXIT_INTERRUPTED",
+           "PREDICT_FORMATS", "CSV_COLUMNS"]
 
 #: Exit status of a refused input or a failed command (a one-line message on stderr).
 EXIT_ERROR = 2
@@ -284,10 +288,11 @@ def cmd_predict(args) -> int:
     from .casnsc import CASNSC
     from .data.spec import load_data_spec
 
+    fmt = _predict_format(args)  # refused before anything is loaded
     model = CASNSC.load(args.model)
     data = load_data_spec(args.data, args.scene, quick=False, time_unit=args.time_unit)
     if args.all:
-        return _predict_all(args, model, data)
+        return _predict_all(args, model, data, fmt)
     if args.track_id is None:
         raise ParameterError("predict needs --track-id ID or --all")
     try:
@@ -314,9 +319,95 @@ def cmd_predict(args) -> int:
     return 0
 
 
-def _predict_all(args, model, data) -> int:
+#: The output formats of ``predict --all``.
+PREDICT_FORMATS = ("jsonl", "csv")
+
+#: The leading columns of ``predict --all --format csv``: one row per (track, candidate, step),
+#: ``step`` 1..H and ``t`` its seconds after ``t_now``.
+CSV_COLUMNS = ("track_id", "t_now", "candidate", "weight", "atom", "step", "t", "x", "y", "std")
+
+#: Fields of a prediction set's dict that :data:`CSV_COLUMNS` (and ``p0_x``, ``p0_y``) hold.
+_CSV_SET_FIELDS = frozenset({"track_id", "t_now", "t", "paths", "std", "weights", "atoms", "p0"})
+
+
+def _is_cell(v) -> bool:
+    return isinstance(v, (str, int, float, bool)) or v is None
+
+
+def _extra_columns(records: Sequence[Mapping]) -> tuple[list[str], list[str]]:
+    """The fields of the prediction-set dicts beyond :data:`CSV_COLUMNS`: those that are one
+    value per set (``method``, ``source_atom``, a flag, ...) and those that are one value per
+    candidate (a list of length ``J`` in every set that has it), in order of appearance.
+    Other fields (arrays of another shape) have no place in the long form and are left out."""
+    per_set: dict[str, bool] = {}
+    per_candidate: dict[str, bool] = {}
+    for r in records:
+        n_candidates = len(r["weights"])
+        for key, v in r.items():
+            if key in _CSV_SET_FIELDS or v is None:
+                continue
+            per_set.setdefault(key, True)
+            per_candidate.setdefault(key, True)
+            per_set[key] &= _is_cell(v)
+            per_candidate[key] &= (isinstance(v, list) and len(v) == n_candidates
+                                   and all(_is_cell(x) for x in v))
+    return ([k for k, ok in per_set.items() if ok],
+            [k for k, ok in per_candidate.items() if ok and not per_set[k]])
+
+
+def predictions_csv(records: Sequence[Mapping]) -> str:
+    """Prediction sets as CSV text in long form, one row per (track, candidate, step).
+
+    Parameters
+    ----------
+    records : sequence of dicts, each :meth:`PredictionSet.to_dict
+        <bayes_casnsc.prediction.PredictionSet.to_dict>` with a ``track_id`` (the objects of
+        ``predict --all``'s JSON Lines)
+
+    Returns
+    -------
+    str, a header and ``sum_i J_i * H`` rows: the columns :data:`CSV_COLUMNS` (``step`` 1..H,
+    ``t`` its seconds after ``t_now``, ``x``/``y`` the candidate's position and ``std`` its
+    positional standard deviation, metres), then ``p0_x``, ``p0_y`` (the last observed
+    position), then every other field that is one value per set (``method``, ``source_atom``
+    and any per-prediction flag; repeated on the set's rows) or one value per candidate.
+    Floats are written with ``repr`` and read back exactly.
+    """
+    per_set, per_candidate = _extra_columns(records)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow([*CSV_COLUMNS, "p0_x", "p0_y", *per_set, *per_candidate])
+    for r in records:
+        head = [r["track_id"], r["t_now"]]
+        tail = [*r["p0"], *(r.get(k) for k in per_set)]
+        for j, (weight, atom, path, std) in enumerate(zip(r["weights"], r["atoms"], r["paths"],
+                                                           r["std"])):
+            cand = [r[k][j] if isinstance(r.get(k), list) else None for k in per_candidate]
+            for h, (t, (x, y), s) in enumerate(zip(r["t"], path, std)):
+                w.writerow([*head, j, weight, atom, h + 1, t, x, y, s, *tail, *cand])
+    return buf.getvalue()
+
+
+def _predict_format(args) -> str:
+    """``predict --format``, else CSV when ``--out`` ends in ``.csv``, else JSON Lines.
+
+    Raises
+    ------
+    ParameterError
+        When ``--format`` is given without ``--all``.
+    """
+    if args.format is not None:
+        if not args.all:
+            raise ParameterError(f"--format {args.format} applies to predict --all; a single "
+                                 "prediction is written as JSON")
+        return args.format
+    return "csv" if args.out and Path(args.out).suffix.lower() == ".csv" else "jsonl"
+
+
+def _predict_all(args, model, data, fmt: str) -> int:
     """``predict --all``: every track (at ``obs_s`` after its start, or every track alive at
-    ``--t-now``) in one ``predict_batch``; one JSON object per line (JSON Lines)."""
+    ``--t-now``) in one ``predict_batch``; one JSON object per line (``fmt="jsonl"``, JSON
+    Lines) or the long CSV of :func:`predictions_csv` (``"csv"``)."""
     obs, ids, times = [], [], []
     for tr in data.tracks:
         tr = tr if tr.is_uniform(model.dt) else tr.resample(model.dt)
@@ -330,11 +421,15 @@ def _predict_all(args, model, data) -> int:
         raise DataError(f"no track of {data.name} is observed for {model.obs_s} s at "
                         f"t_now={args.t_now}")
     sets = model.predict_sets(obs, data.scene, times)
-    lines = [json.dumps(dict(ps.to_dict(), track_id=tid)) for tid, ps in zip(ids, sets)]
-    text = "\n".join(lines) + "\n"
+    records = [dict(ps.to_dict(), track_id=tid) for tid, ps in zip(ids, sets)]
+    if fmt == "csv":
+        text = predictions_csv(records)
+    else:
+        text = "\n".join(json.dumps(r) for r in records) + "\n"
     if args.out:
         write_atomic(args.out, text)
-        print(f"wrote {len(lines)} prediction sets to {args.out}")
+        print(f"wrote {len(records)} prediction sets to {args.out} "
+              f"({'CSV' if fmt == 'csv' else 'JSON Lines'})")
     else:
         sys.stdout.write(text)
     return 0
@@ -466,17 +561,24 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("model")
     i.set_defaults(func=cmd_info)
 
-    q = sub.add_parser("predict", help="predict one track with a saved model")
+    q = sub.add_parser("predict",
+                       help="predict one track (or every track: --all) with a saved model")
     data_args(q)
     q.add_argument("--model", required=True)
     q.add_argument("--track-id", default=None)
     q.add_argument("--all", action="store_true",
                    help="every track (or every track observed at --t-now) in one batch, "
-                        "written as JSON Lines")
+                        "written as JSON Lines or CSV (--format)")
     q.add_argument("--t-now", type=float, default=None,
                    help="prediction time (default: obs_s after the track's start)")
     q.add_argument("--out", default=None,
-                   help="write the prediction set as JSON (JSON Lines with --all)")
+                   help="write the prediction set as JSON (with --all: JSON Lines or CSV, "
+                        "see --format; default: stdout)")
+    q.add_argument("--format", choices=PREDICT_FORMATS, default=None,
+                   help="output of --all: jsonl (one prediction set per line) or csv (long "
+                        "form, one row per track, candidate and step: track_id, t_now, "
+                        "candidate, weight, atom, step, t, x, y, std, ...); default: csv when "
+                        "--out ends in .csv, else jsonl")
     q.add_argument("--figure", default=None, help="write a PNG of the prediction")
     q.set_defaults(func=cmd_predict)
 

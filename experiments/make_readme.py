@@ -1169,6 +1169,9 @@ BENCH_DESCRIPTIONS = {
     "fit_s_scaling_tracks": "tracks of each scaling fit",
     "fit_s_scaling_ratio": "fit time at 16x / at 1x",
     "peak_rss_mb": "peak resident memory (MB)",
+    "reproduce_quick_s": "a small quick cross-validation, the same run serially (`jobs1`) "
+                         "and with 2 worker processes (`jobs2`; wall s); `speedup` = "
+                         "`jobs1 / jobs2`",
 }
 
 # (key, subkey, comparison, target, text of the target); targets are requirements, not results

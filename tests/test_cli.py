@@ -1,9 +1,11 @@
+import csv
 import json
+from collections import defaultdict
 
 import numpy as np
 import pytest
 
-from bayes_casnsc.cli import main
+from bayes_casnsc.cli import CSV_COLUMNS, main, predictions_csv
 from bayes_casnsc.features import get_feature_set
 from bayes_casnsc.methods import QUICK, standard_methods
 
@@ -90,6 +92,85 @@ def test_fit_predict_and_csv_without_scene(tmp_path, capsys):
     assert "skipped: decision protocol" in capsys.readouterr().err
 
 
+def _read_csv(path):
+    with open(path, newline="") as fh:
+        reader = csv.DictReader(fh)
+        return reader.fieldnames, list(reader)
+
+
+def _sets_from_csv_rows(rows):
+    """The prediction-set dicts of ``predict --all``'s JSON Lines, rebuilt from the long CSV."""
+    by_track = defaultdict(list)
+    for r in rows:
+        by_track[r["track_id"]].append(r)
+    sets = []
+    for tid, rs in by_track.items():
+        J = 1 + max(int(r["candidate"]) for r in rs)
+        H = max(int(r["step"]) for r in rs)
+        assert len(rs) == J * H
+        grid = {(int(r["candidate"]), int(r["step"])): r for r in rs}
+        first = [grid[j, 1] for j in range(J)]
+        sets.append({
+            "track_id": tid, "t_now": float(rs[0]["t_now"]), "method": rs[0]["method"],
+            "source_atom": int(rs[0]["source_atom"]),
+            "p0": [float(rs[0]["p0_x"]), float(rs[0]["p0_y"])],
+            "t": [float(grid[0, h]["t"]) for h in range(1, H + 1)],
+            "weights": [float(r["weight"]) for r in first],
+            "atoms": [int(r["atom"]) for r in first],
+            "paths": [[[float(grid[j, h]["x"]), float(grid[j, h]["y"])] for h in range(1, H + 1)]
+                      for j in range(J)],
+            "std": [[float(grid[j, h]["std"]) for h in range(1, H + 1)] for j in range(J)]})
+    return sets
+
+
+@pytest.mark.slow
+def test_predict_all_writes_long_csv_equal_to_the_json_lines(tmp_path, capsys):
+    assert main(["simulate", "--out", str(tmp_path), "--n-train", "30", "--n-test", "5"]) == 0
+    data = f"csv:{tmp_path / 'tracks.csv'}"
+    model = tmp_path / "m.pt"
+    assert main(["fit", "--data", data, "--n-atoms", "8", "--model-out", str(model),
+                 "--no-progress"]) == 0
+    predict = ["predict", "--model", str(model), "--data", data, "--all"]
+    assert main(predict + ["--out", str(tmp_path / "all.jsonl")]) == 0
+    capsys.readouterr()
+    assert main(predict + ["--out", str(tmp_path / "all.csv")]) == 0  # CSV from the suffix
+    assert "(CSV)" in capsys.readouterr().out
+    assert main(predict + ["--format", "csv", "--out", str(tmp_path / "all.txt")]) == 0
+    assert (tmp_path / "all.txt").read_text() == (tmp_path / "all.csv").read_text()
+    assert main(predict + ["--format", "jsonl", "--out", str(tmp_path / "j.csv")]) == 0
+    assert (tmp_path / "j.csv").read_text() == (tmp_path / "all.jsonl").read_text()
+    assert not list(tmp_path.glob(".*.tmp"))  # written atomically
+
+    sets = [json.loads(x) for x in (tmp_path / "all.jsonl").read_text().splitlines()]
+    columns, rows = _read_csv(tmp_path / "all.csv")
+    assert columns == [*CSV_COLUMNS, "p0_x", "p0_y", "method", "source_atom"]
+    assert len(rows) == sum(len(s["weights"]) * len(s["t"]) for s in sets)
+    weights = defaultdict(dict)
+    for r in rows:
+        weights[r["track_id"]][r["candidate"]] = float(r["weight"])
+    assert len(weights) == len(sets) == 35
+    assert all(np.isclose(sum(w.values()), 1.0) for w in weights.values())
+    rebuilt = _sets_from_csv_rows(rows)
+    assert [s["track_id"] for s in rebuilt] == [s["track_id"] for s in sets]
+    for got, want in zip(rebuilt, sets):
+        assert got == want  # floats round-trip exactly
+
+
+def test_predictions_csv_adds_the_per_prediction_fields_it_finds():
+    base = {"method": "M", "t_now": 2.5, "p0": [0.0, 1.0], "t": [0.1, 0.2],
+            "paths": [[[1.0, 2.0], [3.0, 4.0]], [[5.0, 6.0], [7.0, 8.0]]],
+            "std": [[0.1, 0.2], [0.3, 0.4]], "weights": [0.25, 0.75], "atoms": [3, -2],
+            "source_atom": 3}
+    records = [dict(base, track_id="a", novel=True, score=[0.5, 0.6], posterior=[0.1] * 5),
+               dict(base, track_id=7, novel=None, score=None, posterior=[0.2] * 5)]
+    rows = list(csv.reader(predictions_csv(records).splitlines()))
+    assert rows[0] == [*CSV_COLUMNS, "p0_x", "p0_y", "method", "source_atom", "novel", "score"]
+    assert len(rows) == 1 + 2 * 2 * 2  # the (J, H) arrays of another shape are left out
+    assert rows[1] == ["a", "2.5", "0", "0.25", "3", "1", "0.1", "1.0", "2.0", "0.1", "0.0",
+                       "1.0", "M", "3", "True", "0.5"]
+    assert rows[8][:6] == ["7", "2.5", "1", "0.75", "-2", "2"] and rows[8][-2:] == ["", ""]
+
+
 @pytest.mark.slow
 def test_transfer_fits_on_one_data_set_and_tests_on_another(tmp_path, capsys):
     out = tmp_path / "t"
@@ -120,6 +201,8 @@ def test_out_that_is_a_file_is_refused_before_any_computation(tmp_path, capsys):
     (["reproduce", "--data", "csv:/nonexistent.csv"], "not found"),
     (["reproduce", "--data", SMALL, "--methods", "NOPE"], "unknown or unavailable method"),
     (["predict", "--model", "/nonexistent.pt", "--track-id", "x"], "model file not found"),
+    (["predict", "--model", "/nonexistent.pt", "--track-id", "x", "--format", "csv"],
+     "--format csv applies to predict --all"),
     (["reproduce", "--data", SMALL, "--max-cases-per-fold", "-1"], "--max-cases-per-fold must be"),
 ])
 def test_errors_exit_2_with_a_message(argv, message, tmp_path, capsys):
