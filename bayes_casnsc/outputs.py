@@ -43,6 +43,9 @@ def write_atomic(path: str | os.PathLike, data: str | bytes | Callable[[Path], N
             Path(tmp).write_bytes(data)
         else:
             Path(tmp).write_text(data)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a plain write would not
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -61,3 +61,10 @@ def test_run_folder_refuses_bad_folders_and_a_live_run(tmp_path):
     (busy / MANIFEST).write_text(json.dumps({"status": "running", "pid": 2 ** 22 + 12345}))
     with RunFolder(busy, "reproduce", {}):
         pass
+
+
+def test_write_atomic_gives_the_permissions_of_a_plain_write(tmp_path):
+    plain, atomic = tmp_path / "plain.txt", tmp_path / "atomic.txt"
+    plain.write_text("x")
+    write_atomic(atomic, "x")
+    assert (atomic.stat().st_mode & 0o777) == (plain.stat().st_mode & 0o777)
