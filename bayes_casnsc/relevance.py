@@ -21,13 +21,14 @@ def length_scales(model, transitions_only: bool = False) -> np.ndarray:
     """Fitted length scales of every GP of a fitted CASNSC model: ``(G, 2, d)``.
 
     ``G`` patterns (unitary and transition, or transitions only), the two outputs ``v_x`` and
-    ``v_y``, ``d`` features of the model's feature set.
+    ``v_y``, ``d`` features of the model's feature set, in the features' own units
+    (:attr:`~bayes_casnsc.patterns.GPPosterior.feature_lengthscale`).
     """
     model._check_fitted()
     keys = [k for k in sorted(model.gps_) if not transitions_only or k[0] != k[1]]
     if not keys:
         raise ValueError("the model has no GP pattern of the requested kind")
-    return np.stack([model.gps_[k].lengthscale.numpy() for k in keys])
+    return np.stack([model.gps_[k].feature_lengthscale.numpy() for k in keys])
 
 
 def ard_relevance(model, transitions_only: bool = False) -> list[dict]:

@@ -25,7 +25,8 @@ def rollout(model, gp, p0, speed: float, t_now: float, scene, init_dir):
     fs = get_feature_set(model.feature_set)
     H = int(round(model.horizon_s / model.dt))
     step = speed * model.dt
-    p = torch.tensor(np.asarray(p0, dtype=np.float64))
+    p0 = p = torch.tensor(np.asarray(p0, dtype=np.float64))
+    q = torch.zeros(2, dtype=torch.float64)  # displacement from p0, as the batched path
     d0 = torch.tensor(np.asarray(init_dir, dtype=np.float64))
     direction = d0
     path, var = np.empty((H, 2)), np.empty(H)
@@ -37,7 +38,8 @@ def rollout(model, gp, p0, speed: float, t_now: float, scene, init_dir):
         if R is not None:
             mu = torch.from_numpy(R[0].T) @ mu  # back from the velocity frame to the world
         direction = next_direction(mu, direction, d0 if model._heading_prior else None)
-        p = p + step * direction
+        q = q + step * direction
+        p = p0 + q
         path[h] = p.numpy()
         var[h] = float((v[0] + gp.noise).mean())
     return path, positional_std(torch.tensor(step, dtype=torch.float64), torch.from_numpy(var)).numpy()

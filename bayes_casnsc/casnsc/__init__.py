@@ -7,6 +7,7 @@
 ``rollout``      the rollout step rule and its batched form
 ``batch``        the stages of ``predict_batch``
 ``tempering``    B-CASNSC's likelihood temperature and std factor, fitted on training data
+``novelty``      the threshold that flags observations unlike the training windows
 ``persistence``  model files
 ``reference``    Algorithm 1 step by step with the stock gpytorch models (benchmark baseline)
 """

@@ -31,15 +31,41 @@ from ..patterns.data import velocity_targets
 from ..prediction import BatchPrediction
 from .candidates import CandidateRows
 
-__all__ = ["Observation", "observation_window", "likelihood_mask", "observe",
-           "source_log_likelihoods", "candidate_log_likelihoods", "assemble", "with_behaviours"]
+__all__ = ["Observation", "observation_window", "min_observed_samples", "likelihood_mask",
+           "observe", "source_log_likelihoods", "candidate_log_likelihoods", "assemble",
+           "with_behaviours", "MIN_OBSERVED_FRACTION", "MIN_OBSERVED_SAMPLES"]
+
+#: An observation must hold, in its last ``obs_s`` seconds and before any resampling, at
+#: least this share of the ``round(obs_s / dt)`` steps of the window at ``dt``
+#: (:func:`min_observed_samples`). A quarter accepts every tracker at 2.5 Hz or faster with
+#: the default ``dt = 0.1`` s (ETH/UCY's 2.5 Hz gives 7 samples in 2.5 s, SinD's 10 Hz 26)
+#: and refuses a window interpolated from a few points (two points would become 26 samples
+#: on a straight line, with a heading and a speed read from nothing).
+MIN_OBSERVED_FRACTION = 0.25
+
+#: ... and never fewer than this many samples (a turn needs three points).
+MIN_OBSERVED_SAMPLES = 3
+
+
+def min_observed_samples(dt: float, obs_s: float) -> int:
+    r"""Fewest raw samples an observation needs in its last ``obs_s`` seconds:
+
+    .. math:: n_{min} = \max\big(3, \lceil 0.25\, \mathrm{round}(obs_s / dt) \rceil\big)
+
+    (:data:`MIN_OBSERVED_SAMPLES`, :data:`MIN_OBSERVED_FRACTION`): 7 for the defaults
+    ``dt = 0.1``, ``obs_s = 2.5``; 3 for ETH/UCY's ``dt = 0.4``, ``obs_s = 3.2``.
+    """
+    steps = int(round(obs_s / dt))
+    return max(MIN_OBSERVED_SAMPLES, math.ceil(MIN_OBSERVED_FRACTION * steps - 1e-9))
 
 
 def observation_window(observed: Track, dt: float, obs_s: float) -> Track:
     """The last ``obs_s`` seconds of ``observed``, resampled to ``dt`` if needed.
 
     Raises :class:`~bayes_casnsc.exceptions.DataError` when the track is shorter than the
-    window (``round(obs_s / dt) + 1`` samples).
+    window (``round(obs_s / dt) + 1`` samples), or when it has fewer than
+    :func:`min_observed_samples` samples of its own in the window
+    (``t >= t_last - obs_s``, counted before resampling).
     """
     if not isinstance(observed, Track):
         raise ParameterError(f"observed must be a Track, got {type(observed).__name__}")
@@ -50,6 +76,16 @@ def observation_window(observed: Track, dt: float, obs_s: float) -> Track:
             f"observed track {observed.track_id!r} has {len(tr)} samples at dt={dt}; "
             f"the observation window of {obs_s} s needs {n_obs}"
         )
+    n_min = min_observed_samples(dt, obs_s)
+    t_first = observed.t[-1] - obs_s
+    n_raw = int(np.count_nonzero(observed.t >= t_first - 1e-6))
+    if n_raw < n_min:
+        raise DataError(
+            f"observed track {observed.track_id!r} has {n_raw} samples in its last {obs_s:g} s "
+            f"(t from {t_first:.6g} to {observed.t[-1]:.6g} s); an observation needs at least "
+            f"{n_min} ({MIN_OBSERVED_FRACTION:g} of the window's {int(round(obs_s / dt))} "
+            f"steps at dt={dt:g}) before it is resampled: too few observed samples to read a "
+            "heading and a speed from")
     return tr.slice_time(tr.t[-n_obs], tr.t[-1]) if len(tr) > n_obs else tr
 
 

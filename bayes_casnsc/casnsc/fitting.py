@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..data.tracks import Track, TrackSet, as_trackset
-from ..dictionary.grid import GridSpec, encode_tracks
+from ..dictionary.grid import GridSpec, check_outlier_samples, encode_tracks, tracks_grid_bounds
 from ..dictionary.segmentation import Segmentation, segment_tracks
 from ..dictionary.sparse_coding import DictionaryConfig, SparseDictionary
 from ..exceptions import DataError, DataWarning
@@ -123,19 +123,20 @@ def learn_dictionary(tracks: Any, scene: Scene | None, *, n_atoms: int | str, la
                      seed: int) -> DictionaryStage:
     """Grid, dictionary and segmentation (ASNSC); the grid covers ``scene.map.roi`` (or the
     tracks' bounding box plus one cell without a scene); ``n_atoms="auto"`` is
-    :func:`auto_n_atoms` of the tracks kept."""
+    :func:`auto_n_atoms` of the tracks kept.
+
+    A sample far outside the data's robust extent is refused first, naming its track and row
+    as given (:func:`~bayes_casnsc.dictionary.grid.check_outlier_samples`), with or without a
+    scene: it would stretch the grid, or enter the GP patterns as a far-away input."""
+    tracks = as_trackset(tracks)
+    check_outlier_samples(tracks)
     tracks = prepare_tracks(tracks, dt, min_segment)
     if n_atoms == "auto":
         n_atoms = auto_n_atoms(len(tracks))
     if n_atoms > len(tracks):
         raise DataError(
             f"n_atoms={n_atoms} exceeds the number of training tracks ({len(tracks)})")
-    if scene is not None:
-        bounds = scene.map.roi
-    else:
-        xmin, ymin, xmax, ymax = tracks.bounds()
-        c = cell_size
-        bounds = (xmin - c, ymin - c, xmax + c, ymax + c)
+    bounds = scene.map.roi if scene is not None else tracks_grid_bounds(tracks, cell_size)
     grid = GridSpec.from_bounds(bounds, cell_size)
     Z = encode_tracks(tracks, grid, dt, activeness, min_speed)
     pieces = encode_tracks(seed_pieces(tracks, init_pieces, seed), grid, dt, activeness,

@@ -77,7 +77,8 @@ def gpytorch_reference_predict(model, observed, scene=None, t_now: float | None 
     for j in cands:
         key = (k_hat, j)
         lls.append(loglik(key, X, U))
-        p = torch.tensor(tr.xy[-1], dtype=torch.float64)
+        p0 = p = torch.tensor(tr.xy[-1], dtype=torch.float64)
+        q = torch.zeros(2, dtype=torch.float64)  # displacement from p0, as the batched path
         d0 = torch.as_tensor(start_direction(tr.xy), dtype=torch.float64)
         direction = d0
         path, var = np.empty((H, 2)), np.empty(H)
@@ -89,7 +90,8 @@ def gpytorch_reference_predict(model, observed, scene=None, t_now: float | None 
             if R is not None:
                 mu = torch.from_numpy(R[0].T) @ mu
             direction = next_direction(mu, direction, d0 if model._heading_prior else None)
-            p = p + step * direction
+            q = q + step * direction
+            p = p0 + q
             path[h], var[h] = p.numpy(), float(v[0].mean()) + noise
         paths.append(path)
         stds.append(positional_std(torch.tensor(step, dtype=torch.float64), torch.from_numpy(var)).numpy())

@@ -24,6 +24,10 @@ walk on and gained little where they turn, so ``d_0`` stays (the measurement is 
 variance is the GP's predictive velocity variance including the noise that models heading
 wander (DPGP's ``sparseGP_trajPredict`` adds ``dt^2 var`` per step).
 
+Positions are kept as ``p_h = p_0 + q_h`` with the displacement ``q_{h+1} = q_h + s dt d_{h+1}``
+summed from zero, so coordinates far from the origin round once per position (half an ulp of
+``p``: 6e-8 m at 1e9 m) instead of once per step.
+
 :func:`next_direction` and :func:`positional_std` are the rule; :func:`rollout_entries`
 applies it to every candidate of every pedestrian at once, and the step-by-step references
 (:mod:`bayes_casnsc.casnsc.reference`, ``tests/reference.py``) call the same two functions.
@@ -106,7 +110,8 @@ def rollout_entries(entries: GPEntries, program, p0: torch.Tensor, ped: torch.Te
     paths : (E, c, H, 2) and std : (E, c, H)
     """
     E, c = ped.shape
-    p = p0.clone()
+    q = torch.zeros_like(p0)  # displacement from p0 (see the module docstring)
+    p = p0
     direction = init_dir.clone()
     step = speed * dt  # (E, c)
     paths = torch.empty(E, c, H, 2, dtype=p.dtype, device=p.device)
@@ -123,7 +128,8 @@ def rollout_entries(entries: GPEntries, program, p0: torch.Tensor, ped: torch.Te
         if R is not None:  # back from the velocity frame: mu_world = R^T mu
             mean = (mean.reshape(-1, 1, 2) @ R).reshape(E, c, 2)
         direction = next_direction(mean, direction, init_dir if heading_prior else None)
-        p = p + step[..., None] * direction
+        q = q + step[..., None] * direction
+        p = p0 + q
         paths[:, :, h] = p
     var = torch.empty(E, c, H, dtype=p.dtype, device=p.device)
     n_chunk = entries.rows_per_chunk(c * H, memory_mb)

@@ -44,6 +44,16 @@ user ``association=`` (a mapping: ``"user"``; or the path of such a JSON file or
 ``{crosswalk_id: signal_id}`` JSON object: ``"file:<path>"``) overrides it; a recording without
 a file gets the association inferred by :func:`infer_signal_association` (``"inferred"``,
 with a warning).
+
+Map checks
+----------
+:func:`load_recording` refuses a map that is not the recording's own, with
+:class:`~bayes_casnsc.exceptions.DataError`: first when fewer than ``min_inside_fraction``
+(90 %) of the samples lie in the curbs' bounding box grown by 5 m (a wrong projection
+origin), then when fewer than :data:`MIN_MAP_FIT` of them lie within
+:data:`MAP_FIT_DISTANCE_M` of the map's crosswalks and corner zones (:func:`map_fit`; another
+intersection's map in a similar frame), and when the packaged association names crosswalks
+that the map lacks.
 """
 
 from __future__ import annotations
@@ -63,7 +73,7 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import DataWarning
+from ..exceptions import BayesCasnscError, DataError, DataWarning
 from ..scene.map import SceneMap
 from ..scene.scene import Scene
 from ..scene.signals import SignalState, SignalTimeline
@@ -73,13 +83,27 @@ __all__ = [
     "SindRecording", "load_recording", "read_pedestrian_tracks", "read_traffic_lights",
     "find_traffic_light_file", "find_map_file", "infer_signal_association",
     "crosswalk_entries", "stored_association_path", "read_association",
-    "association_document", "TRACKS_FILE",
+    "association_document", "map_fit", "TRACKS_FILE", "MAP_FIT_DISTANCE_M", "MIN_MAP_FIT",
 ]
 
 TRACKS_FILE = "Ped_smoothed_tracks.csv"
 _TRACK_COLUMNS = ("track_id", "frame_id", "timestamp_ms", "agent_type", "x", "y")
 _LIGHT_CODES = {0: SignalState.RED, 1: SignalState.GREEN, 3: SignalState.YELLOW}
 _LIGHT_NAME = re.compile(r"^\s*(vehicle|pedestrian)\s*traffic\s*light\s*(\d+)\s*$", re.I)
+
+#: A pedestrian sample fits the map when it lies within this many metres of the map's
+#: walkable geometry (its crosswalk polygons and corner zones): :func:`map_fit`.
+MAP_FIT_DISTANCE_M = 3.0
+
+#: Least share of a recording's pedestrian samples that must fit its map
+#: (:data:`MAP_FIT_DISTANCE_M`). Measured on the two SinD sample recordings: 67.5 %
+#: (Chongqing, whose exclusive pedestrian phase has diagonal crossings through the middle of
+#: the intersection) and 97.8 % (Changchun) on their own maps; 29.4 % (Chongqing's tracks) and
+#: 33.5 % (Changchun's) on each other's map, although both pass the bounding-box check. One
+#: half lies midway, 17 points from either side.
+MIN_MAP_FIT = 0.5
+
+_WRONG_MAP = "this map does not look like the map of this recording"
 
 
 @dataclass(frozen=True, eq=False)
@@ -590,6 +614,25 @@ def association_document(recording: SindRecording, method: str, evidence: Mappin
 
 
 # ---------------------------------------------------------------------------- recording
+def map_fit(xy: np.ndarray, scene_map: SceneMap,
+            distance: float = MAP_FIT_DISTANCE_M) -> float | None:
+    """Share of the samples ``xy : (N, 2)`` within ``distance`` metres of the map's walkable
+    geometry, the union of its crosswalk polygons and corner zones (shapely).
+
+    Returns None when the map has neither crosswalks nor corner zones (nothing to fit).
+    """
+    import shapely
+
+    parts = [cw.shape for cw in scene_map.crosswalks.values()]
+    parts += [c.zone_shape for c in scene_map.corner_list() if c.zone_shape is not None]
+    xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    if not parts or xy.shape[0] == 0:
+        return None
+    walkable = shapely.union_all(parts)
+    d = shapely.distance(walkable, shapely.points(xy))
+    return float(np.mean(d <= float(distance)))
+
+
 def _rebuilt(smap: SceneMap, roi: Sequence[float]) -> SceneMap:
     return SceneMap(curbs=list(smap.curbs.values()), corners=smap.corner_list(),
                     crosswalks=list(smap.crosswalks.values()), roi=roi,
@@ -600,7 +643,9 @@ def load_recording(
     path: str | os.PathLike, map_path: str | os.PathLike | None = None,
     association: Mapping[str, str] | str | os.PathLike | None = None, *,
     lights_file: str | os.PathLike | None = None, max_gap_frames: int = 5,
-    min_inside_fraction: float = 0.9, map_margin: float = 5.0, **map_options: Any,
+    min_inside_fraction: float = 0.9, map_margin: float = 5.0,
+    min_map_fit: float = MIN_MAP_FIT, map_fit_distance: float = MAP_FIT_DISTANCE_M,
+    **map_options: Any,
 ) -> SindRecording:
     """Load one SinD recording folder.
 
@@ -615,6 +660,10 @@ def load_recording(
     min_inside_fraction : at least this fraction of the track samples must lie within the
         map's curb bounding box grown by ``map_margin`` metres, or the map (or its projection)
         is taken to be wrong
+    min_map_fit, map_fit_distance : at least ``min_map_fit`` of the samples must lie within
+        ``map_fit_distance`` metres of the map's crosswalks and corner zones (:func:`map_fit`,
+        :data:`MIN_MAP_FIT`, :data:`MAP_FIT_DISTANCE_M`), or the map is taken to be another
+        intersection's; ``min_map_fit=0`` skips the check
     **map_options : passed to :func:`bayes_casnsc.scene.lanelet.import_lanelet_map`
 
     Returns
@@ -628,7 +677,8 @@ def load_recording(
         Missing folder, track file, light file or map.
     ValueError
         Bad file contents (see :func:`read_pedestrian_tracks`, :func:`read_traffic_lights`),
-        tracks outside the map, an association naming unknown crosswalks or lights.
+        tracks outside the map or not fitting it, an association naming unknown crosswalks or
+        lights (:class:`~bayes_casnsc.exceptions.DataError` for the map checks).
     ImportError
         When lanelet2 is missing (``pip install 'bayes_casnsc[maps]'``).
     """
@@ -652,12 +702,21 @@ def load_recording(
     lo, hi = allc.min(axis=0) - map_margin, allc.max(axis=0) + map_margin
     inside = float(np.mean(np.all((xy >= lo) & (xy <= hi), axis=1)))
     if inside < min_inside_fraction:
-        raise ValueError(
+        raise DataError(
             f"tracks of {folder} do not lie on map {map_file}: only {100 * inside:.1f}% of the "
             f"samples are within the map's curb bounding box ({lo[0]:.1f}, {lo[1]:.1f}, "
             f"{hi[0]:.1f}, {hi[1]:.1f}) grown by {map_margin} m (need "
             f"{100 * min_inside_fraction:.0f}%); wrong map, or a projection origin that does "
             "not match the tracks' frame?"
+        )
+    fit = map_fit(xy, smap, map_fit_distance)
+    if fit is not None and fit < min_map_fit:
+        raise DataError(
+            f"tracks of {folder} do not fit map {map_file}: only {100 * fit:.1f}% of the "
+            f"pedestrian samples lie within {map_fit_distance:g} m of its crosswalks and "
+            f"corner zones (need {100 * min_map_fit:.0f}%; the SinD sample recordings give "
+            f"67.5% and 97.8% on their own maps, 29-34% on each other's): {_WRONG_MAP}. Pass "
+            "the recording's own map (map_path=), or min_map_fit=0 to skip this check."
         )
     x0, y0, x1, y1 = smap.roi
     tx0, ty0 = xy.min(axis=0) - 1.0
@@ -686,12 +745,18 @@ def load_recording(
             f"association ({source}) names light(s) {missing_sig} that {light_path.name} lacks "
             f"(known: {timeline.signal_ids})"
         )
-    smap = with_association(smap, assoc)  # ValueError for unknown crosswalks
+    try:
+        smap = with_association(smap, assoc)  # ValueError for unknown crosswalks
+    except BayesCasnscError as exc:
+        if association is not None or evidence is not None:
+            raise
+        raise DataError(f"the packaged signal association of recording {name!r} ({source}) "
+                        f"does not match map {map_file}: {exc}; {_WRONG_MAP}") from None
     info = {
         "folder": str(folder), "tracks_file": str(folder / TRACKS_FILE),
         "map_file": str(map_file), "lights_file": str(light_path),
         **track_info, "lights": light_info, "map": imp.info,
-        "fraction_inside_map": inside,
+        "fraction_inside_map": inside, "map_fit": fit, "map_fit_distance_m": map_fit_distance,
         "unassociated_crosswalks": sorted(set(smap.crosswalks) - set(assoc)),
     }
     if evidence is not None:

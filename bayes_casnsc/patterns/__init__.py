@@ -1,8 +1,9 @@
 """GP motion patterns: what they learn from, how they are fitted, how they are evaluated.
 
 ``data``  the training samples of each pattern ``(i, j)`` from a segmentation
-``gp``    gpytorch ExactGP pairs with ARD-RBF kernels, fitted in batches; the cached
-          posterior :class:`GPPosterior`; the velocity log likelihood (eq. 3)
+``gp``    gpytorch ExactGP pairs with ARD-RBF kernels, fitted in batches on centred inputs
+          (:class:`InputTransform`); the cached posterior :class:`GPPosterior`; the
+          velocity log likelihood (eq. 3)
 ``bank``  every pattern's cached posterior as padded tensors for the batched path
 """
 
@@ -11,6 +12,7 @@ from .data import pattern_data
 from .gp import (
     GPConfig,
     GPPosterior,
+    InputTransform,
     VelocityGP,
     fit_motion_gp,
     fit_motion_gps,
@@ -18,6 +20,6 @@ from .gp import (
     velocity_log_likelihood,
 )
 
-__all__ = ["GPBank", "GPConfig", "GPEntries", "GPPosterior", "VelocityGP", "entry_layout",
-           "fit_motion_gp", "fit_motion_gps", "pattern_data", "subsample_indices",
-           "velocity_log_likelihood"]
+__all__ = ["GPBank", "GPConfig", "GPEntries", "GPPosterior", "InputTransform", "VelocityGP",
+           "entry_layout", "fit_motion_gp", "fit_motion_gps", "pattern_data",
+           "subsample_indices", "velocity_log_likelihood"]

@@ -20,6 +20,14 @@ well, so ``k C`` gives the mean ``k \\alpha`` and ``v = L^{-1} k`` at once; the 
 variance is ``\\sigma_f^2 - |v|^2``. Padded training points have a very negative exponent
 (zero kernel) and zero rows in ``C``. Exponents are clamped at ``-600`` (kernel values below
 ``1e-260``, no subnormal floats, which are slow on CPUs).
+
+Everything above is in the kernel's inputs ``z = (x - shift) / scale`` of each GP (its
+:class:`~bayes_casnsc.patterns.gp.InputTransform`): ``B`` is built from the centred training
+inputs ``Z`` and every query ``x`` is transformed per entry before the product (the
+expansion above cancels catastrophically for inputs far from the origin, which is what the
+centring prevents). The transform is applied in the dtype of the query, so in float32 the
+features themselves must already be representable (coordinates near the origin or of UTM
+size lose centimetres to float32 before any GP arithmetic).
 """
 
 from __future__ import annotations
@@ -54,6 +62,7 @@ class GPBank:
         padded to ``N`` (so that ``[x, 1, x^2] B`` is ``log k(x, X)``)
     C : (G, 2, N, N+1) ``[alpha, L^{-T}]``
     inv_ls : (G, 2, d), outputscale : (G, 2), noise : (G, 2)
+    shift, inv_scale : (G, d) the input transforms ``z = (x - shift) * inv_scale``
     """
 
     def __init__(self, posteriors: Sequence[GPPosterior], dtype: torch.dtype = torch.float64,
@@ -72,9 +81,9 @@ class GPBank:
         for g, p in enumerate(posteriors):
             n = p.n
             inv2 = p.lengthscale ** -2  # (2, d)
-            B[g, :, :n, :d] = p.X[None] * inv2[:, None, :]
+            B[g, :, :n, :d] = p.Z[None] * inv2[:, None, :]
             B[g, :, :n, d] = (torch.log(p.outputscale)[:, None]
-                              - 0.5 * (p.X[None] ** 2 * inv2[:, None, :]).sum(-1))
+                              - 0.5 * (p.Z[None] ** 2 * inv2[:, None, :]).sum(-1))
             B[g, :, :, d + 1:] = -0.5 * inv2[:, None, :]
             eye = torch.eye(n, dtype=torch.float64).expand(2, n, n)
             Linv = torch.linalg.solve_triangular(p.L, eye, upper=False)  # (2, n, n)
@@ -88,12 +97,14 @@ class GPBank:
         self.inv_ls = torch.stack([1.0 / p.lengthscale for p in posteriors]).to(**kw)
         self.outputscale = torch.stack([p.outputscale for p in posteriors]).to(**kw)
         self.noise = torch.stack([p.noise for p in posteriors]).to(**kw)
+        self.shift = torch.stack([p.transform.shift for p in posteriors]).to(**kw)
+        self.inv_scale = torch.stack([1.0 / p.transform.scale for p in posteriors]).to(**kw)
 
     def subset(self, index: Sequence[int] | torch.Tensor) -> GPEntries:
         """Parameters of the GPs ``index : (E,)`` (gathered copies), for the entry layout."""
         idx = torch.as_tensor(index, dtype=torch.long, device=self.device)
         return GPEntries(self.B[idx], self.C[idx], self.inv_ls[idx], self.outputscale[idx],
-                        self.noise[idx])
+                         self.noise[idx], self.shift[idx], self.inv_scale[idx])
 
     def predict(self, g: int, X: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Mean and latent variance of GP ``g`` at ``X : (m, d)``: each ``(m, 2)``."""
@@ -111,24 +122,31 @@ class GPEntries:
     inv_ls: torch.Tensor  # (E, 2, d)
     outputscale: torch.Tensor  # (E, 2)
     noise: torch.Tensor  # (E, 2)
+    shift: torch.Tensor  # (E, d): the input transforms z = (x - shift) * inv_scale
+    inv_scale: torch.Tensor  # (E, d)
 
     def __post_init__(self) -> None:
         # alpha as its own contiguous tensor: a product with the strided view C[..., :1]
         # would copy all of C at every rollout step
         object.__setattr__(self, "alpha", self.C[..., :1].contiguous())  # (E, 2, N, 1)
+        object.__setattr__(self, "_unit_scale", bool((self.inv_scale == 1).all()))
 
     def __getitem__(self, sl: slice) -> GPEntries:
         return GPEntries(self.B[sl], self.C[sl], self.inv_ls[sl], self.outputscale[sl],
-                        self.noise[sl])
+                         self.noise[sl], self.shift[sl], self.inv_scale[sl])
 
     def __len__(self) -> int:
         return int(self.B.shape[0])
 
     def kernel(self, X: torch.Tensor, ones: torch.Tensor | None = None) -> torch.Tensor:
-        """``k(X, X_train)`` of each entry's GP: ``X (E, m, d)`` -> ``(E, 2, m, N)``.
+        """``k(X, X_train)`` of each entry's GP: ``X (E, m, d)`` features (transformed here to
+        each entry's ``z``) -> ``(E, 2, m, N)``.
 
         ``ones``: an optional ``(E, m, 1)`` tensor of ones (reused by the rollout loop).
         """
+        X = X - self.shift[:, None, :]
+        if not self._unit_scale:
+            X = X * self.inv_scale[:, None, :]
         if ones is None:
             ones = torch.ones(X.shape[:-1] + (1,), dtype=X.dtype, device=X.device)
         z = torch.cat([X, ones, X * X], -1)[:, None] @ self.B  # (E, 2, m, N)

@@ -31,6 +31,25 @@ is stored in ``GPPosterior.jitter``.
 
 After fitting, :class:`GPPosterior` caches ``L`` and ``alpha = K^{-1} y`` so predictions
 are plain tensor algebra.
+
+Input transform
+---------------
+The kernel never sees the features ``x`` themselves but ``z = (x - shift) / scale``
+(:class:`InputTransform`, part of the posterior and of its saved state). At fit time
+``shift`` is the mean of the pattern's training inputs and ``scale`` is one. Centring is what
+the numerics need: the squared distances ``|a|^2 + |b|^2 - 2 a.b`` of the kernel (and the
+exponent expansion of the GP bank) cancel catastrophically when the inputs are far from the
+origin (tracks in a frame 1e9 m away made the Cholesky factorisation fail; at UTM offsets of
+5e5 m the exponent lost about 1e-5). Scaling buys nothing further for an ARD-RBF kernel (a
+scale only rescales the fitted length scales), so the fit keeps the features' own units, the
+initial length scale ``max(std, min_lengthscale)`` keeps its meaning in metres and a fit on
+centred data is the fit of before; any positive ``scale`` is honoured when evaluating
+(:attr:`GPPosterior.lengthscale` is then in units of ``z``, and
+:attr:`GPPosterior.feature_lengthscale` in units of ``x``). Every evaluation path (the cached
+posterior, :class:`~bayes_casnsc.patterns.GPBank`, and the stock gpytorch model of
+:meth:`GPPosterior.gpytorch_model`) applies the same transform. A model file saved before the
+transform existed has none: its posteriors load with the identity (``shift = 0``,
+``scale = 1``), on which they were fitted.
 """
 
 from __future__ import annotations
@@ -45,8 +64,8 @@ import torch
 from linear_operator.utils.errors import NotPSDError
 from tqdm.auto import tqdm
 
-__all__ = ["GPConfig", "VelocityGP", "GPPosterior", "fit_motion_gp", "fit_motion_gps",
-           "subsample_indices", "velocity_log_likelihood"]
+__all__ = ["GPConfig", "VelocityGP", "GPPosterior", "InputTransform", "fit_motion_gp",
+           "fit_motion_gps", "subsample_indices", "velocity_log_likelihood"]
 
 _JITTERS = (0.0, 1e-8, 1e-6, 1e-4, 1e-2)
 
@@ -110,6 +129,71 @@ class VelocityGP(gpytorch.models.ExactGP):
         return gpytorch.distributions.MultivariateNormal(self.mean_module(x), self.covar_module(x))
 
 
+@dataclass(frozen=True, eq=False)
+class InputTransform:
+    """The affine map ``z = (x - shift) / scale`` from features to the kernel's inputs.
+
+    Attributes
+    ----------
+    shift : (d,) float64 tensor
+    scale : (d,) float64 tensor, positive
+    """
+
+    shift: torch.Tensor
+    scale: torch.Tensor
+
+    def __post_init__(self) -> None:
+        shift = torch.as_tensor(self.shift, dtype=torch.float64).detach().clone()
+        scale = torch.as_tensor(self.scale, dtype=torch.float64).detach().clone()
+        if shift.ndim != 1 or scale.shape != shift.shape:
+            raise ValueError(f"an input transform needs shift (d,) and scale (d,), got "
+                             f"{tuple(shift.shape)} and {tuple(scale.shape)}")
+        if not (torch.isfinite(shift).all() and torch.isfinite(scale).all()
+                and (scale > 0).all()):
+            raise ValueError(f"input transform: shift must be finite and scale finite and "
+                             f"positive, got shift {shift.tolist()}, scale {scale.tolist()}")
+        object.__setattr__(self, "shift", shift)
+        object.__setattr__(self, "scale", scale)
+
+    @classmethod
+    def identity(cls, d: int) -> InputTransform:
+        """``z = x`` for ``d`` features."""
+        return cls(torch.zeros(d, dtype=torch.float64), torch.ones(d, dtype=torch.float64))
+
+    @classmethod
+    def centring(cls, X: torch.Tensor) -> InputTransform:
+        """The transform of a fit: ``shift`` the mean of ``X : (n, d)``, ``scale`` one."""
+        X = torch.as_tensor(X, dtype=torch.float64)
+        return cls(X.mean(0), torch.ones(X.shape[-1], dtype=torch.float64))
+
+    @property
+    def dim(self) -> int:
+        return int(self.shift.shape[0])
+
+    @property
+    def is_identity(self) -> bool:
+        return bool((self.shift == 0).all() and (self.scale == 1).all())
+
+    def apply(self, X: torch.Tensor) -> torch.Tensor:
+        """``z = (x - shift) / scale`` of ``X : (..., d)``, in the dtype and device of ``X``."""
+        if X.shape[-1] != self.dim:
+            raise ValueError(f"input transform of {self.dim} features applied to inputs with "
+                             f"{X.shape[-1]}")
+        return (X - self.shift.to(X)) / self.scale.to(X)
+
+
+class _TransformedInputs(torch.nn.Module):
+    """A gpytorch model called at ``transform.apply(x)``: the stock model on raw features."""
+
+    def __init__(self, model, transform: InputTransform):
+        super().__init__()
+        self.model = model
+        self.transform = transform
+
+    def forward(self, x: torch.Tensor):
+        return self.model(self.transform.apply(x))
+
+
 def _make_model(X: torch.Tensor, Y: torch.Tensor, noise_floor: float):
     """Model and likelihood for ``X : (B, n, d)`` and ``Y : (B, 2, n)``."""
     B = X.shape[0]
@@ -130,12 +214,14 @@ class GPPosterior:
     ----------
     X : (n, d) training features
     Y : (2, n) training targets (``v_x``, ``v_y``)
-    lengthscale : (2, d)
+    lengthscale : (2, d), in units of the kernel's inputs ``z`` (see ``transform``)
     outputscale : (2,)
     noise : (2,) observation-noise variances
     L : (2, n, n) Cholesky factors of ``K + (noise + jitter) I``
     alpha : (2, n) ``(K + noise I)^{-1} y``
     jitter : float added to the diagonal for the factorisation
+    transform : InputTransform, ``z = (x - shift) / scale`` (the identity when None)
+    Z : (n, d) the kernel's training inputs ``transform.apply(X)``
     """
 
     X: torch.Tensor
@@ -146,6 +232,18 @@ class GPPosterior:
     L: torch.Tensor
     alpha: torch.Tensor
     jitter: float = 0.0
+    transform: InputTransform | None = None
+
+    def __post_init__(self) -> None:
+        tf = self.transform if self.transform is not None else InputTransform.identity(
+            int(self.X.shape[-1]))
+        object.__setattr__(self, "transform", tf)
+        object.__setattr__(self, "Z", tf.apply(self.X))
+
+    @property
+    def feature_lengthscale(self) -> torch.Tensor:
+        """Length scales ``(2, d)`` in units of the features ``x``: ``lengthscale * scale``."""
+        return self.lengthscale * self.transform.scale
 
     @property
     def n(self) -> int:
@@ -156,23 +254,30 @@ class GPPosterior:
         return int(self.X.shape[1])
 
     @classmethod
-    def build(cls, X, Y, lengthscale, outputscale, noise) -> GPPosterior:
-        """Factorise ``K + noise I`` with jitter escalation and cache ``L``, ``alpha``."""
-        K = _kernel(X, X, lengthscale, outputscale)  # (2, n, n)
+    def build(cls, X, Y, lengthscale, outputscale, noise,
+              transform: InputTransform | None = None) -> GPPosterior:
+        """Factorise ``K + noise I`` (``K`` on ``z = transform(X)``; identity when None)
+        with jitter escalation and cache ``L``, ``alpha``."""
+        if transform is None:
+            transform = InputTransform.identity(int(X.shape[-1]))
+        Z = transform.apply(X)
+        K = _kernel(Z, Z, lengthscale, outputscale)  # (2, n, n)
         eye = torch.eye(X.shape[0], dtype=X.dtype)
         for jit in _JITTERS:
             A = K + (noise[:, None, None] + jit) * eye
             L, info = torch.linalg.cholesky_ex(A)
             if int(info.max()) == 0:
                 alpha = torch.cholesky_solve(Y.unsqueeze(-1), L).squeeze(-1)
-                return cls(X, Y, lengthscale, outputscale, noise, L, alpha, float(jit))
+                return cls(X, Y, lengthscale, outputscale, noise, L, alpha, float(jit),
+                           transform)
         raise NotPSDError(
             f"GP kernel matrix is not positive definite even with jitter {_JITTERS[-1]}"
         )
 
     def predict(self, Xs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Latent mean and variance at ``Xs : (m, d)``: each ``(m, 2)`` (columns x, y)."""
-        Ks = _kernel(Xs, self.X, self.lengthscale, self.outputscale)  # (2, m, n)
+        Ks = _kernel(self.transform.apply(Xs), self.Z, self.lengthscale,
+                     self.outputscale)  # (2, m, n)
         mean = (Ks @ self.alpha.unsqueeze(-1)).squeeze(-1)  # (2, m)
         v = torch.linalg.solve_triangular(self.L, Ks.transpose(-1, -2), upper=False)  # (2, n, m)
         var = (self.outputscale[:, None] - (v * v).sum(-2)).clamp_min(1e-12)  # (2, m)
@@ -187,25 +292,38 @@ class GPPosterior:
         return velocity_log_likelihood(U, mean, var, self.noise[None, :]).sum()
 
     def to_state(self) -> dict:
-        return {k: getattr(self, k) for k in ("X", "Y", "lengthscale", "outputscale", "noise")}
+        """Tensors only: ``X, Y, lengthscale, outputscale, noise, input_shift, input_scale``."""
+        state = {k: getattr(self, k) for k in ("X", "Y", "lengthscale", "outputscale", "noise")}
+        state["input_shift"] = self.transform.shift
+        state["input_scale"] = self.transform.scale
+        return state
 
     @classmethod
     def from_state(cls, state: dict) -> GPPosterior:
+        """Rebuild from :meth:`to_state`; a state without ``input_shift``/``input_scale`` (a
+        model file saved before the transform existed) gets the identity."""
+        d = int(state["X"].shape[-1])
+        shift = state.get("input_shift")
+        scale = state.get("input_scale")
+        tf = InputTransform(torch.zeros(d, dtype=torch.float64) if shift is None else shift,
+                            torch.ones(d, dtype=torch.float64) if scale is None else scale)
         return cls.build(state["X"], state["Y"], state["lengthscale"], state["outputscale"],
-                         state["noise"])
+                         state["noise"], tf)
 
     def gpytorch_model(self):
         """The stock gpytorch model with these hyper-parameters, in eval mode (reference).
 
-        Its batch shape is ``(1, 2)``: evaluate it at ``Xs.expand(1, 2, m, d)``.
+        The returned model takes the features ``x`` and applies the input transform before
+        the gpytorch ``ExactGP`` (its attribute ``model``, trained on ``Z``). Its batch shape
+        is ``(1, 2)``: evaluate it at ``Xs.expand(1, 2, m, d)``.
         """
-        model, lik = _make_model(self.X[None], self.Y[None], noise_floor=1e-12)
+        model, lik = _make_model(self.Z[None], self.Y[None], noise_floor=1e-12)
         model.covar_module.base_kernel.lengthscale = self.lengthscale.reshape(1, 2, 1, -1)
         model.covar_module.outputscale = self.outputscale.reshape(1, 2)
         lik.noise = self.noise.reshape(1, 2, 1)
         model.eval()
         lik.eval()
-        return model, lik
+        return _TransformedInputs(model, self.transform).eval(), lik
 
 
 def velocity_log_likelihood(U: torch.Tensor, mean: torch.Tensor, var: torch.Tensor,
@@ -257,11 +375,14 @@ def _check_data(X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _fit_group(X: torch.Tensor, Y: torch.Tensor, init_ls: torch.Tensor,
                config: GPConfig) -> list[GPPosterior]:
-    """Fit ``B`` GP pairs of equal size together: ``X (B, n, d)``, ``Y (B, 2, n)``."""
+    """Fit ``B`` GP pairs of equal size together: ``X (B, n, d)``, ``Y (B, 2, n)``; each
+    pattern's inputs are centred (:meth:`InputTransform.centring`) before gpytorch sees them."""
     B = X.shape[0]
+    transforms = [InputTransform.centring(X[b]) for b in range(B)]
+    Z = torch.stack([tf.apply(X[b]) for b, tf in enumerate(transforms)])  # (B, n, d)
     noise_floor = config.noise_floor
     for _attempt in range(3):
-        model, lik = _make_model(X, Y, noise_floor)
+        model, lik = _make_model(Z, Y, noise_floor)
         model.covar_module.base_kernel.lengthscale = init_ls[:, None, None, :].expand(B, 2, 1, -1)
         model.covar_module.outputscale = torch.full((B, 2), 0.5, dtype=torch.float64)
         lik.noise = torch.full((B, 2, 1), 0.05, dtype=torch.float64)
@@ -286,7 +407,8 @@ def _fit_group(X: torch.Tensor, Y: torch.Tensor, init_ls: torch.Tensor,
         ls = model.covar_module.base_kernel.lengthscale.detach().reshape(B, 2, -1).clone()
         os_ = model.covar_module.outputscale.detach().reshape(B, 2).clone()
         noise = lik.noise.detach().reshape(B, 2).clone()
-    return [GPPosterior.build(X[b], Y[b], ls[b], os_[b], noise[b]) for b in range(B)]
+    return [GPPosterior.build(X[b], Y[b], ls[b], os_[b], noise[b], transforms[b])
+            for b in range(B)]
 
 
 def fit_motion_gps(data: Sequence[tuple[np.ndarray, np.ndarray]], config: GPConfig = GPConfig(),

@@ -349,11 +349,12 @@ def test_map_that_misses_the_tracks(tmp_path):
     with pytest.raises(ValueError, match=r"do not lie on map .*only 0.0% of the samples"):
         load_recording(folder, map_path=osm)
     # a recording without a stored association and with no crossings gets none, with a warning
+    # (one track off the crosswalks and corner zones: the map-fit check is switched off)
     rows = [_row("P1", f, 30 + 0.1 * f, 40.0) for f in range(50)]
     folder = _recording(tmp_path / "ok", rows)
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always")
-        r = load_recording(folder, map_path=osm, association=None)
+        r = load_recording(folder, map_path=osm, association=None, min_map_fit=0.0)
     assert any("no stored signal association" in str(x.message) for x in w)
     assert r.association_source == "inferred" and r.name == "rec1"
 
