@@ -110,9 +110,12 @@ def _reproduce_setup(args, data) -> tuple[str, dict, list[str]]:
         skipped.append("decision protocol: needs a scene with corner zones; ran the sliding "
                        "protocol instead")
         protocol = "sliding"
+    truth = protocol == "decision" and len(data.tracks) and all(
+        "choice_probs" in tr.info for tr in data.tracks)  # simulated: the Oracle row
     methods, skipped_methods = standard_methods(args.quick, args.seed, data.scene is not None,
                                                 progress=not args.no_progress,
-                                                obs_s=args.obs_s, horizon_s=args.horizon_s)
+                                                obs_s=args.obs_s, horizon_s=args.horizon_s,
+                                                oracle_tracks=data.tracks if truth else None)
     return protocol, _select_methods(methods, args.methods), skipped + skipped_methods
 
 
@@ -251,6 +254,12 @@ def model_info(model) -> dict:
             "temperature": model.temperature_, "std_scale": model.std_scale_,
             "behaviours": (None if model.behaviour_model_ is None
                            else list(model.behaviour_model_.categories_)),
+            "prior_mean": model.prior_mean_, "prior_mean_scores": model.selection_scores_,
+            "novelty": None if model.novelty_ is None else model.novelty_.to_dict(),
+            "trained_on": {k: v for k, v in model.provenance_.items() if k != "scene"},
+            "scene": (None if not model.provenance_.get("scene") else
+                      {k: model.provenance_["scene"][k] for k in
+                       ("scene_id", "bounds", "geometry_sha256", "signal_ids")}),
             "fit_time_s": model.fit_time_s_, "package_version": __version__,
             "params": {k: (v if isinstance(v, (str, int, float, bool, type(None))) else repr(v))
                        for k, v in model.get_params().items()}}

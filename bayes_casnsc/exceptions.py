@@ -8,7 +8,8 @@ derive from the built-in a caller would expect (``ValueError`` for bad values an
 
 from __future__ import annotations
 
-__all__ = ["BayesCasnscError", "NotFittedError", "DataError", "ParameterError", "DataWarning"]
+__all__ = ["BayesCasnscError", "NotFittedError", "DataError", "ParameterError", "DataWarning",
+           "SceneMismatchWarning"]
 
 
 class BayesCasnscError(Exception):
@@ -36,3 +37,8 @@ class ParameterError(BayesCasnscError, ValueError, TypeError):
 
 class DataWarning(UserWarning):
     """Data that could be used only in part: what was left out, how much and why."""
+
+
+class SceneMismatchWarning(UserWarning):
+    """A model predicts on a scene other than the one it was fitted on (another map or other
+    signals): its patterns, transitions and behaviours describe the training scene."""

@@ -1,6 +1,7 @@
 """The methods of the comparison table and their light ("quick") fit sizes.
 
-The rows are constant velocity (``CVM``), CASNSC with each table feature set (row names from
+The rows are constant velocity (``CVM``), on simulated data the route oracle (``Oracle``),
+CASNSC with each table feature set (row names from
 the feature-set registry: :attr:`~bayes_casnsc.features.FeatureSet.method_name`), ``ASNSC-CV``
 (ASNSC with the constant-velocity prior mean and the keep-going behaviour: needs no map) and
 B-CASNSC-3, the project's model (CASNSC-3 features, the Bayesian transition model, the
@@ -39,7 +40,7 @@ BAYES_PREFIX = "B-"
 
 def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool = True,
                      progress: bool = False, obs_s: float | None = None,
-                     horizon_s: float | None = None
+                     horizon_s: float | None = None, oracle_tracks: Any = None
                      ) -> tuple[dict[str, Callable[[], Any]], list[str]]:
     """Factories of the table's methods by row name, and the rows skipped (with why).
 
@@ -51,6 +52,11 @@ def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool =
     progress : progress bars during the fits
     obs_s, horizon_s : observation and prediction horizons of every row (seconds; default
         the estimators' 2.5 s and 5 s)
+    oracle_tracks : simulated tracks with the simulator's truth (``info["choice_probs"]``),
+        or None: an ``Oracle`` row after ``CVM``
+        (:class:`~bayes_casnsc.data.synthetic.RouteOracle`, the simulator's route
+        probabilities over its routes: the best any predictor can reach there; it predicts
+        the first decision only, so the decision protocol)
 
     Returns
     -------
@@ -75,6 +81,10 @@ def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool =
     kw.update(horizons)
     cvm_kw = {"horizon_s": horizons["horizon_s"]} if "horizon_s" in horizons else {}
     methods: dict[str, Callable[[], Any]] = {"CVM": lambda: ConstantVelocity(**cvm_kw)}
+    if oracle_tracks is not None:
+        from .data.synthetic import RouteOracle
+
+        methods["Oracle"] = lambda: RouteOracle(tracks=oracle_tracks, **cvm_kw)
     skipped = []
     bayes_row = None
     for fs_name in TABLE_FEATURE_SETS:

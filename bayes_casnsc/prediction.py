@@ -33,6 +33,12 @@ class PredictionSet:
     source_atom : int, the most likely current atom ``k_hat`` (``-1`` when not atom-based)
     source_posterior : (K,) posterior over the current atom, or None
     log_likelihoods : (J,) GP log likelihood of the observed track per candidate, or None
+    novelty : float or None, the best source log likelihood per observed sample
+        (:mod:`~bayes_casnsc.casnsc.novelty`)
+    support : float or None, how close the observation ends to the best-supported
+        pattern's data, in ``[-1, 0]`` (``0``: on it)
+    novel : bool or None, ``novelty`` or ``support`` below the model's thresholds fitted on
+        training data: the observation is unlike the training data (out of distribution)
     info : dict
     """
 
@@ -47,6 +53,9 @@ class PredictionSet:
     source_atom: int = -1
     source_posterior: np.ndarray | None = None
     log_likelihoods: np.ndarray | None = None
+    novelty: float | None = None
+    support: float | None = None
+    novel: bool | None = None
     info: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -84,6 +93,8 @@ class PredictionSet:
             "t": self.t.tolist(), "paths": self.paths.tolist(), "std": self.std.tolist(),
             "weights": self.weights.tolist(), "atoms": self.atoms.tolist(),
             "source_atom": self.source_atom,
+            **({} if self.novel is None else {"novelty": self.novelty, "support": self.support,
+                                              "novel": self.novel}),
         }
 
 
@@ -109,6 +120,9 @@ class BatchPrediction:
     t : (H,) tensor, seconds after ``t_now``
     timing : dict, wall seconds of the stages (observed features, source likelihoods,
         candidate likelihoods, rollout, total)
+    novelty : (P,) tensor or None, best source log likelihood per observed sample
+    support : (P,) tensor or None, support of the observation's end by the patterns' data
+    novel : (P,) bool tensor or None, ``novelty`` or ``support`` below the model's thresholds
     """
 
     paths: torch.Tensor
@@ -124,6 +138,9 @@ class BatchPrediction:
     t_now: torch.Tensor
     t: torch.Tensor
     timing: dict = field(default_factory=dict)
+    novelty: torch.Tensor | None = None
+    support: torch.Tensor | None = None
+    novel: torch.Tensor | None = None
 
     def __len__(self) -> int:
         return int(self.paths.shape[0])
@@ -143,4 +160,7 @@ class BatchPrediction:
             t_now=float(self.t_now[i]), p0=self.p0[i].cpu().double().numpy(), method=method,
             source_atom=int(self.source_atom[i]), source_posterior=post,
             log_likelihoods=self.log_likelihoods[i].cpu().double().numpy()[m],
+            novelty=None if self.novelty is None else float(self.novelty[i]),
+            support=None if self.support is None else float(self.support[i]),
+            novel=None if self.novel is None else bool(self.novel[i]),
         )

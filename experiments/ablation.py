@@ -1,18 +1,25 @@
 """Ablation of the project's model: each component of B-CASNSC-3 off in turn, beside CVM.
 
 Rows: ``CVM``; the paper's ``ASNSC`` and ``CASNSC-3`` (count weights, zero prior mean);
-``ASNSC-CV`` (no map: ASNSC + constant-velocity prior mean + keep-going); ``B-CASNSC-3`` (all
-on: Bayesian transitions, constant-velocity prior mean, keep-going and waiting as categories);
-and B-CASNSC-3 with one component off: ``-wait`` (keep-going only), ``-behaviours`` (neither
-keep-going nor waiting), ``-prior-mean`` (the zero prior mean). Every row fits with the
-estimator's defaults (``n_atoms="auto"``) and the same folds and seed. On the synthetic
-intersection, whose fits are 3-4 times slower, only ``CVM``, ``ASNSC-CV`` and ``B-CASNSC-3``.
+``ASNSC-CV`` (no map: ASNSC + constant-velocity prior mean + keep-going); ``B-CASNSC-3`` (the
+project's model with its defaults: Bayesian transitions, keep-going and waiting as
+categories, the prior mean chosen on held-out training tracks, ``prior_mean="auto"``);
+``B-CASNSC-3 CV mean`` (the same with the constant-velocity prior mean fixed); and that with
+one component off: ``-wait`` (keep-going only), ``-behaviours`` (neither keep-going nor
+waiting), ``-prior-mean`` (the zero prior mean). Every row fits with the estimator's
+defaults otherwise (``n_atoms="auto"``) and the same folds and seed. On the synthetic
+intersection, whose fits are 3-4 times slower, only ``CVM``, ``Oracle`` (the simulator's
+route probabilities: the best any predictor can reach), ``ASNSC-CV``, ``B-CASNSC-3`` and
+``B-CASNSC-3 CV mean``.
 
-    python experiments/ablation.py [OUT_DIR]
+    python experiments/ablation.py [OUT_DIR] [--rows NAME,NAME]
 
 Writes ``OUT_DIR/ablation_<dataset>_<protocol>.json`` (the Table I contract, with the paired
 differences against CVM) for both SinD recordings (5-fold track CV, sliding protocol) and the
-synthetic intersection (5-fold, decision protocol), and a Markdown summary. Data root:
+synthetic intersection (5-fold, decision protocol), and a Markdown summary. ``--rows`` runs
+``CVM`` and the named rows only and merges them into the JSON files already in ``OUT_DIR``
+(the other rows are kept as they are: same folds, seed and cases, so their paired
+differences against CVM still hold). Data root:
 ``$BAYES_CASNSC_SIND`` or ``../shared/data/sind``; without it (or lanelet2) the SinD part is
 skipped with a message. ``CI=1``: the synthetic part only, tiny, light fits, two folds.
 """
@@ -24,6 +31,7 @@ from pathlib import Path
 
 from bayes_casnsc import CASNSC, ConstantVelocity
 from bayes_casnsc.data.spec import load_data_spec
+from bayes_casnsc.data.synthetic import RouteOracle
 from bayes_casnsc.evaluation import cross_validate, table_markdown
 from bayes_casnsc.methods import QUICK
 
@@ -34,36 +42,72 @@ RECORDINGS = ("Chongqing/6_22_NR_1", "Changchun/changchun_pudong_507_009")
 JOBS = int(os.environ.get("BAYES_CASNSC_JOBS", "2"))
 
 
-def methods(seed: int = 0, synthetic: bool = False) -> dict:
+def methods(seed: int = 0, synthetic_tracks=None) -> dict:
+    """The rows by name; ``synthetic_tracks``: the simulated tracks (their ``Oracle`` row and
+    the headline rows only)."""
     kw = dict(QUICK, seed=seed) if SMOKE else dict(seed=seed)
     b3 = dict(feature_set="casnsc3", transition_model="bayes", **kw)
+    cv = dict(b3, prior_mean="constant_velocity")
     rows = {
         "CVM": ConstantVelocity,
         "ASNSC": lambda: CASNSC(**kw),
         "ASNSC-CV": lambda: CASNSC(prior_mean="constant_velocity", behaviours=("keep",), **kw),
         "CASNSC-3": lambda: CASNSC(feature_set="casnsc3", **kw),
         "B-CASNSC-3": lambda: CASNSC(**b3),
-        "B-CASNSC-3 -wait": lambda: CASNSC(behaviours=("keep",), **b3),
-        "B-CASNSC-3 -behaviours": lambda: CASNSC(behaviours=(), **b3),
+        "B-CASNSC-3 CV mean": lambda: CASNSC(**cv),
+        "B-CASNSC-3 -wait": lambda: CASNSC(behaviours=("keep",), **cv),
+        "B-CASNSC-3 -behaviours": lambda: CASNSC(behaviours=(), **cv),
         "B-CASNSC-3 -prior-mean": lambda: CASNSC(prior_mean="zero", **b3),
     }
-    if SMOKE or synthetic:  # the synthetic fits are 3-4x slower: the headline rows only
-        rows = {k: rows[k] for k in ("CVM", "ASNSC-CV", "B-CASNSC-3")}
+    if SMOKE or synthetic_tracks is not None:  # 3-4x slower fits: the headline rows only
+        rows = {k: rows[k] for k in ("CVM", "ASNSC-CV", "B-CASNSC-3", "B-CASNSC-3 CV mean")}
+        if synthetic_tracks is not None:
+            rows = {"CVM": rows.pop("CVM"),
+                    "Oracle": lambda: RouteOracle(tracks=synthetic_tracks), **rows}
     return rows
 
 
-def _run(name: str, tracks, scene, protocol: str, out: Path) -> str:
-    res = cross_validate(methods(synthetic=name == "synthetic"), tracks, scene,
+def _merged(table: dict, path: Path, order: list) -> dict:
+    """``table``'s rows put into the table already at ``path`` (same data, folds, seed and
+    cases), in the row order ``order`` (rows it does not name last)."""
+    old = json.loads(path.read_text())
+    for key in ("dataset", "protocol", "n_cases", "folds", "seed"):
+        if old.get(key) != table.get(key):
+            raise SystemExit(f"{path}: {key} {old.get(key)!r} differs from this run's "
+                             f"{table.get(key)!r}; run every row instead of --rows")
+    new = {r["method"]: r for r in table["rows"]}
+    rows = [new.pop(r["method"], r) for r in old["rows"]] + list(new.values())
+    rank = {name: i for i, name in enumerate(order)}
+    return dict(old, rows=sorted(rows, key=lambda r: rank.get(r["method"], len(rank))))
+
+
+def _run(name: str, tracks, scene, protocol: str, out: Path, only=None) -> str:
+    rows = methods(synthetic_tracks=tracks if name == "synthetic" else None)
+    order = list(rows)
+    if only is not None:  # the named rows this data set has
+        rows = {k: v for k, v in rows.items() if k == "CVM" or k in only}
+    res = cross_validate(rows, tracks, scene,
                          protocol=protocol, folds=2 if SMOKE else 5, seed=0, dataset=name,
                          progress=not SMOKE, max_cases_per_fold=10 if SMOKE else None,
                          jobs=1 if SMOKE else JOBS)
     table = res.table()
     stem = name.split(":", 1)[-1].split(",")[0].replace("=", "")
-    (out / f"ablation_{stem}_{protocol}.json").write_text(json.dumps(table, indent=1))
+    path = out / f"ablation_{stem}_{protocol}.json"
+    if only is not None and path.exists():
+        table = _merged(table, path, order)
+    path.write_text(json.dumps(table, indent=1))
     return table_markdown(table)
 
 
 def main(argv: list[str]) -> int:
+    only = None
+    if "--rows" in argv:
+        i = argv.index("--rows")
+        only = [r.strip() for r in argv[i + 1].split(",") if r.strip()]
+        argv = argv[:i] + argv[i + 2:]
+        unknown = sorted(set(only) - set(methods()) - set(methods(synthetic_tracks=())))
+        if unknown:
+            raise SystemExit(f"--rows: unknown rows {unknown}")
     out = Path(argv[0]) if argv else REPO / "out" / "ablation"
     out.mkdir(parents=True, exist_ok=True)
     md = []
@@ -80,9 +124,10 @@ def main(argv: list[str]) -> int:
         else:
             for rec_path in RECORDINGS:
                 rec = load_recording(root / rec_path)
-                md.append(_run(f"sind:{rec.name}", rec.tracks, rec.scene, "sliding", out))
+                md.append(_run(f"sind:{rec.name}", rec.tracks, rec.scene, "sliding", out,
+                               only))
     data = load_data_spec("synthetic:n_train=40,n_test=10" if SMOKE else "synthetic")
-    md.append(_run("synthetic", data.tracks, data.scene, "decision", out))
+    md.append(_run("synthetic", data.tracks, data.scene, "decision", out, only))
     text = "\n\n".join(md)
     (out / "ablation.md").write_text(text)
     print(text)

@@ -1070,8 +1070,11 @@ def sec_ablation(inp: dict) -> list[str]:
     out = ["## The project's model and its ablation", ""]
     out += para(
         "B-CASNSC-3 is the project's model: CASNSC-3 features, the Pyro transition model, the "
-        "constant-velocity prior mean of the GP patterns and two behaviours beside the "
-        "patterns, keeping on at constant velocity and decelerating to a stop, whose "
+        "prior mean of the GP patterns chosen on held-out training tracks (`prior_mean=\"auto\"`: "
+        "constant velocity or zero, by the one-standard-error rule on the held-out accuracy "
+        "and then the mixture NLL, `bayes_casnsc/casnsc/selection.py`; `B-CASNSC-3 CV mean` "
+        "fixes the constant-velocity mean, and the `-...` rows switch one component off from "
+        "it) and two behaviours beside the patterns, keeping on at constant velocity and decelerating to a stop, whose "
         "probabilities come from a Pyro categorical over (keep, wait, pattern) conditioned on "
         "the observed speed, acceleration and turn and the nearest corner's signals and curb "
         "distances (`bayes_casnsc/behaviours/`). That categorical is fitted on the windows of "
@@ -1120,10 +1123,16 @@ def sec_ablation(inp: dict) -> list[str]:
         t = tabs.get("ablation_synthetic_decision.json")
         o = tabs.get("oracle_synthetic_decision.json")
         a = lambda d, m: num(val(d, m, "accuracy_pct"), 1)  # noqa: E731
+        try:
+            oracle = a(t, "Oracle")
+        except Missing:
+            oracle = a(o, "Oracle")
         return bullet(
             f"Synthetic intersection, decision protocol: B-CASNSC-3 {a(t, 'B-CASNSC-3')}% "
-            f"(ECE {num(val(t, 'B-CASNSC-3', 'ece'), 3)}), ASNSC-CV {a(t, 'ASNSC-CV')}%, CVM "
-            f"{a(t, 'CVM')}%; the route oracle reaches {a(o, 'Oracle')}% on the same cases.")
+            f"(ECE {num(val(t, 'B-CASNSC-3', 'ece'), 3)}; with the constant-velocity mean "
+            f"fixed {a(t, 'B-CASNSC-3 CV mean')}%, ECE "
+            f"{num(val(t, 'B-CASNSC-3 CV mean', 'ece'), 3)}), ASNSC-CV {a(t, 'ASNSC-CV')}%, "
+            f"CVM {a(t, 'CVM')}%; the route oracle reaches {oracle}% on the same cases.")
 
     out += note(reading) + note(synthetic) + [""]
     out += para(

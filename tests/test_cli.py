@@ -42,12 +42,14 @@ def test_standard_methods_without_a_scene_skip_the_context_rows():
 def test_reproduce_writes_the_results_contract(tmp_path, capsys):
     out = tmp_path / "out"
     rc = main(["reproduce", "--data", SMALL, "--quick", "--folds", "2", "--out", str(out),
-               "--no-progress", "--methods", "CVM,ASNSC"])
+               "--no-progress", "--methods", "CVM,Oracle,ASNSC"])
     assert rc == 0
     table = json.loads((out / "table1.json").read_text())
     assert {"dataset", "protocol", "n_cases", "folds", "seed", "rows"} <= set(table)
     assert table["protocol"] == "decision" and table["folds"] == 2
-    assert [r["method"] for r in table["rows"]] == ["CVM", "ASNSC"]
+    assert [r["method"] for r in table["rows"]] == ["CVM", "Oracle", "ASNSC"]
+    cvm, oracle = table["rows"][:2]  # the simulator's truth: the best any predictor reaches
+    assert oracle["nll"] < cvm["nll"] and oracle["ece"] < cvm["ece"]
     for row in table["rows"]:
         for key in ("accuracy_pct", "mhd_m", "auc_m2", "time_s", "ade_m", "fde_m"):
             assert np.isfinite(row[key])
@@ -70,6 +72,10 @@ def test_fit_predict_and_csv_without_scene(tmp_path, capsys):
     info = json.loads(capsys.readouterr().out)
     assert info["method"] == "ASNSC" and info["n_atoms"] == 8 and info["behaviours"] is None
     assert info["n_train_tracks"] == 35 and info["params"]["n_atoms"] == 8
+    assert info["prior_mean"] == "zero" and info["scene"] is None
+    assert info["trained_on"]["n_tracks"] == 35
+    assert np.isfinite(info["novelty"]["likelihood"]["threshold"])
+    assert len(info["trained_on"]["extent"]) == 4
     assert main(["predict", "--model", str(model), "--data", f"csv:{csv}", "--track-id",
                  "syn0003", "--out", str(tmp_path / "p.json"),
                  "--figure", str(tmp_path / "p.png")]) == 0

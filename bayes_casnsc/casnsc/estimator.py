@@ -14,6 +14,7 @@ likelihoods, rollouts (:mod:`.rollout`), weights.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 from collections.abc import Sequence
@@ -26,7 +27,7 @@ import torch
 from ..base import Estimator
 from ..behaviours import BehaviourModel
 from ..behaviours.labels import check_behaviours
-from ..data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, DEFAULT_OBS_S, Track
+from ..data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, DEFAULT_OBS_S, Track, TrackSet
 from ..exceptions import ParameterError
 from ..features import get_feature_set
 from ..patterns.bank import GPBank, GPEntries, entry_layout
@@ -38,8 +39,11 @@ from ..validation import check_bool, check_choice, check_instance, check_number
 from . import batch as B
 from .candidates import bayes_row_log_prior, candidate_rows, count_row_log_prior, source_sets
 from .fitting import DictionaryStage, fit_patterns, fit_transition_model, learn_dictionary
+from .novelty import fit_model_novelty, observation_scores
 from .persistence import load_model, save_model
+from .provenance import check_scene, model_provenance
 from .rollout import rollout_entries
+from .selection import Selection, choose_prior_mean, held_out_scores
 from .tempering import Tempering, fit_tempering, inner_split
 
 __all__ = ["CASNSC"]
@@ -91,9 +95,10 @@ class CASNSC(Estimator):
         (Bayesian model only; :mod:`~bayes_casnsc.casnsc.tempering`)
     marginalize_source : bool, Bayesian model only: roll out the candidates of up to three
         source atoms weighted by their tempered posterior instead of the argmax ``k_hat``
-    prior_mean : ``"auto"`` (default: ``"constant_velocity"`` with
-        ``transition_model="bayes"``, ``"zero"`` with the counts), ``"zero"`` (the paper) or
-        ``"constant_velocity"``: the mean of every GP
+    prior_mean : ``"auto"`` (default: with ``transition_model="bayes"``, chosen between
+        ``"constant_velocity"`` and ``"zero"`` on held-out training tracks, see
+        :mod:`~bayes_casnsc.casnsc.selection`; ``"zero"`` with the counts), ``"zero"`` (the
+        paper) or ``"constant_velocity"``: the mean of every GP
         pattern is the pedestrian's observed heading in the pattern's velocity frame, so a
         pattern reverts to keeping on away from its data. Implemented by fitting the GPs on
         residuals from the heading a prediction would start from at each training sample
@@ -121,6 +126,9 @@ class CASNSC(Estimator):
     labels_ : list of (T_i,) int arrays, atom label per training sample
     transitions_ : (K, K) int array, T; ends_ : (K,) int array
     gps_ : dict ``(i, j) -> GPPosterior`` (``(k, k)`` are the unitary patterns)
+    prior_mean_ : str, the prior mean fitted with
+    selection_scores_ : dict prior mean -> held-out figures of the ``"auto"`` choice
+        (:class:`~bayes_casnsc.casnsc.selection.Selection`; empty when nothing was chosen)
     transition_model_ : BayesianTransitionModel or None
     behaviour_model_ : BehaviourModel or None
     temperature_ : float, ``beta`` (1 for the count model)
@@ -128,6 +136,11 @@ class CASNSC(Estimator):
     std_scale_ : float, factor on the positional std (1 unless tempered)
     std_scale_scores_ : dict ``s -> mean NLL`` on the inner split
     n_train_tracks_ : int; fit_time_s_ : float
+    provenance_ : dict, the training scene's fingerprint, feature set, package version and
+        data extent (:func:`~bayes_casnsc.casnsc.provenance.model_provenance`); predicting on
+        another scene warns (:class:`~bayes_casnsc.exceptions.SceneMismatchWarning`)
+    novelty_ : Novelty or None, the thresholds below which a prediction is flagged ``novel``
+        (:func:`~bayes_casnsc.casnsc.novelty.fit_model_novelty`)
     """
 
     def __init__(self, feature_set: str = "asnsc", n_atoms: int | str = "auto", lam: float = 0.1,
@@ -205,13 +218,14 @@ class CASNSC(Estimator):
         idle = _COUNTS_ONLY if self.transition_model == "bayes" else _BAYES_ONLY
         if self._behaviours:  # the behaviour categorical reads transition_config too
             idle = tuple(p for p in idle if p != "transition_config")
-        if not (self._behaviours or (self.transition_model == "bayes" and self.temper)):
+        if not (self._behaviours or len(self._prior_options()) > 1
+                or (self.transition_model == "bayes" and self.temper)):
             idle += ("held_out_folds",)  # nothing is held out
         wasted = sorted(set(idle) & set(self.non_default_params()))
         if wasted:
             raise ParameterError(
                 f"{wasted} ha{'s' if len(wasted) == 1 else 've'} no effect with "
-                f"transition_model={self.transition_model!r}, behaviours={self._behaviours!r}"
+                f"transition_model={self.transition_model!r}, behaviours={self.behaviours!r}"
                 f"{'' if self.temper else ', temper=False'}; leave "
                 f"{'it' if len(wasted) == 1 else 'them'} at the default")
 
@@ -245,26 +259,39 @@ class CASNSC(Estimator):
         stage = self.learn_dictionary(tracks, scene)
         seg = stage.segmentation
         self.__dict__.pop("_bank_cache", None)
+        for name in ("prior_mean_", "selection_scores_", "_scene_checks"):
+            self.__dict__.pop(name, None)
         self.grid_ = stage.grid
         self.atoms_ = stage.dictionary.atoms_
         self.codes_ = stage.dictionary.codes_
         self.labels_ = seg.labels
         self.transitions_ = seg.transitions
         self.ends_ = seg.ends
+        bayes = self.transition_model == "bayes"
+        priors = self._prior_options()
+        held = {p: [] for p in priors}
+        if len(priors) > 1 or self._behaviours or (bayes and self.temper):
+            held = {p: self._held_out(stage.tracks, scene, p) for p in priors}
+        temperings = {p: (fit_tempering(held[p], scene) if bayes and self.temper and held[p]
+                          else Tempering()) for p in priors}
+        selection = Selection(priors[0])
+        if len(priors) > 1 and all(held.values()):
+            selection = choose_prior_mean(
+                priors, [held_out_scores(held[p], scene, temperings[p]) for p in priors])
+        self.prior_mean_ = selection.chosen
+        self.selection_scores_ = selection.scores
         self.gps_ = fit_patterns(stage.tracks, scene, seg, fs, dt=self.dt,
                                  min_speed=self.min_speed, max_points=self.max_points_per_gp,
                                  n_iter=self.gp_iters, heading_prior=self._heading_prior,
                                  progress=self.progress)
         self.transition_model_ = None
         self.behaviour_model_ = None
-        tempering = Tempering()
-        if self.transition_model == "bayes":
+        if bayes:
             self.transition_model_ = fit_transition_model(
                 stage.tracks, seg, scene, self._candidate_support(), self.transition_features,
                 self.transition_config, self.seed)
-        held_out = self._held_out(stage.tracks, scene)
-        if self.transition_model == "bayes" and self.temper and held_out:
-            tempering = fit_tempering(held_out, scene)
+        held_out = held[self.prior_mean_]
+        tempering = temperings[self.prior_mean_]
         if self._behaviours:
             self.behaviour_model_ = self._fit_behaviours(fs, stage.tracks, scene, held_out)
         self.temperature_ = tempering.temperature
@@ -272,27 +299,44 @@ class CASNSC(Estimator):
         self.std_scale_ = tempering.std_scale
         self.std_scale_scores_ = tempering.std_scale_scores
         self.n_train_tracks_ = len(stage.tracks)
+        self.provenance_ = model_provenance(self, stage.tracks, scene)
+        self.novelty_ = None
+        if not self.__dict__.get("_inner_model"):  # an inner model of _held_out needs none
+            self.novelty_ = fit_model_novelty(self, stage.tracks, scene, held_out)
         self.fit_time_s_ = time.perf_counter() - t0
         return self
 
-    def _held_out(self, tracks, scene) -> list:
+    def _prior_options(self) -> tuple[str, ...]:
+        """The prior means ``fit`` chooses among (:mod:`~.selection`), the project's default
+        first: with the Bayesian transition model ``"auto"`` offers both; with the counts
+        ``"auto"`` is the paper's zero mean."""
+        if self.prior_mean != "auto":
+            return (self.prior_mean,)
+        return ("constant_velocity", "zero") if self.transition_model == "bayes" else ("zero",)
+
+    def _held_out(self, tracks, scene, prior_mean: str) -> list:
         """``(model, val)`` pairs of :func:`~.tempering.inner_split` with ``held_out_folds``:
-        each model fitted on the training tracks outside ``val``, without tempering and
-        behaviours; the held-out predictions that B-CASNSC's tempering and the behaviour
-        labels need. Empty when neither is needed or a split leaves too few tracks to fit on
-        (fewer than K, or 2)."""
-        if not (self._behaviours or (self.transition_model == "bayes" and self.temper)):
-            return []
+        each model fitted on the training tracks outside ``val`` with ``prior_mean``,
+        without tempering and behaviours; the held-out predictions that B-CASNSC's
+        tempering, the behaviour labels and the choice of ``"auto"`` components need.
+        Empty when a split leaves too few tracks to fit on (fewer than K, or 2)."""
         splits = inner_split(tracks, self.seed, self.held_out_folds)
-        if any(len(inner) < max(2, self.n_atoms_) or not len(val) for inner, val in splits):
+        K = int(self.atoms_.shape[0])
+        if any(len(inner) < max(2, K) or not len(val) for inner, val in splits):
             return []
-        over = {"progress": False, "behaviours": (), "held_out_folds": 1}
+        over = {"progress": False, "behaviours": (), "held_out_folds": 1,
+                "prior_mean": prior_mean}
         if self.transition_model == "bayes":
             over["temper"] = False
         else:
             over["transition_config"] = None  # read only by the behaviours there
         params = self.get_params() | over
-        return [(type(self)(**params).fit(inner, scene), val) for inner, val in splits]
+        out = []
+        for inner, val in splits:
+            model = type(self)(**params)
+            model._inner_model = True
+            out.append((model.fit(inner, scene), val))
+        return out
 
     def _fit_behaviours(self, fs, tracks, scene, held_out) -> BehaviourModel:
         """The behaviour categorical, labelled on the held-out tracks with the patterns of the
@@ -309,8 +353,7 @@ class CASNSC(Estimator):
                     out[i] = ps.paths
             return out
 
-        label_tracks = (tracks.subset([tid for _, val in held_out for tid in val.ids])
-                        if held_out else None)
+        label_tracks = TrackSet([tr for _, val in held_out for tr in val]) if held_out else None
         return BehaviourModel(
             self._behaviours, BEHAVIOUR_CONTEXT if fs.needs_scene else (), self.transition_config,
             dt=self.dt, obs_s=self.obs_s, horizon_s=self.horizon_s).fit(
@@ -332,9 +375,10 @@ class CASNSC(Estimator):
 
     @property
     def _heading_prior(self) -> bool:
-        if self.prior_mean == "auto":
-            return self.transition_model == "bayes"
-        return self.prior_mean == "constant_velocity"
+        """The constant-velocity prior mean: the fitted choice (``prior_mean_``), else the
+        first option."""
+        prior = self.__dict__.get("prior_mean_") or self._prior_options()[0]
+        return prior == "constant_velocity"
 
     @property
     def _behaviours(self) -> tuple[str, ...]:
@@ -428,6 +472,7 @@ class CASNSC(Estimator):
             raise ParameterError(f"feature set {fs.name!r} needs a scene to predict; got None")
         if isinstance(observed_tracks, Track):
             raise ParameterError("predict_batch takes a sequence of Tracks; use predict for one")
+        check_scene(self, scene)
         state = self._bank_state(dtype, device)
         bank, _, uni_k, uni = state
         obs = B.observe(observed_tracks, fs, scene, t_now, dt=self.dt, obs_s=self.obs_s,
@@ -465,7 +510,7 @@ class CASNSC(Estimator):
         def lap(name: str) -> None:
             timing[name] = time.perf_counter() - t_start - sum(timing.values())
 
-        (bank, gidx, _, _), obs, ll_src = self._observe_sources(
+        (bank, gidx, _, uni), obs, ll_src = self._observe_sources(
             observed_tracks, scene, t_now, dtype, device, memory_mb, lap)  # ll_src (P, K)
         fs = get_feature_set(self.feature_set)
         k_hat = ll_src.argmax(1).cpu().numpy()
@@ -496,6 +541,11 @@ class CASNSC(Estimator):
             pred = B.with_behaviours(pred, self.behaviour_model_.predict(obs.xy, obs.t_now, scene),
                                      self.temperature_)
             lap("behaviours_s")
+        if self.novelty_ is not None:
+            ell, sup = observation_scores(uni, ll_src, obs)
+            pred = dataclasses.replace(pred, novelty=torch.as_tensor(ell),
+                                       support=torch.as_tensor(sup),
+                                       novel=torch.as_tensor(self.novelty_.flags(ell, sup)))
         timing["total_s"] = time.perf_counter() - t_start
         return pred
 

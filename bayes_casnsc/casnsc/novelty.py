@@ -21,16 +21,19 @@ The threshold is a plain frozen dataclass with :meth:`NoveltyThreshold.to_dict` 
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
+from ..data.tracks import Track, TrackSet
 from ..exceptions import DataError, ParameterError
+from ..scene.scene import Scene
 
 __all__ = ["NoveltyThreshold", "DEFAULT_QUANTILE", "fit_novelty", "novelty_flags",
-           "best_source_ll_per_sample"]
+           "best_source_ll_per_sample", "support_scores", "Novelty", "observation_scores",
+           "window_scores", "fit_model_novelty", "MAX_NOVELTY_WINDOWS"]
 
 #: Share of the training windows below the threshold (:func:`fit_novelty`).
 DEFAULT_QUANTILE = 0.01
@@ -190,3 +193,116 @@ def novelty_flags(best_ll_per_sample: np.ndarray,
     if np.isnan(v).any():
         raise ParameterError(f"best_ll_per_sample has NaN at index {int(np.flatnonzero(np.isnan(v))[0])}")
     return v < float(t)
+
+
+#: At most this many windows (an evenly spaced subset) fit a model's thresholds.
+MAX_NOVELTY_WINDOWS = 2000
+
+
+def support_scores(uni, X_last: Any) -> np.ndarray:
+    r"""How close each observation ends to the data of the best-supported unitary pattern:
+
+    .. math:: s = -\min_k \frac{1}{2} \sum_{o \in \{x, y\}}
+        \frac{\sigma^2_{k,o}(x_*)}{\sigma^2_{f,k,o}} \in [-1, 0],
+
+    the GP's latent predictive variance at the last observed features ``x_*`` relative to
+    its prior variance: ``0`` on a pattern's data, ``-1`` far from every pattern's data
+    (the GP then predicts its prior, and with the constant-velocity prior mean a walk far
+    from the data is explained as well as one on it, so the likelihood alone cannot tell).
+
+    Parameters
+    ----------
+    uni : GPEntries of the unitary patterns (``Ku`` entries)
+    X_last : (P, d) tensor, the last observed sample's features
+
+    Returns
+    -------
+    (P,) float array
+    """
+    import torch
+
+    X = torch.as_tensor(X_last)
+    Ku = len(uni)
+    _, var = uni.predict(X[None].expand(Ku, *X.shape))  # (Ku, P, 2)
+    rel = (var / uni.outputscale[:, None, :]).mean(-1)  # (Ku, P)
+    return -rel.min(0).values.double().cpu().numpy()
+
+
+@dataclass(frozen=True)
+class Novelty:
+    """A model's two novelty thresholds: the best source log likelihood per sample
+    (:func:`best_source_ll_per_sample`: an observation no pattern explains) and the support
+    (:func:`support_scores`: an observation that ends away from every pattern's data). An
+    observation below either is ``novel``."""
+
+    likelihood: NoveltyThreshold
+    support: NoveltyThreshold
+
+    def flags(self, ell: np.ndarray, support: np.ndarray) -> np.ndarray:
+        """``(P,)`` bool: below either threshold."""
+        return novelty_flags(ell, self.likelihood) | novelty_flags(support, self.support)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"likelihood": self.likelihood.to_dict(), "support": self.support.to_dict()}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> Novelty:
+        if not isinstance(d, Mapping) or not {"likelihood", "support"} <= set(d):
+            raise DataError("a model's novelty needs 'likelihood' and 'support' thresholds, "
+                            f"got {sorted(d) if isinstance(d, Mapping) else type(d).__name__}")
+        return cls(NoveltyThreshold.from_dict(d["likelihood"]),
+                   NoveltyThreshold.from_dict(d["support"]))
+
+
+def observation_scores(uni, ll_src: Any, obs) -> tuple[np.ndarray, np.ndarray]:
+    """``(ell, support)`` of a batch's observations, each ``(P,)``: from the source log
+    likelihoods ``(P, K)`` and the observation (:class:`~.batch.Observation`)."""
+    ell = best_source_ll_per_sample(np.asarray(ll_src.cpu()), obs.mask.sum(1).cpu().numpy())
+    return ell, support_scores(uni, obs.X[:, -1])
+
+
+def window_scores(model, observed: Sequence[Track], scene: Scene | None,
+                  t_now: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`observation_scores` of observed windows under a fitted CASNSC ``model``."""
+    import torch
+
+    with torch.inference_mode():
+        state, obs, ll = model._observe_sources(list(observed), scene, t_now, torch.float64,
+                                                "cpu", 64.0)
+        return observation_scores(state[3], ll, obs)
+
+
+def fit_model_novelty(model, tracks: TrackSet, scene: Scene | None,
+                      held_out: Sequence[tuple[object, TrackSet]] = (),
+                      quantile: float = DEFAULT_QUANTILE) -> Novelty | None:
+    """The novelty thresholds of a fitted CASNSC ``model`` (:class:`Novelty`).
+
+    Fitted on windows the scoring model did not see where there are some: each inner model
+    of ``held_out`` (:func:`~.tempering.inner_split`) scores the windows of its held-out
+    tracks, whose figures are what a new track of the same scene gives. Without held-out
+    models, ``model`` scores the windows of its own training ``tracks``: they are explained
+    better than new tracks are, so more than ``quantile`` of new ordinary windows are then
+    flagged. Windows: every ``obs_s`` window, one per second, moving or not
+    (:func:`~bayes_casnsc.evaluation.protocols.sliding_cases`), at most
+    :data:`MAX_NOVELTY_WINDOWS`. ``None`` when there is no window.
+    """
+    from ..evaluation.protocols import sliding_cases
+
+    ells, sups = [], []
+    for m, part in (held_out or [(model, tracks)]):
+        cases = sliding_cases(part, obs_s=m.obs_s, future_s=2 * m.dt, dt=m.dt, min_speed=0.0)
+        if len(cases) > MAX_NOVELTY_WINDOWS:
+            keep = np.linspace(0, len(cases) - 1, MAX_NOVELTY_WINDOWS).round().astype(int)
+            cases = [cases[i] for i in keep]
+        if cases:
+            e, s = window_scores(m, [c.window.observed for c in cases], scene,
+                                 [c.window.t_now for c in cases])
+            ells.append(e)
+            sups.append(s)
+    if not ells:
+        return None
+    e, s = np.concatenate(ells), np.concatenate(sups)
+    ok = np.isfinite(e) & np.isfinite(s)
+    if not ok.any():
+        return None
+    return Novelty(fit_novelty(e[ok], quantile), fit_novelty(s[ok], quantile))

@@ -20,6 +20,7 @@ from ..dictionary.grid import GridSpec
 from ..exceptions import DataError
 from ..patterns.gp import GPPosterior
 from ..transitions import BayesianTransitionModel, TransitionModelConfig
+from .novelty import Novelty
 
 __all__ = ["MODEL_FORMAT", "model_state", "save_model", "load_model"]
 
@@ -69,6 +70,10 @@ def model_state(model) -> dict[str, Any]:
                              else model.transition_model_.to_state()),
         "behaviour_model": (None if model.behaviour_model_ is None
                             else model.behaviour_model_.to_state()),
+        "prior_mean": model.prior_mean_,
+        "provenance": model.provenance_,
+        "novelty": None if model.novelty_ is None else model.novelty_.to_dict(),
+        "selection_scores": model.selection_scores_,
     }
 
 
@@ -143,4 +148,10 @@ def _from_state(cls, state: dict[str, Any]):
     model.transition_model_ = None if tm is None else BayesianTransitionModel.from_state(tm)
     bm = state.get("behaviour_model")
     model.behaviour_model_ = None if bm is None else BehaviourModel.from_state(bm)
+    # files written before the "auto" choice: the default option
+    model.prior_mean_ = state.get("prior_mean", model._prior_options()[0])
+    model.selection_scores_ = state.get("selection_scores", {})
+    model.provenance_ = state.get("provenance", {})  # older files: nothing to check against
+    nov = state.get("novelty")
+    model.novelty_ = None if nov is None else Novelty.from_dict(nov)
     return model

@@ -22,7 +22,7 @@ from ..evaluation.protocols import decision_cases, sliding_cases
 from ..scene.scene import Scene
 
 __all__ = ["Tempering", "fit_tempering", "inner_split", "TEMPERATURES", "STD_SCALES",
-           "VALIDATION_FOLDS"]
+           "VALIDATION_FOLDS", "validation_cases"]
 
 #: The grid of ``beta`` (by mean Brier score; ties go to the larger ``beta``).
 TEMPERATURES = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0)
@@ -65,13 +65,18 @@ def inner_split(tracks: TrackSet, seed: int, folds: int = 1) -> list[tuple[Track
     return out
 
 
-def _cases(val: TrackSet, scene: Scene | None) -> list:
+def validation_cases(val: TrackSet, scene: Scene | None, model=None) -> list:
+    """The held-out cases of ``val``: its ``decision`` cases, plus its ``sliding`` cases when
+    there are fewer than 5 (or no scene to find decision points in); windows of ``model``'s
+    ``obs_s``, ``horizon_s`` and ``dt`` (the defaults without a model)."""
+    kw = {} if model is None else dict(obs_s=model.obs_s, future_s=model.horizon_s,
+                                       dt=model.dt)
     try:
-        cases = decision_cases(val, scene)
+        cases = decision_cases(val, scene, **kw)
     except ValueError:
         cases = []
     if len(cases) < 5:
-        cases += sliding_cases(val)
+        cases += sliding_cases(val, **kw)
     return cases
 
 
@@ -95,7 +100,7 @@ def fit_tempering(held_out: Sequence[tuple[object, TrackSet]], scene: Scene | No
     """
     rows = []  # per case: (paths (J, H, 2), std (J, H), ll (J,), lp (J,), future, correct)
     for model, val in held_out:
-        cases = _cases(val, scene)
+        cases = validation_cases(val, scene, model)
         if not cases:
             continue
         b = model.predict_batch([c.window.observed for c in cases], scene,

@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 import torch
 
+from helpers import moved_scene
+
 from bayes_casnsc.data.synthetic import build_scene
 from bayes_casnsc.scene import Scene, SceneMap, SignalTimeline
 from bayes_casnsc.scene.fingerprint import (
@@ -20,20 +22,7 @@ def signals(ids=("P1", "P2")):
                            for k, s in enumerate(ids)})
 
 
-def moved(scene, dx=0.0, dy=0.0, **overrides):
-    """``scene`` through its JSON document, the geometry shifted by ``(dx, dy)``."""
-    d = scene.map.to_dict()
-    sh = np.array([dx, dy])
-    for c in d["curbs"]:
-        c["points"] = (np.asarray(c["points"]) + sh).tolist()
-    for c in d["crosswalks"]:
-        c["polygon"] = (np.asarray(c["polygon"]) + sh).tolist()
-    for c in d["corners"]:
-        c["point"] = (np.asarray(c["point"]) + sh).tolist()
-        if c.get("zone") is not None:
-            c["zone"] = (np.asarray(c["zone"]) + sh).tolist()
-    d.update(overrides)
-    return Scene(SceneMap.from_dict(d), scene.signals, scene.scene_id)
+moved = moved_scene
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,65 @@
+"""``prior_mean="auto"``: the prior mean chosen on held-out training tracks."""
+
+import numpy as np
+import pytest
+
+from bayes_casnsc import CASNSC
+from bayes_casnsc.casnsc.selection import choose_prior_mean
+
+
+def _cases(acc, nll):
+    return {(f"t{i}", 0.0): (a, n) for i, (a, n) in enumerate(zip(acc, nll))}
+
+
+def test_clearly_more_accurate_option_wins_whatever_its_nll():
+    n = 40
+    a = _cases(np.full(n, 90.0), np.full(n, 2.0))
+    b = _cases(np.r_[np.full(n - 10, 90.0), np.full(10, 10.0)], np.full(n, 0.5))
+    sel = choose_prior_mean(("a", "b"), [a, b])
+    assert sel.chosen == "a"  # b is 20 points worse, far beyond one standard error
+    assert sel.scores["b"]["accuracy_pct"] == pytest.approx(70.0)
+    assert sel.scores["a"]["n_cases"] == n
+
+
+def test_within_one_standard_error_the_lower_nll_wins():
+    # b loses 30 points on three cases and gains 30 on two: 0.75 points worse on average,
+    # well within the standard error of the paired differences (about 1.7 points)
+    acc_b = np.full(40, 60.0)
+    acc_b[:3], acc_b[3:5] = 30.0, 90.0
+    a = _cases(np.full(40, 60.0), np.full(40, 2.0))
+    b = _cases(acc_b, np.full(40, 1.0))
+    sel = choose_prior_mean(("a", "b"), [a, b])
+    diff = 60.0 - acc_b
+    se = diff.std(ddof=1) / np.sqrt(40)
+    assert sel.scores["b"]["accuracy_se"] == pytest.approx(se)
+    assert diff.mean() == pytest.approx(0.75) and diff.mean() < se
+    assert sel.chosen == "b"  # so the lower NLL decides
+    # the same loss on every case is outside one standard error (zero spread)
+    c = _cases(np.full(40, 59.0), np.full(40, 1.0))
+    assert choose_prior_mean(("a", "c"), [a, c]).chosen == "a"
+
+
+def test_only_common_cases_count_and_no_case_keeps_the_default():
+    a = _cases([90.0, 10.0], [1.0, 1.0])
+    b = {("t0", 0.0): (90.0, 0.5), ("other", 1.0): (0.0, 9.0)}
+    sel = choose_prior_mean(("a", "b"), [a, b])
+    assert sel.scores["a"]["n_cases"] == 1 and sel.chosen == "b"
+    assert choose_prior_mean(("a", "b"), [a, {}]).chosen == "a"
+    assert choose_prior_mean(("a", "b"), [a, {}]).scores == {}
+
+
+def test_auto_prior_mean_is_chosen_and_persisted(fitted_bcasnsc3, fitted_asnsc, tmp_path):
+    m = fitted_bcasnsc3  # prior_mean="auto" (the default)
+    assert set(m.selection_scores_) == {"constant_velocity", "zero"}
+    # the rule of the module, applied to the stored figures, gives the fitted choice
+    s = m.selection_scores_
+    best = max(s, key=lambda k: s[k]["accuracy_pct"])
+    within = [k for k in s if s[best]["accuracy_pct"] - s[k]["accuracy_pct"]
+              <= s[k]["accuracy_se"] + 1e-12]
+    assert m.prior_mean_ == min(within, key=lambda k: s[k]["nll"])
+    assert m._heading_prior == (m.prior_mean_ == "constant_velocity")
+    m2 = CASNSC.load(m.save(tmp_path / "m.pt"))
+    assert m2.prior_mean_ == m.prior_mean_ and m2.selection_scores_ == m.selection_scores_
+    # the paper's rows (count weights) keep the zero mean, with nothing chosen
+    assert fitted_asnsc.prior_mean_ == "zero" and fitted_asnsc.selection_scores_ == {}
+    assert CASNSC(transition_model="bayes", prior_mean="zero")._prior_options() == ("zero",)
