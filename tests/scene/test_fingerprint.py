@@ -5,7 +5,6 @@ import io
 import numpy as np
 import pytest
 import torch
-
 from helpers import moved_scene
 
 from bayes_casnsc.data.synthetic import build_scene
