@@ -16,6 +16,11 @@ Everything is measured in one process on the same fitted model and the same inpu
   their ratio to 1x;
 * ``peak_rss_mb``: the process's peak resident memory (``ru_maxrss``), read before the
   cross-validation below (its worker processes are not counted in any case);
+* ``fast_variance``: the fast predictive variances (``GPBank(variance="fast")``, a low-rank
+  cache of ``A^{-1}``, :mod:`~bayes_casnsc.patterns.lowrank`) against the exact ones on the
+  same model and windows, per rank: variance, path, weight, std and mixture-NLL differences,
+  and the per-pedestrian time of the source-likelihood stage
+  (:func:`fast_variance_figures`);
 * ``reproduce_quick_s``: wall time of a small ``reproduce --quick``-like cross-validation
   (:func:`~bayes_casnsc.evaluation.cross_validate` of rows of
   :func:`~bayes_casnsc.methods.standard_methods` with the quick sizes, decision protocol, fixed
@@ -28,10 +33,12 @@ on the same machine (the JSON records the device, thread count and versions).
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import platform
 import resource
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -41,7 +48,7 @@ from tqdm.auto import tqdm
 
 from .validation import check_bool, check_choice, check_number
 
-__all__ = ["run_benchmark"]
+__all__ = ["fast_variance_figures", "run_benchmark"]
 
 _DTYPES = {"float64": torch.float64, "float32": torch.float32}
 
@@ -66,14 +73,18 @@ class _Sizes:
     cv_folds: int
     cv_rows: tuple[str, ...]
     cv_max_cases: int | None
+    fv_windows: int
+    fv_ranks: tuple[int, ...]
+    fv_batch: int
 
     @classmethod
     def of(cls, quick: bool) -> _Sizes:
         if quick:
             return cls(60, 20, (1, 8, 32), ("casnsc3",), 30, (1, 2, 4), 2,
-                       40, 2, ("CVM", "ASNSC"), 10)
+                       40, 2, ("CVM", "ASNSC"), 10, 32, (16, 64), 32)
         return cls(218, 55, (1, 64, 1024), ("asnsc", "casnsc1", "casnsc2", "casnsc3"), 218,
-                   (1, 4, 16), 5, 120, 3, ("CVM", "ASNSC", "CASNSC-3", "B-CASNSC-3"), None)
+                   (1, 4, 16), 5, 120, 3, ("CVM", "ASNSC", "CASNSC-3", "B-CASNSC-3"), None,
+                   200, (8, 16, 32, 64, 96, 128), 256)
 
 
 def _decision_windows(tracks, limit: int):
@@ -180,6 +191,170 @@ def _reference_figures(model, wins, scene, batch_ms_per_ped: float) -> dict[str,
     }
 
 
+@contextlib.contextmanager
+def _bank_in_use(model, bank):
+    """Predict with ``bank`` (e.g. a fast-variance bank) instead of the model's cached one.
+
+    The override is an attribute of this model instance only and is removed on exit. (Once
+    :meth:`CASNSC.predict_batch` takes ``variance=`` this can call it instead.)
+    """
+    keys = sorted(model.gps_)
+    index = {k: g for g, k in enumerate(keys)}
+    uni = [k for k in range(model.n_atoms_) if (k, k) in model.gps_]
+    state = (bank, index, uni, bank.subset([index[(k, k)] for k in uni]))
+    model._bank_state = lambda *args, **kwargs: state
+    try:
+        yield
+    finally:
+        del model._bank_state
+
+
+def _padded(t, J: int, fill: float = 0.0) -> np.ndarray:
+    """``(P, j, ...)`` tensor -> ``(P, J, ...)`` array (slots past ``j`` filled)."""
+    a = t.detach().cpu().double().numpy()
+    pad = [(0, 0), (0, J - a.shape[1])] + [(0, 0)] * (a.ndim - 2)
+    return np.pad(np.nan_to_num(a), pad, constant_values=fill)
+
+
+def _prediction_errors(fast, ref, future: np.ndarray) -> dict[str, Any]:
+    """Differences between two batch predictions of the same windows (``ref`` exact)."""
+    from .evaluation.metrics import mixture_nll
+
+    J = max(fast.paths.shape[1], ref.paths.shape[1])
+    mask = _padded(fast.mask, J).astype(bool) & _padded(ref.mask, J).astype(bool)
+    dp = np.linalg.norm(_padded(fast.paths, J) - _padded(ref.paths, J), axis=-1).max(-1)
+    sf, se = _padded(fast.std, J, 1.0), _padded(ref.std, J, 1.0)
+    dstd = np.abs(sf - se) / np.maximum(se, 1e-12)
+    nll = [mixture_nll(_padded(b.paths, J), _padded(b.std, J, 1.0), _padded(b.weights, J),
+                       future) for b in (fast, ref)]
+    atoms_f, atoms_e = _padded(fast.atoms, J, -1), _padded(ref.atoms, J, -1)
+    dnll = nll[0] - nll[1]
+    return {
+        "path_max_m": float(np.where(mask, dp, 0.0).max()),
+        "weight_max": float(np.abs(_padded(fast.weights, J) - _padded(ref.weights, J)).max()),
+        "std_rel_max": float(np.where(mask[..., None], dstd, 0.0).max()),
+        "nll_mean_diff": float(dnll.mean()), "nll_max_abs_diff": float(np.abs(dnll).max()),
+        "source_changes": int((fast.source_atom != ref.source_atom).sum()),
+        "candidate_changes": int((atoms_f != atoms_e).any(1).sum()),
+    }
+
+
+def _source_variance_errors(exact_bank, fast_bank, model, obs,
+                            chunk: int = 512) -> dict[str, float]:
+    """Latent variances of every observed sample under every unitary pattern (the inputs of
+    the source likelihoods, eq. 3), fast against exact (``chunk`` samples at a time)."""
+    keys = sorted(model.gps_)
+    g = [i for i, k in enumerate(keys) if k[0] == k[1]]
+    ent_e, ent_f = exact_bank.subset(g), fast_bank.subset(g)
+    noise = ent_e.noise[:, None, :]
+    X = obs.X[obs.mask]  # (M, d)
+    rel = lat = ab = 0.0
+    for a in range(0, X.shape[0], chunk):
+        x = X[a:a + chunk].expand(len(g), -1, -1)
+        _, ve = ent_e.predict(x)
+        _, vf = ent_f.predict(x)
+        d = (vf - ve).abs()
+        rel = max(rel, float((d / (ve + noise)).max()))
+        lat = max(lat, float((d / ve).max()))
+        ab = max(ab, float(d.max()))
+    return {"var_rel_max": rel, "latent_var_rel_max": lat, "var_abs_max": ab}
+
+
+def _source_ms_per_ped(model, banks: dict, obs, tn, scene, reps: int) -> dict[str, float]:
+    """Per-pedestrian time (ms) of the source-likelihood stage of ``predict_batch`` with each
+    bank: the minimum over ``reps`` rounds, the banks interleaved within each round (so that
+    a load beside the benchmark slows them alike; the minimum is the least disturbed run)."""
+    times: dict[str, list[float]] = {name: [] for name in banks}
+    for _ in range(reps):
+        for name, bank in banks.items():
+            with _bank_in_use(model, bank):
+                b = model.predict_batch(obs, scene, tn)
+            times[name].append(b.timing["source_s"])
+    return {name: 1e3 * min(t) / len(obs) for name, t in times.items()}
+
+
+def fast_variance_figures(model, windows: Sequence, scene, ranks: Sequence[int],
+                          batch: int = 256, scheme: str = "eig",
+                          reps: int = 3) -> dict[str, Any]:
+    """Fast predictive variances against the exact ones, per rank of the low-rank cache.
+
+    The model predicts ``windows`` (:class:`~bayes_casnsc.data.tracks.Window`, with their
+    futures) once with the exact bank and once per rank ``r`` with
+    ``GPBank(variance="fast", rank=r, scheme=scheme)`` (float64, CPU; Pleiss et al. 2018
+    for LOVE, :mod:`~bayes_casnsc.patterns.lowrank` for the schemes). The means, hence the
+    rollouts of a given candidate, are the same; the variances change the likelihoods (the
+    source atom, the candidates and their weights) and the positional std.
+
+    Parameters
+    ----------
+    model : a fitted CASNSC
+    windows : sequence of ``W`` Windows (observations and futures of the same horizon)
+    scene : the scene of the model's feature set (or None)
+    ranks : the ranks ``r`` to try
+    batch : pedestrians of the timed batch (the windows cycled to ``batch``)
+    scheme : ``"eig"``, ``"truncated"`` or ``"lanczos"``
+    reps : timed rounds (each bank once per round; the minimum is reported)
+
+    Returns
+    -------
+    dict with ``scheme``, ``n_windows``, ``batch``, ``source_ms_per_ped_exact`` (the
+    source-likelihood stage per pedestrian at ``batch``, exact bank), ``bank_build_s_exact``
+    and ``ranks``: for each ``str(r)``:
+
+    * ``var_rel_max``: ``max |s_f^2 - s_e^2| / (s_e^2 + sigma_n^2)`` (the predictive variance
+      of eq. 3) over the observed samples under every unitary pattern;
+      ``latent_var_rel_max`` the same over ``s_e^2``, ``var_abs_max`` absolute;
+    * ``path_max_m``: max distance between the candidate paths of the same slot (real in
+      both; nonzero only where the candidates themselves changed: ``source_changes``,
+      ``candidate_changes`` count the windows whose source atom or candidate list differ);
+    * ``weight_max``: max ``|w_f - w_e|`` (every slot); ``std_rel_max``: max relative
+      positional-std difference (slots real in both);
+    * ``nll_mean_diff`` and ``nll_max_abs_diff``: mixture NLL (nats per step, floor 0.1 m,
+      :func:`~bayes_casnsc.evaluation.metrics.mixture_nll`) fast minus exact;
+    * ``source_ms_per_ped``, ``speedup_source`` (exact / fast), ``bank_build_s``.
+    """
+    from .casnsc import batch as B
+    from .features import get_feature_set
+    from .patterns import GPBank
+
+    if not windows:
+        raise ValueError("fast_variance_figures needs at least one window")
+    obs = [w.observed for w in windows]
+    tn = [w.t_now for w in windows]
+    future = np.stack([w.future.xy for w in windows])  # (W, H, 2)
+    posteriors = [model.gps_[k] for k in sorted(model.gps_)]
+    t0 = time.perf_counter()
+    banks = {"exact": GPBank(posteriors)}
+    build = {"exact": time.perf_counter() - t0}
+    for r in ranks:
+        t0 = time.perf_counter()
+        banks[str(int(r))] = GPBank(posteriors, variance="fast", rank=int(r), scheme=scheme)
+        build[str(int(r))] = time.perf_counter() - t0
+    fs = get_feature_set(model.feature_set)
+    ob = B.observe(obs, fs, scene, tn, dt=model.dt, obs_s=model.obs_s,
+                   min_speed=model.min_speed, dtype=torch.float64, device="cpu",
+                   heading_prior=model._heading_prior)
+    preds = {}
+    for name, bank in banks.items():
+        with _bank_in_use(model, bank):
+            preds[name] = model.predict_batch(obs, scene, tn)
+    big = [obs[i % len(obs)] for i in range(batch)]
+    big_t = [tn[i % len(tn)] for i in range(batch)]
+    ms = _source_ms_per_ped(model, banks, big, big_t, scene, reps)
+    out: dict[str, Any] = {"scheme": scheme, "n_windows": len(windows), "batch": batch,
+                           "source_ms_per_ped_exact": ms["exact"],
+                           "bank_build_s_exact": build["exact"], "ranks": {}}
+    for name in banks:
+        if name == "exact":
+            continue
+        fig = _source_variance_errors(banks["exact"], banks[name], model, ob)
+        fig.update(_prediction_errors(preds[name], preds["exact"], future))
+        fig.update(source_ms_per_ped=ms[name], speedup_source=ms["exact"] / ms[name],
+                   bank_build_s=build[name])
+        out["ranks"][name] = fig
+    return out
+
+
 def _scaling_figures(seed: int, scale_base: int, scales, fit_kw, bar) -> dict[str, Any]:
     """CASNSC-3 fit times on ``scale_base * s`` tracks for each ``s`` of ``scales``."""
     from .casnsc import CASNSC
@@ -231,7 +406,9 @@ def run_benchmark(quick: bool = False, seed: int = 0, device: str = "cpu",
     ----------
     quick : small sizes (CI smoke run): 60 training tracks, batches of 1/8/32, scaling at
         1x/2x/4x of 30 tracks, one feature set fitted, a cross-validation of CVM and ASNSC on
-        40 tracks (2 folds, 10 cases each) for ``reproduce_quick_s``
+        40 tracks (2 folds, 10 cases each) for ``reproduce_quick_s``, ``fast_variance`` at
+        ranks 16 and 64 on 32 windows (non-quick: ranks 8 to 128 on 200 windows, timed at a
+        batch of 256)
     seed : seed of the synthetic data and the models
     device : torch device of the prediction path
     dtype : ``"float64"`` or ``"float32"`` for the prediction path
@@ -251,7 +428,7 @@ def run_benchmark(quick: bool = False, seed: int = 0, device: str = "cpu",
 
     out = _header(quick, seed, device, dtype, sz.n_train)
     ds = make_dataset(seed=seed, n_train=sz.n_train, n_test=sz.n_test)
-    bar = tqdm(total=len(sz.feature_sets) + len(sz.scales) + 6, desc="bench",
+    bar = tqdm(total=len(sz.feature_sets) + len(sz.scales) + 7, desc="bench",
                disable=not progress)
     models, out["fit_s"] = _fit_models(ds, sz.feature_sets, fit_kw, bar)
     model = models["casnsc3"]
@@ -264,6 +441,10 @@ def run_benchmark(quick: bool = False, seed: int = 0, device: str = "cpu",
     bar.update(1)
     out.update(_reference_figures(model, wins[:sz.n_ref], ds.scene,
                                   out["predict_batch_ms_per_ped"][str(sz.batch_sizes[-1])]))
+    bar.update(1)
+    fv_wins = [c.window for c in sliding_cases(ds.test)[:sz.fv_windows]]
+    out["fast_variance"] = fast_variance_figures(model, fv_wins, ds.scene, sz.fv_ranks,
+                                                 batch=sz.fv_batch)
     bar.update(1)
     # fit-time scaling with the number of training tracks (the prediction models are freed
     # first, so peak_rss_mb is the larger of the two phases, not their sum)

@@ -438,32 +438,35 @@ class CASNSC(Estimator):
         return ll[0].numpy()
 
     def gp_bank(self, dtype: torch.dtype = torch.float64,
-                device: str | torch.device = "cpu") -> GPBank:
+                device: str | torch.device = "cpu", variance: str = "exact",
+                rank: int | None = None) -> GPBank:
         """The fitted patterns as one :class:`~bayes_casnsc.patterns.GPBank` (built once per
-        dtype and device, then cached; :meth:`clear_cache` drops it)."""
-        return self._bank_state(dtype, device)[0]
+        dtype, device, variance mode and rank, then cached; :meth:`clear_cache` drops it)."""
+        return self._bank_state(dtype, device, variance, rank)[0]
 
     def clear_cache(self) -> None:
         """Drop the cached GP banks (they are rebuilt on the next prediction)."""
         self.__dict__.pop("_bank_cache", None)
 
-    def _bank_state(self, dtype: torch.dtype, device: str | torch.device
+    def _bank_state(self, dtype: torch.dtype, device: str | torch.device,
+                    variance: str = "exact", rank: int | None = None
                     ) -> tuple[GPBank, dict, list[int], GPEntries]:
         """The bank, the bank index of each pattern ``(i, j)``, the atoms with a unitary
         pattern and their entries (gathered once)."""
         self._check_fitted()
         cache = self.__dict__.setdefault("_bank_cache", {})
-        key = (dtype, str(torch.device(device)))
+        key = (dtype, str(torch.device(device)), variance, rank)
         if key not in cache:
             keys = sorted(self.gps_)
-            bank = GPBank([self.gps_[k] for k in keys], dtype=dtype, device=device)
+            bank = GPBank([self.gps_[k] for k in keys], dtype=dtype, device=device,
+                          variance=variance, rank=rank)
             index = {k: g for g, k in enumerate(keys)}
             uni = [k for k in range(self.n_atoms_) if (k, k) in self.gps_]
             cache[key] = (bank, index, uni, bank.subset([index[(k, k)] for k in uni]))
         return cache[key]
 
     def _observe_sources(self, observed_tracks, scene, t_now, dtype, device, memory_mb,
-                         lap=lambda name: None):
+                         lap=lambda name: None, variance="exact", rank=None):
         """Stages 1-2: the bank state, the observation and the source log likelihoods
         ``(P, K)``."""
         self._check_fitted()
@@ -473,7 +476,7 @@ class CASNSC(Estimator):
         if isinstance(observed_tracks, Track):
             raise ParameterError("predict_batch takes a sequence of Tracks; use predict for one")
         check_scene(self, scene)
-        state = self._bank_state(dtype, device)
+        state = self._bank_state(dtype, device, variance, rank)
         bank, _, uni_k, uni = state
         obs = B.observe(observed_tracks, fs, scene, t_now, dt=self.dt, obs_s=self.obs_s,
                         min_speed=self.min_speed, dtype=dtype, device=bank.device,
@@ -485,7 +488,8 @@ class CASNSC(Estimator):
     def predict_batch(self, observed_tracks: Sequence[Track], scene: Scene | None = None,
                       t_now: Sequence[float] | float | None = None, *,
                       device: str | torch.device = "cpu", dtype: torch.dtype = torch.float64,
-                      memory_mb: float = 64.0) -> BatchPrediction:
+                      memory_mb: float = 64.0, variance: str = "exact",
+                      variance_rank: int | None = None) -> BatchPrediction:
         """Predict many pedestrians at once: one tensor program for all candidates.
 
         Parameters
@@ -496,6 +500,12 @@ class CASNSC(Estimator):
         device : torch device of the computation (``"cuda"`` when available)
         dtype : float64 (default) or float32
         memory_mb : budget for the largest intermediate of the likelihood stages
+        variance : ``"exact"`` (default) GP predictive variances, or ``"fast"``: a low-rank
+            cache of each GP's inverse kernel matrix built with the bank
+            (:class:`~bayes_casnsc.patterns.GPBank`; its error against the exact path is in
+            the benchmark's ``fast_variance`` figures)
+        variance_rank : rank of the fast cache (default
+            :data:`~bayes_casnsc.patterns.bank.DEFAULT_FAST_RANKS` of its scheme)
 
         Returns
         -------
@@ -511,7 +521,8 @@ class CASNSC(Estimator):
             timing[name] = time.perf_counter() - t_start - sum(timing.values())
 
         (bank, gidx, _, uni), obs, ll_src = self._observe_sources(
-            observed_tracks, scene, t_now, dtype, device, memory_mb, lap)  # ll_src (P, K)
+            observed_tracks, scene, t_now, dtype, device, memory_mb, lap, variance,
+            variance_rank)  # ll_src (P, K)
         fs = get_feature_set(self.feature_set)
         k_hat = ll_src.argmax(1).cpu().numpy()
         lap("source_s")

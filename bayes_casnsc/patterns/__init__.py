@@ -4,7 +4,10 @@
 ``gp``    gpytorch ExactGP pairs with ARD-RBF kernels, fitted in batches on centred inputs
           (:class:`InputTransform`); the cached posterior :class:`GPPosterior`; the
           velocity log likelihood (eq. 3)
-``bank``  every pattern's cached posterior as padded tensors for the batched path
+``bank``  every pattern's cached posterior as padded tensors for the batched path, with exact
+          or fast (low-rank) predictive variances
+``lowrank`` the low-rank caches of ``A^{-1}`` of the fast variances (LOVE's Lanczos cache,
+          the truncated and the deflated eigendecomposition)
 """
 
 from .bank import GPBank, GPEntries, entry_layout

@@ -28,20 +28,54 @@ expansion above cancels catastrophically for inputs far from the origin, which i
 centring prevents). The transform is applied in the dtype of the query, so in float32 the
 features themselves must already be representable (coordinates near the origin or of UTM
 size lose centimetres to float32 before any GP arithmetic).
+
+Fast variances
+--------------
+``GPBank(..., variance="fast", rank=r)`` replaces ``L^{-T}`` in ``C`` by a low-rank cache of
+``r`` columns (:mod:`~bayes_casnsc.patterns.lowrank`), computed once per GP in float64 when
+the bank is built, so the variance product costs ``O(N r)`` per point instead of
+``O(N^2)``: ``C = [alpha, W]`` is ``(G, 2, N, r+1)``. With the float64 default scheme
+``"eig"`` (a deflated truncated eigendecomposition, ``A^{-1} ~ c I - W W^T``)
+
+.. math:: s^2(x) = \\sigma_f^2 - c\\,|k|^2 + |W^\\top k|^2,
+
+and with ``"truncated"`` or ``"lanczos"`` (LOVE, Pleiss et al. 2018, gpytorch's
+``fast_pred_var``), ``R R^T ~ A^{-1}``, ``s^2(x) = \\sigma_f^2 - |R^\\top k|^2``. The
+means are unchanged (the same ``alpha``), so the rollout of a given candidate is identical;
+the variances enter the likelihoods (hence the source atom, the candidates and their
+weights) and the positional std. The error of each rank on the bench inputs is measured by
+:func:`bayes_casnsc.bench.fast_variance_figures`; :data:`DEFAULT_FAST_RANKS` are chosen
+from it.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 import torch
 
 from .gp import GPPosterior, velocity_log_likelihood
+from .lowrank import (
+    LOW_RANK_SCHEMES,
+    deflated_inverse_root,
+    lanczos_inverse_root,
+    truncated_inverse_root,
+)
 
-__all__ = ["GPBank", "GPEntries", "entry_layout"]
+__all__ = ["DEFAULT_FAST_RANKS", "GPBank", "GPEntries", "VARIANCES", "entry_layout"]
+
+#: The variance modes of a bank: exact (triangular factor) or fast (low-rank cache).
+VARIANCES = ("exact", "fast")
+#: Default columns of the low-rank cache of ``variance="fast"`` per scheme: the smallest
+#: rank tried that kept the bench model's predictions within 1e-2 m and 1e-3 in weight with
+#: a margin of ten (:func:`bayes_casnsc.bench.fast_variance_figures`; the figures are
+#: summarised in the module docstring of :mod:`~bayes_casnsc.patterns.lowrank`).
+DEFAULT_FAST_RANKS = MappingProxyType({"eig": 96, "truncated": 128, "lanczos": 128})
 
 _PAD_LOGK = -1.0e4
 _CLAMP = -600.0
@@ -55,18 +89,49 @@ class GPBank:
     posteriors : sequence of GPPosterior (all with the same feature dimension ``d``)
     dtype : torch dtype (float64 by default; float32 halves time and memory, ~1e-5 error)
     device : torch device
+    variance : ``"exact"`` (default: ``|L^{-1} k|^2``, ``O(N^2)`` per point) or ``"fast"``
+        (a rank-``rank`` cache, ``O(N rank)`` per point; see the module docstring)
+    rank : columns of the fast cache (default :data:`DEFAULT_FAST_RANKS` of the scheme; a
+        GP with at most ``rank`` points is exact; ``rank >= N`` is no faster than exact);
+        fast only
+    scheme : fast only (:mod:`~bayes_casnsc.patterns.lowrank`): ``"eig"`` (deflated
+        truncated eigendecomposition; the default in float64), ``"truncated"`` (the plain
+        truncated eigendecomposition; the default in other dtypes, where the deflation's
+        cancellation costs more than it gains) or ``"lanczos"`` (LOVE). ``"eig"`` needs
+        float64.
 
     Attributes
     ----------
     B : (G, 2, 2d+1, N) ``[X / l^2, log sf^2 - |X / l|^2 / 2, -1 / (2 l^2)]`` transposed,
         padded to ``N`` (so that ``[x, 1, x^2] B`` is ``log k(x, X)``)
-    C : (G, 2, N, N+1) ``[alpha, L^{-T}]``
+    C : (G, 2, N, N+1) ``[alpha, L^{-T}]`` (exact) or (G, 2, N, r+1) ``[alpha, W]`` (fast,
+        ``r = min(rank, N)``)
+    deflation : (G, 2) ``c`` of ``A^{-1} ~ c I - W W^T`` (fast ``"eig"``), else None
     inv_ls : (G, 2, d), outputscale : (G, 2), noise : (G, 2)
     shift, inv_scale : (G, d) the input transforms ``z = (x - shift) * inv_scale``
+    variance, rank, scheme : the options (``rank`` and ``scheme`` None for exact)
     """
 
     def __init__(self, posteriors: Sequence[GPPosterior], dtype: torch.dtype = torch.float64,
-                 device: str | torch.device = "cpu"):
+                 device: str | torch.device = "cpu", variance: str = "exact",
+                 rank: int | None = None, scheme: str | None = None):
+        if variance not in VARIANCES:
+            raise ValueError(f"variance must be one of {VARIANCES}, got {variance!r}")
+        if variance == "fast":
+            if scheme is None:
+                scheme = "eig" if dtype == torch.float64 else "truncated"
+            if scheme not in LOW_RANK_SCHEMES:
+                raise ValueError(f"scheme must be one of {LOW_RANK_SCHEMES}, got {scheme!r}")
+            if scheme == "eig" and dtype != torch.float64:
+                raise ValueError(f"the deflated 'eig' cache needs float64 (it subtracts two "
+                                 f"terms of size |k|^2 / noise), got {dtype}; use "
+                                 "scheme='truncated' or 'lanczos'")
+            rank = DEFAULT_FAST_RANKS[scheme] if rank is None else rank
+            if isinstance(rank, bool) or not isinstance(rank, numbers.Integral) or rank < 1:
+                raise ValueError(f"rank must be a positive integer, got {rank!r}")
+            rank = int(rank)
+        elif rank is not None or scheme is not None:
+            raise ValueError("rank and scheme are options of variance='fast'")
         posteriors = list(posteriors)
         if not posteriors:
             raise ValueError("a GPBank needs at least one GP posterior")
@@ -77,7 +142,10 @@ class GPBank:
         G, N = len(posteriors), max(p.n for p in posteriors)
         B = torch.zeros(G, 2, N, 2 * d + 1, dtype=torch.float64)
         B[..., d] = _PAD_LOGK
-        C = torch.zeros(G, 2, N, N + 1, dtype=torch.float64)
+        fast = variance == "fast"
+        width = min(rank, N) if fast else N
+        C = torch.zeros(G, 2, N, width + 1, dtype=torch.float64)
+        defl = torch.zeros(G, 2, dtype=torch.float64) if fast and scheme == "eig" else None
         for g, p in enumerate(posteriors):
             n = p.n
             inv2 = p.lengthscale ** -2  # (2, d)
@@ -85,11 +153,24 @@ class GPBank:
             B[g, :, :n, d] = (torch.log(p.outputscale)[:, None]
                               - 0.5 * (p.Z[None] ** 2 * inv2[:, None, :]).sum(-1))
             B[g, :, :, d + 1:] = -0.5 * inv2[:, None, :]
-            eye = torch.eye(n, dtype=torch.float64).expand(2, n, n)
-            Linv = torch.linalg.solve_triangular(p.L, eye, upper=False)  # (2, n, n)
             C[g, :, :n, 0] = p.alpha
-            C[g, :, :n, 1:n + 1] = Linv.transpose(-1, -2)
+            if not fast:
+                eye = torch.eye(n, dtype=torch.float64).expand(2, n, n)
+                Linv = torch.linalg.solve_triangular(p.L, eye, upper=False)  # (2, n, n)
+                C[g, :, :n, 1:n + 1] = Linv.transpose(-1, -2)
+                continue
+            A = p.L @ p.L.transpose(-1, -2)  # K + (noise + jitter) I, as factorised
+            if defl is not None:
+                W, defl[g] = deflated_inverse_root(A, rank, p.noise + p.jitter)
+            elif scheme == "truncated":
+                W = truncated_inverse_root(A, rank)
+            else:
+                W = lanczos_inverse_root(A, rank)
+            C[g, :, :n, 1:W.shape[-1] + 1] = W
         kw = dict(dtype=dtype, device=device)
+        self.variance = variance
+        self.rank, self.scheme = (rank, scheme) if fast else (None, None)
+        self.deflation = None if defl is None else defl.to(**kw)
         self.d, self.G, self.N = d, G, N
         self.dtype, self.device = dtype, torch.device(device)
         self.B = B.transpose(-1, -2).contiguous().to(**kw)  # (G, 2, d+1, N)
@@ -104,7 +185,8 @@ class GPBank:
         """Parameters of the GPs ``index : (E,)`` (gathered copies), for the entry layout."""
         idx = torch.as_tensor(index, dtype=torch.long, device=self.device)
         return GPEntries(self.B[idx], self.C[idx], self.inv_ls[idx], self.outputscale[idx],
-                         self.noise[idx], self.shift[idx], self.inv_scale[idx])
+                         self.noise[idx], self.shift[idx], self.inv_scale[idx],
+                         None if self.deflation is None else self.deflation[idx])
 
     def predict(self, g: int, X: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Mean and latent variance of GP ``g`` at ``X : (m, d)``: each ``(m, 2)``."""
@@ -118,12 +200,13 @@ class GPEntries:
     """GP parameters of ``E`` entries (one GP each): see :class:`GPBank`."""
 
     B: torch.Tensor  # (E, 2, 2d+1, N)
-    C: torch.Tensor  # (E, 2, N, N+1): [alpha, L^-T]
+    C: torch.Tensor  # (E, 2, N, N+1): [alpha, L^-T]; fast: (E, 2, N, r+1) [alpha, W]
     inv_ls: torch.Tensor  # (E, 2, d)
     outputscale: torch.Tensor  # (E, 2)
     noise: torch.Tensor  # (E, 2)
     shift: torch.Tensor  # (E, d): the input transforms z = (x - shift) * inv_scale
     inv_scale: torch.Tensor  # (E, d)
+    deflation: torch.Tensor | None = None  # (E, 2): c of A^-1 ~ c I - W W^T (fast "eig")
 
     def __post_init__(self) -> None:
         # alpha as its own contiguous tensor: a product with the strided view C[..., :1]
@@ -133,7 +216,8 @@ class GPEntries:
 
     def __getitem__(self, sl: slice) -> GPEntries:
         return GPEntries(self.B[sl], self.C[sl], self.inv_ls[sl], self.outputscale[sl],
-                         self.noise[sl], self.shift[sl], self.inv_scale[sl])
+                         self.noise[sl], self.shift[sl], self.inv_scale[sl],
+                         None if self.deflation is None else self.deflation[sl])
 
     def __len__(self) -> int:
         return int(self.B.shape[0])
@@ -150,7 +234,7 @@ class GPEntries:
         if ones is None:
             ones = torch.ones(X.shape[:-1] + (1,), dtype=X.dtype, device=X.device)
         z = torch.cat([X, ones, X * X], -1)[:, None] @ self.B  # (E, 2, m, N)
-        return torch.exp(z.clamp_min_(_CLAMP))
+        return z.clamp_min_(_CLAMP).exp_()
 
     def mean(self, X: torch.Tensor, ones: torch.Tensor | None = None) -> torch.Tensor:
         """Posterior mean at ``X (E, m, d)``: ``(E, m, 2)`` (``O(N d)`` per point)."""
@@ -160,12 +244,21 @@ class GPEntries:
         """Mean and latent variance at ``X : (E, m, d)`` (entry ``e`` under its GP).
 
         Returns ``mean (E, m, 2)`` and ``var (E, m, 2)``; the variance costs ``O(N^2)``
-        per point, as one matrix product per entry.
+        per point (``O(N r)`` with a fast cache), as one matrix product per entry:
+        ``sigma_f^2 - |C_1^T k|^2`` (exact: ``C_1 = L^{-T}``; LOVE: ``R``) or
+        ``sigma_f^2 - c |k|^2 + |W^T k|^2`` (deflated eigendecomposition).
         """
-        out = self.kernel(X) @ self.C  # (E, 2, m, N+1)
+        k = self.kernel(X)  # (E, 2, m, N)
+        out = k @ self.C  # (E, 2, m, w+1)
         mean = out[..., 0]
-        var = (self.outputscale[:, :, None] - out[..., 1:].square().sum(-1)).clamp_min_(1e-12)
-        return mean.transpose(1, 2), var.transpose(1, 2)
+        # vector_norm: one pass without the (E, 2, m, w) temporary of square()
+        q = torch.linalg.vector_norm(out[..., 1:], dim=-1).square_()
+        if self.deflation is None:
+            var = self.outputscale[:, :, None] - q
+        else:
+            kk = torch.linalg.vector_norm(k, dim=-1).square_()
+            var = self.outputscale[:, :, None] - self.deflation[:, :, None] * kk + q
+        return mean.transpose(1, 2), var.clamp_min_(1e-12).transpose(1, 2)
 
     def log_likelihood(self, X: torch.Tensor, U: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """Per-sample terms of Habibi et al. eq. 3, zero where ``mask`` is false.
@@ -177,8 +270,10 @@ class GPEntries:
         return velocity_log_likelihood(U, mean, var, self.noise[:, None, :]) * mask
 
     def rows_per_chunk(self, points_per_entry: int, memory_mb: float) -> int:
-        """Entries per chunk so that one ``(e, 2, m, N+1)`` product fits ``memory_mb``."""
-        per = 3 * 2 * points_per_entry * (self.C.shape[-1]) * self.C.element_size()
+        """Entries per chunk so that one variance product (the ``(e, 2, m, N)`` kernel and
+        the ``(e, 2, m, w)`` product, ``w = C.shape[-1]``) fits ``memory_mb``."""
+        w, N = self.C.shape[-1], self.C.shape[-2]
+        per = 2 * points_per_entry * max(3 * w, 2 * N + w) * self.C.element_size()
         return max(1, int(memory_mb * 2**20 // max(per, 1)))
 
 
