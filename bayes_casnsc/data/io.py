@@ -14,7 +14,7 @@ order mark is accepted, and ``.csv.gz`` files are read through gzip. Rows of one
 not be contiguous; within a track they are sorted by ``t``
 (times must then be strictly increasing: duplicates are an error). Optional columns:
 ``scene_id`` (string, one value per track), ``label`` (integer ground-truth segment id per
-sample). Other extra columns are ignored on read.
+sample). Other extra columns are ignored on read, and so are empty lines.
 
 Scene JSON format (``"format": "bayes_casnsc.scene/1"``)
 -------------------------------------------------------
@@ -40,6 +40,7 @@ import gzip
 import io
 import json
 import os
+import zlib
 from collections import defaultdict
 from pathlib import Path
 
@@ -69,6 +70,11 @@ def check_track_units(tracks: TrackSet, source: str = "tracks") -> None:
     percentile of the step speeds ``|p_{k+1} - p_k| / (t_{k+1} - t_k)`` (the walking
     speed; the median would be that of pedestrians waiting) in :data:`SPEED_RANGE`.
     """
+    with np.errstate(over="ignore"):  # a coordinate of 1e300 gives inf, refused below
+        _check_track_units(tracks, source)
+
+
+def _check_track_units(tracks: TrackSet, source: str) -> None:
     dts = np.concatenate([np.diff(tr.t) for tr in tracks if len(tr) > 1] or [np.zeros(0)])
     if dts.size == 0:
         return
@@ -117,9 +123,12 @@ def read_tracks_csv(path: str | os.PathLike, time_unit: str = "s",
     ------
     FileNotFoundError
         When the file is missing.
-    ValueError
-        On a missing column, a non-numeric value (with its line number), invalid tracks or
-        implausible units (:class:`~bayes_casnsc.exceptions.DataError`).
+    ~bayes_casnsc.exceptions.DataError
+        (a ``ValueError``) On a file that is not (gzip'd) UTF-8 CSV text, a missing or
+        repeated column, a non-numeric or missing value, a non-finite value, a repeated time
+        (each with its line number), a track of one sample, or implausible units.
+    ~bayes_casnsc.exceptions.ParameterError
+        On a ``time_unit`` other than ``"s"`` or ``"ms"``.
     """
     path = Path(path)
     check_choice("time_unit", time_unit, tuple(TIME_UNITS))
@@ -130,6 +139,8 @@ def read_tracks_csv(path: str | os.PathLike, time_unit: str = "s",
         tracks = _read_rows(path, scale)
     except UnicodeDecodeError:
         raise DataError(f"{path}: not UTF-8 text (a compressed file should end in .gz)") from None
+    except (gzip.BadGzipFile, EOFError, zlib.error) as exc:
+        raise DataError(f"{path}: not a complete gzip file ({exc})") from None
     if check_units:
         check_track_units(tracks, str(path))
     return tracks
@@ -137,38 +148,66 @@ def read_tracks_csv(path: str | os.PathLike, time_unit: str = "s",
 
 def _read_rows(path: Path, scale: float) -> TrackSet:
     with _open_text(path) as fh:
-        reader = csv.DictReader(fh)
-        cols = reader.fieldnames or []
-        missing = [c for c in REQUIRED_COLUMNS if c not in cols]
-        if missing:
-            raise ValueError(f"{path}: missing column(s) {missing}; found {cols}")
-        rows: dict[str, list] = defaultdict(list)
-        scene_ids: dict[str, str] = {}
-        has_label = "label" in cols
-        for line_no, row in enumerate(reader, start=2):
-            tid = row["track_id"]
-            try:
-                t, x, y = float(row["t"]) * scale, float(row["x"]), float(row["y"])
-                lab = int(row["label"]) if has_label else 0
-            except (TypeError, ValueError):
-                raise ValueError(
-                    f"{path}:{line_no}: non-numeric value in row {dict(row)}"
-                ) from None
-            rows[tid].append((t, x, y, lab))
-            if "scene_id" in cols and row.get("scene_id"):
-                scene_ids.setdefault(tid, row["scene_id"])
+        reader = csv.reader(fh)
+        try:
+            header = next(reader, [])
+            cols = {}
+            for k, name in enumerate(header):
+                if name in cols and name in (*REQUIRED_COLUMNS, "label", "scene_id"):
+                    raise DataError(f"{path}: column {name!r} appears twice in the header "
+                                    f"{header}")
+                cols.setdefault(name, k)
+            missing = [c for c in REQUIRED_COLUMNS if c not in cols]
+            if missing:
+                raise DataError(f"{path}: missing column(s) {missing}; found {header}")
+            i_tid, i_t, i_x, i_y = (cols[c] for c in REQUIRED_COLUMNS)
+            i_lab, i_scene = cols.get("label"), cols.get("scene_id")
+            n_used = 1 + max(i for i in (i_tid, i_t, i_x, i_y, i_lab, i_scene) if i is not None)
+            rows: dict[str, list] = defaultdict(list)
+            lines: dict[str, list] = defaultdict(list)
+            scene_ids: dict[str, str] = {}
+            for row in reader:
+                if not row:
+                    continue  # an empty line
+                line_no = reader.line_num
+                if len(row) < n_used:  # a value of a column that is read is missing
+                    raise DataError(f"{path}:{line_no}: {len(row)} fields, the header has "
+                                    f"{len(header)}: {row}")
+                tid = row[i_tid]
+                try:
+                    t, x, y = float(row[i_t]) * scale, float(row[i_x]), float(row[i_y])
+                    lab = int(row[i_lab]) if i_lab is not None else 0
+                except ValueError:
+                    raise DataError(f"{path}:{line_no}: non-numeric value in row "
+                                    f"{dict(zip(header, row))}") from None
+                if not (np.isfinite(t) and np.isfinite(x) and np.isfinite(y)):
+                    raise DataError(f"{path}:{line_no}: non-finite value in row "
+                                    f"{dict(zip(header, row))} (track {tid!r})")
+                rows[tid].append((t, x, y, lab))
+                lines[tid].append(line_no)
+                if i_scene is not None and row[i_scene]:
+                    scene_ids.setdefault(tid, row[i_scene])
+        except csv.Error as exc:
+            raise DataError(f"{path}:{reader.line_num}: not CSV ({exc})") from None
     if not rows:
-        raise ValueError(f"{path}: no data rows")
+        raise DataError(f"{path}: no data rows")
     tracks = []
     for tid, samples in rows.items():
         arr = np.array(samples, dtype=np.float64)
-        arr = arr[np.argsort(arr[:, 0], kind="stable")]
-        tracks.append(
-            Track(
+        order = np.argsort(arr[:, 0], kind="stable")
+        arr = arr[order]
+        dup = np.flatnonzero(np.diff(arr[:, 0]) == 0)
+        if dup.size:
+            a, b = (lines[tid][order[k]] for k in (dup[0], dup[0] + 1))
+            raise DataError(f"{path}: track {tid!r} has duplicate times t = {arr[dup[0], 0]:g} "
+                            f"s on lines {a} and {b}; times within a track must be distinct")
+        try:
+            tracks.append(Track(
                 track_id=tid, t=arr[:, 0], xy=arr[:, 1:3], scene_id=scene_ids.get(tid, ""),
-                labels=arr[:, 3].astype(np.int64) if has_label else None,
-            )
-        )
+                labels=arr[:, 3].astype(np.int64) if i_lab is not None else None,
+            ))
+        except ValueError as exc:  # e.g. a track of one sample
+            raise DataError(f"{path}: {exc} (line {lines[tid][0]})") from None
     return TrackSet(tracks)
 
 
@@ -192,15 +231,33 @@ def write_tracks_csv(tracks, path: str | os.PathLike) -> Path:
 
 
 def read_scene_json(path: str | os.PathLike) -> Scene:
-    """Read a scene JSON file (schema in the module docstring)."""
+    """Read a scene JSON file (schema in the module docstring).
+
+    The scene is checked as it is read (:class:`~bayes_casnsc.scene.scene.Scene`,
+    :class:`~bayes_casnsc.scene.map.SceneMap`): a self-intersecting zone or crosswalk, a
+    crosswalk naming a signal the timeline lacks, an empty ROI are refused.
+
+    Raises
+    ------
+    FileNotFoundError
+        When the file is missing.
+    ~bayes_casnsc.exceptions.DataError
+        (a ``ValueError``) On a file that is not UTF-8 JSON or not a valid scene document,
+        the message starting with the path and naming the element at fault.
+    """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"scene JSON not found: {path}")
     try:
-        d = json.loads(path.read_text())
+        d = json.loads(path.read_text(encoding="utf-8-sig"))
+    except UnicodeDecodeError:
+        raise DataError(f"{path}: not UTF-8 text; a scene file is JSON") from None
     except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: not valid JSON ({exc})") from None
-    return Scene.from_dict(d)
+        raise DataError(f"{path}: not valid JSON ({exc})") from None
+    try:
+        return Scene.from_dict(d)
+    except (ValueError, TypeError) as exc:
+        raise DataError(f"{path}: {exc}") from None
 
 
 def write_scene_json(scene: Scene, path: str | os.PathLike) -> Path:

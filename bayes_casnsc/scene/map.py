@@ -332,22 +332,68 @@ class SceneMap:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> SceneMap:
+        """The map of a scene JSON document's ``"map"`` object (schema in
+        :mod:`bayes_casnsc.data.io`); a ``ValueError`` or ``TypeError`` naming the element
+        and field that do not follow it."""
         if not isinstance(d, Mapping):
             raise TypeError(f"scene map must be a JSON object, got {type(d).__name__}")
-        try:
-            curbs = [Curb(c["id"], c["points"]) for c in d.get("curbs", [])]
-            crosswalks = [
-                Crosswalk(c["id"], c["polygon"], c.get("signal")) for c in d.get("crosswalks", [])
-            ]
-        except KeyError as exc:
-            raise ValueError(f"scene map JSON: a curb or crosswalk lacks the field {exc}") from None
+        curbs = [Curb(c["id"], c["points"]) for c in _json_objects(d, "curbs", ("id", "points"))]
+        crosswalks = [Crosswalk(c["id"], c["polygon"], c.get("signal"))
+                      for c in _json_objects(d, "crosswalks", ("id", "polygon"))]
+        corners = [{k: v for k, v in c.items() if v is not None}
+                   for c in _json_objects(d, "corners", ("id", "point", "curb_l", "curb_r"))]
+        for k, c in enumerate(corners):
+            c["point"] = _json_numbers(c["point"], f"scene map JSON: corners[{k}] point", 2)
+            cws = c.get("crosswalks", ())
+            if not isinstance(cws, (list, tuple)) or isinstance(cws, str):
+                raise ValueError(f"scene map JSON: corners[{k}] crosswalks must be a list of "
+                                 f"crosswalk ids, got {type(cws).__name__}")
+        roi = d.get("roi")
+        if roi is not None:
+            roi = _json_numbers(roi, "scene map JSON: roi [xmin, ymin, xmax, ymax]", 4)
         orientation = d.get("orientation_deg")
+        if orientation is not None:
+            orientation = np.radians(float(_json_numbers(
+                orientation, "scene map JSON: orientation_deg", 0)))
         return cls(
             curbs=curbs,
-            corners=[{k: v for k, v in c.items() if v is not None} for c in d.get("corners", [])],
+            corners=corners,
             crosswalks=crosswalks,
-            roi=d.get("roi"),
-            orientation=None if orientation is None else np.radians(float(orientation)),
+            roi=roi,
+            orientation=orientation,
             scene_id=d.get("scene_id", ""),
         )
+
+
+def _json_objects(d: Mapping[str, Any], key: str, fields: tuple[str, ...]) -> list[Mapping]:
+    """``d[key]`` (default ``[]``) as a list of JSON objects that have ``fields``."""
+    items = d.get(key, [])
+    if not isinstance(items, list):
+        raise ValueError(f"scene map JSON: {key!r} must be a list of objects, got "
+                         f"{type(items).__name__}")
+    for k, item in enumerate(items):
+        if not isinstance(item, Mapping):
+            raise ValueError(f"scene map JSON: {key}[{k}] must be an object with the fields "
+                             f"{list(fields)}, got {type(item).__name__} {_short(item)}")
+        lacking = [f for f in fields if f not in item]
+        if lacking:
+            raise ValueError(f"scene map JSON: {key}[{k}] lacks the field(s) {lacking}")
+    return items
+
+
+def _json_numbers(value: Any, what: str, n: int) -> np.ndarray:
+    """``value`` as ``n`` finite numbers, ``(n,)``; ``n=0``: one number, ``()``."""
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        arr = None
+    if arr is None or arr.shape != ((n,) if n else ()) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"{what} must be {f'{n} finite numbers' if n else 'a finite number'}"
+                         f", got {_short(value)}")
+    return arr
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
 

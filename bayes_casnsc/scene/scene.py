@@ -67,9 +67,13 @@ class Scene:
         if "map" not in d:
             raise ValueError("scene JSON lacks the 'map' object")
         signals = d.get("signals")
+        info = d.get("info")
+        info = {} if info is None else info
+        if not isinstance(info, Mapping):
+            raise ValueError(f"scene JSON: 'info' must be an object, got {type(info).__name__}")
         return cls(
             map=SceneMap.from_dict(d["map"]),
             signals=SignalTimeline.empty() if signals is None else SignalTimeline.from_dict(signals),
             scene_id=str(d.get("scene_id", "")),
-            info=d.get("info", {}),
+            info=info,
         )

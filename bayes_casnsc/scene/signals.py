@@ -12,6 +12,12 @@ import numpy as np
 __all__ = ["SignalState", "SignalTimeline"]
 
 
+def _is_number(value: Any) -> bool:
+    """A JSON number (not a bool, not a string)."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_))
+
+
 class SignalState(IntEnum):
     """Signal states. ``UNKNOWN`` is returned outside a timeline's known span."""
 
@@ -161,18 +167,29 @@ class SignalTimeline:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> SignalTimeline:
-        if not isinstance(d, Mapping) or "signals" not in d:
-            raise ValueError("signal timeline JSON needs a 'signals' object")
+        """The timeline of a scene JSON document's ``"signals"`` object (schema in
+        :mod:`bayes_casnsc.data.io`); a ``ValueError`` naming the signal and field that do
+        not follow it."""
+        if not isinstance(d, Mapping) or not isinstance(d.get("signals"), Mapping):
+            raise ValueError("signal timeline JSON needs a 'signals' object "
+                             "{id: {'t': [...], 'state': [...]}}")
         changes = {}
         for sid, spec in d["signals"].items():
-            if not isinstance(spec, Mapping) or "t" not in spec or "state" not in spec:
+            if not isinstance(spec, Mapping) or not all(
+                    isinstance(spec.get(k), list) for k in ("t", "state")):
                 raise ValueError(f"signal {sid!r} needs 't' and 'state' lists")
             if len(spec["t"]) != len(spec["state"]):
                 raise ValueError(
                     f"signal {sid!r}: 't' has {len(spec['t'])} entries, 'state' {len(spec['state'])}"
                 )
+            for v in spec["t"]:
+                if not _is_number(v):
+                    raise ValueError(f"signal {sid!r}: change time {v!r} is not a number")
             changes[sid] = list(zip(spec["t"], spec["state"]))
         t_end = d.get("t_end")
+        if t_end is not None and (not _is_number(t_end) or np.isnan(float(t_end))):
+            raise ValueError(f"signal timeline JSON: t_end must be a number or null, got "
+                             f"{t_end!r}")
         return cls(changes, t_end=float("inf") if t_end is None else float(t_end))
 
     @classmethod
