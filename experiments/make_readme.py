@@ -1136,18 +1136,25 @@ def sec_ablation(inp: dict) -> list[str]:
 
     out += note(reading) + note(synthetic) + [""]
     out += para(
-        "Lab note (2026-12-16; measured with variants that are not in the code, so no result "
-        "file): on the synthetic decision protocol the constant-velocity prior mean is what "
-        "costs B-CASNSC-3 its former lead over CVM (63.9% with the zero mean and no "
-        "behaviours, in the Table I file above): without the behaviours it stays at 55.7%, "
-        "while the zero prior mean with behaviours (read through one more feature, the "
-        "patterns' mean angle from keeping on) gave 60.7% with ECE 0.031. Adding the GP "
-        "residuals to the rollout's own moving 0.5 s chord instead of the observed heading "
-        "`d_0` (closer to how the residuals are fitted) gave 56.8% there but 93.9% instead of "
-        "95.2% on Chongqing (straight windows 97.7% against 99.2%), so the rollout keeps "
-        "`d_0`. The prior mean helps where pedestrians mostly walk on (SinD, sliding windows) "
-        "and hurts where the prediction is a route choice (the synthetic decision cases); "
-        "choosing it on the training folds' held-out tracks is the next step.")
+        "Lab note (2026-12-16). With the constant-velocity prior mean fixed, B-CASNSC-3 lost its "
+        "former lead over CVM on the synthetic decision protocol (the `CV mean` row: the keep "
+        "category and the patterns' reversion to the observed heading take the weight that the "
+        "patterns and their context gave the turns). `prior_mean=\"auto\"` now chooses the mean "
+        "per training set on the inner split's held-out cases: on each fold of both SinD "
+        "recordings it chose the constant-velocity mean (the zero mean was 20-24 points less "
+        "accurate on the held-out cases, far beyond one standard error), so those rows equal the "
+        "`CV mean` rows; on the synthetic folds the held-out accuracies of the two were within "
+        "one standard error (43 decision cases per inner split) and the zero mean had the lower "
+        "NLL, which restored the turning predictions (turning windows 49% against CVM's 8%). "
+        "The behaviours stay on: scoring them on the held-out tracks needs a behaviour "
+        "categorical cross-fitted inside them, which made one synthetic fit five times slower, "
+        "and on one fold of each data set measured that way their held-out NLL gain was large "
+        "everywhere (synthetic 1.41 to 1.13, Chongqing 1.63 to 0.58). The choice costs one more "
+        "inner fit: a Chongqing fold fits in 31.7 s instead of 20.3 s when run alone (the fit "
+        "times in the tables above were taken with two folds fitting at once beside other "
+        "jobs). Earlier measurements: adding the GP residuals to the rollout's own moving 0.5 s "
+        "chord instead of the observed heading `d_0` gave 93.9% instead of 95.2% on Chongqing, "
+        "so the rollout keeps `d_0`.")
     return out
 
 
