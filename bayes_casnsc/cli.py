@@ -314,7 +314,7 @@ def cmd_predict(args) -> int:
     pred = model.predict(obs, data.scene, t_now)
     d = pred.to_dict()
     d["track_id"] = args.track_id
-    text = json.dumps(d)
+    text = predictions_csv([d]) if fmt == "csv" else json.dumps(d)  # fmt: from the suffix
     if args.out:
         write_atomic(args.out, text)
         print(f"wrote {args.out}")
@@ -408,7 +408,7 @@ def _predict_format(args) -> str:
     if args.format is not None:
         if not args.all:
             raise ParameterError(f"--format {args.format} applies to predict --all; a single "
-                                 "prediction is written as JSON")
+                                 "prediction is written as JSON (CSV when --out ends in .csv)")
         return args.format
     return "csv" if args.out and Path(args.out).suffix.lower() == ".csv" else "jsonl"
 

@@ -185,7 +185,9 @@ def test_asnsc_cv_needs_no_map_and_round_trips(small_dataset, tmp_path):
     m = CASNSC(prior_mean="constant_velocity", behaviours=("keep",), transition_config=FAST,
                **TEST_FIT).fit(small_dataset.train)  # no scene
     assert m.behaviour_model_.categories_ == ("keep", "pattern")
-    assert m.behaviour_model_.feature_names_ == ("speed", "accel", "turn")
+    # the kinematics, and the held-out patterns' scores of each window
+    assert m.behaviour_model_.feature_names_ == ("speed", "accel", "turn", "pattern_ll",
+                                                 "pattern_support")
     tr = small_dataset.test[0]
     win = tr.window(tr.info["decision_time"])
     pred = m.predict(win.observed, None, win.t_now)
@@ -219,3 +221,39 @@ def test_held_out_pattern_candidates_enter_the_labels():
     np.testing.assert_array_equal(lab_b, np.where(alone == 2, -1, alone))
     with pytest.raises(DataError, match="sets of pattern candidates"):
         behaviour_labels(cases, paths, truth[:3])
+
+
+def test_categorical_reads_the_patterns_scores():
+    """With ``pattern_scores=True`` the categorical conditions on how well the patterns
+    explain a window: here a pattern that foresees every turn and scores turning windows as
+    supported (support 0) against -1 elsewhere, so that the same kinematics give a larger
+    ``p(pattern)`` when the patterns support the window."""
+    tracks = _tracks(6)
+
+    def candidates(cases):  # the true future for the turners, a path far off for the rest
+        return [c.window.future.xy[None] if str(c.track_id).startswith("turn")
+                else c.window.future.xy[None] + 50.0 for c in cases]
+
+    def scores(cases):
+        return np.array([[-1.0, 0.0 if str(c.track_id).startswith("turn") else -1.0]
+                         for c in cases])
+
+    bm = BehaviourModel(config=FAST, pattern_scores=True).fit(
+        tracks, label_tracks=tracks, pattern_candidates=candidates, pattern_scores=scores)
+    assert bm.feature_names_[-2:] == ("pattern_ll", "pattern_support")
+    cases = training_windows(_tracks(2, seed=9), 2.5, 5.0, DT)
+    xy = np.stack([c.window.observed.xy for c in cases])
+    t = np.zeros(len(xy))
+    on = bm.predict(xy, t, pattern_scores=np.tile([-1.0, 0.0], (len(xy), 1)))
+    off = bm.predict(xy, t, pattern_scores=np.tile([-1.0, -1.0], (len(xy), 1)))
+    assert on.proba[:, -1].mean() > off.proba[:, -1].mean() + 0.2
+    with pytest.raises(DataError, match="pattern_scores"):
+        bm.predict(xy, t)  # the scores it was fitted with are needed
+    with pytest.raises(DataError, match="pattern_scores"):
+        BehaviourModel(config=FAST).fit(tracks, label_tracks=tracks,
+                                        pattern_candidates=candidates, pattern_scores=scores)
+    back = BehaviourModel.from_state(bm.to_state())
+    assert back.pattern_scores and back.feature_names_ == bm.feature_names_
+    np.testing.assert_allclose(
+        back.predict(xy, t, pattern_scores=np.tile([-1.0, 0.0], (len(xy), 1))).proba,
+        on.proba, atol=1e-12)

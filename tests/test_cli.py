@@ -81,6 +81,12 @@ def test_fit_predict_and_csv_without_scene(tmp_path, capsys):
                  "--figure", str(tmp_path / "p.png")]) == 0
     pred = json.loads((tmp_path / "p.json").read_text())
     assert np.isclose(sum(pred["weights"]), 1.0)
+    assert "novel" in pred and isinstance(pred["novel"], bool)
+    assert main(["predict", "--model", str(model), "--data", f"csv:{csv}", "--track-id",
+                 "syn0003", "--out", str(tmp_path / "p.csv")]) == 0
+    _, rows = _read_csv(tmp_path / "p.csv")  # the long form of predict --all, one track
+    assert {r["track_id"] for r in rows} == {"syn0003"}
+    assert len(rows) == len(pred["weights"]) * 50
     assert main(["predict", "--model", str(model), "--data", f"csv:{csv}", "--all",
                  "--out", str(tmp_path / "all.jsonl")]) == 0
     sets = [json.loads(x) for x in (tmp_path / "all.jsonl").read_text().splitlines()]

@@ -16,6 +16,15 @@ positions ``o_1..o_n`` (uniform step ``dt``) and the chords ``c_first = o_m - o_
 With a scene, the transition context groups (:func:`~bayes_casnsc.transitions.
 transition_context`: the nearest corner's signal levels and curb distances) at the last
 observed position and ``t_now`` follow.
+
+With the motion patterns' scores (:data:`PATTERN_FEATURES`, given by the predictor: how well
+and how near its patterns explain the window, :mod:`bayes_casnsc.casnsc.novelty`) last:
+
+``pattern_ll``
+    the best unitary pattern's log likelihood per observed sample (floored at
+    :data:`MIN_PATTERN_LL`);
+``pattern_support``
+    how close the window ends to that pattern's data, in ``[-1, 0]`` (0: on it).
 """
 
 from __future__ import annotations
@@ -28,20 +37,28 @@ from ..kinematics import START_SAMPLES, chord_velocity
 from ..scene.scene import Scene
 from ..transitions import context_feature_names, transition_context
 
-__all__ = ["KINEMATIC_FEATURES", "window_features", "feature_names"]
+__all__ = ["KINEMATIC_FEATURES", "PATTERN_FEATURES", "MIN_PATTERN_LL", "window_features",
+           "feature_names"]
 
 KINEMATIC_FEATURES = ("speed", "accel", "turn")
+#: The motion patterns' scores of a window (columns after the context).
+PATTERN_FEATURES = ("pattern_ll", "pattern_support")
+#: Floor of ``pattern_ll`` (a window no pattern scores has ``-inf``).
+MIN_PATTERN_LL = -20.0
 
 _MIN_CHORD = 0.01
 
 
-def feature_names(context: Sequence[str] = ()) -> tuple[str, ...]:
-    """The column names of :func:`window_features` with the context groups ``context``."""
-    return KINEMATIC_FEATURES + (context_feature_names(context) if context else ())
+def feature_names(context: Sequence[str] = (), patterns: bool = False) -> tuple[str, ...]:
+    """The column names of :func:`window_features` with the context groups ``context`` (and
+    the patterns' scores when ``patterns``)."""
+    return (KINEMATIC_FEATURES + (context_feature_names(context) if context else ())
+            + (PATTERN_FEATURES if patterns else ()))
 
 
 def window_features(xy: np.ndarray, t_now: np.ndarray, dt: float, scene: Scene | None = None,
-                    context: Sequence[str] = ()) -> np.ndarray:
+                    context: Sequence[str] = (), pattern_scores: np.ndarray | None = None
+                    ) -> np.ndarray:
     """The features of ``P`` observation windows.
 
     Parameters
@@ -51,10 +68,12 @@ def window_features(xy: np.ndarray, t_now: np.ndarray, dt: float, scene: Scene |
     dt : float
     scene : Scene, needed when ``context`` names groups
     context : transition context groups (``("signals", "curbs")``), or ``()``
+    pattern_scores : (P, 2) array of ``(pattern_ll, pattern_support)``, or None
 
     Returns
     -------
-    (P, p) float array, columns :func:`feature_names` ``(context)``
+    (P, p) float array, columns :func:`feature_names` ``(context, pattern_scores is not
+    None)``
     """
     xy = np.asarray(xy, dtype=np.float64)
     P, n = xy.shape[:2]
@@ -73,4 +92,8 @@ def window_features(xy: np.ndarray, t_now: np.ndarray, dt: float, scene: Scene |
         phi, _ = transition_context(xy[:, -1], np.asarray(t_now, dtype=np.float64), scene,
                                     tuple(context))
         cols.append(phi)
+    if pattern_scores is not None:
+        sc = np.asarray(pattern_scores, dtype=np.float64).reshape(P, len(PATTERN_FEATURES))
+        ll = np.nan_to_num(sc[:, 0], nan=MIN_PATTERN_LL, neginf=MIN_PATTERN_LL)
+        cols.append(np.stack([np.maximum(ll, MIN_PATTERN_LL), sc[:, 1]], axis=1))
     return np.concatenate(cols, axis=1)

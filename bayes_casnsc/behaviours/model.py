@@ -75,6 +75,10 @@ class BehaviourModel(Estimator):
         "curbs")``; needs a scene), or ``()`` for the kinematic features only
     config : TransitionModelConfig or None (defaults), the Pyro model's inference settings
     dt, obs_s, horizon_s : float, the predictor's step, observation and horizon (s)
+    pattern_scores : bool, the categorical also reads how well and how near the predictor's
+        motion patterns explain the window (:data:`~.features.PATTERN_FEATURES`): given at
+        fit for the label windows (by the patterns of a model that did not see them) and at
+        predict
 
     Attributes (after :meth:`fit`)
     ------------------------------
@@ -94,8 +98,9 @@ class BehaviourModel(Estimator):
     def __init__(self, behaviours: Sequence[str] = ("keep", "wait"),
                  context: Sequence[str] = (), config: TransitionModelConfig | None = None,
                  dt: float = DEFAULT_DT, obs_s: float = DEFAULT_OBS_S,
-                 horizon_s: float = DEFAULT_FUTURE_S):
+                 horizon_s: float = DEFAULT_FUTURE_S, pattern_scores: bool = False):
         self.behaviours = behaviours
+        self.pattern_scores = pattern_scores
         self.context = context
         self.config = config
         self.dt = dt
@@ -110,7 +115,8 @@ class BehaviourModel(Estimator):
         return int(round(self.horizon_s / self.dt))
 
     def fit(self, tracks: Any, scene: Scene | None = None, label_tracks: Any = None,
-            pattern_candidates: Callable[[list], list] | None = None) -> BehaviourModel:
+            pattern_candidates: Callable[[list], list] | None = None,
+            pattern_scores: Callable[[list], np.ndarray] | None = None) -> BehaviourModel:
         """Fit the rollouts on every window of ``tracks``, then the categorical on labelled
         windows.
 
@@ -123,6 +129,9 @@ class BehaviourModel(Estimator):
             candidates of a model fitted without ``label_tracks``; windows where no candidate
             is correct are left out (:func:`~.labels.behaviour_labels`). Without it the
             labels compare the behaviours only.
+        pattern_scores : callable ``cases -> (N, 2) array``, the same model's
+            ``(pattern_ll, pattern_support)`` of the label windows (needed when the model's
+            ``pattern_scores`` is true)
 
         Returns
         -------
@@ -139,6 +148,9 @@ class BehaviourModel(Estimator):
         if label_tracks is not None and pattern_candidates is None:
             raise DataError("label_tracks needs pattern_candidates (the labels of the "
                             "training windows are used otherwise)")
+        if bool(self.pattern_scores) != (pattern_scores is not None):
+            raise DataError("pattern_scores=True needs the pattern_scores callable at fit, and "
+                            "the callable needs pattern_scores=True")
         cases = training_windows(as_trackset(tracks), self.obs_s, self.horizon_s, self.dt)
         if not cases:
             raise DataError(
@@ -176,12 +188,13 @@ class BehaviourModel(Estimator):
         self.n_unlabelled_ = int((~use).sum())
         if not use.any():
             raise DataError("no labelled window: no candidate is correct on any label window")
+        scores = None if pattern_scores is None else np.asarray(pattern_scores(lab_cases))[use]
         lab_cases = [c for c, u in zip(lab_cases, use) if u]
         labels, xy, t_now = labels[use], xy[use], t_now[use]
-        X = window_features(xy, t_now, self.dt, scene, context)
+        X = window_features(xy, t_now, self.dt, scene, context, scores)
         self.feature_mean_ = X.mean(0)
         self.feature_scale_ = np.maximum(X.std(0), _MIN_SCALE)
-        names = feature_names(context)
+        names = feature_names(context, bool(self.pattern_scores))
         data = TransitionData(source=np.zeros(len(lab_cases), dtype=np.int64), target=labels,
                               phi=self._standardise(X), feature_names=names,
                               track=np.unique([str(c.track_id) for c in lab_cases],
@@ -215,14 +228,16 @@ class BehaviourModel(Estimator):
     def _standardise(self, X: np.ndarray) -> np.ndarray:
         return (X - self.feature_mean_) / self.feature_scale_
 
-    def predict(self, xy: np.ndarray, t_now: np.ndarray, scene: Scene | None = None
-                ) -> BehaviourPrediction:
+    def predict(self, xy: np.ndarray, t_now: np.ndarray, scene: Scene | None = None,
+                pattern_scores: np.ndarray | None = None) -> BehaviourPrediction:
         """The categories' probabilities and the behaviours' rollouts of ``P`` windows.
 
         Parameters
         ----------
         xy : (P, n, 2) observed positions (uniform step ``dt``); t_now : (P,) times
         scene : Scene, when the model reads context
+        pattern_scores : (P, 2) ``(pattern_ll, pattern_support)`` of the windows, when the
+            model reads them
 
         Returns
         -------
@@ -231,7 +246,10 @@ class BehaviourModel(Estimator):
         self._check_fitted()
         xy = np.asarray(xy, dtype=np.float64)
         t_now = np.asarray(t_now, dtype=np.float64).reshape(-1)
-        X = window_features(xy, t_now, self.dt, scene, tuple(self.context))
+        if bool(self.pattern_scores) != (pattern_scores is not None):
+            raise DataError(f"this behaviour model {'reads' if self.pattern_scores else 'does not read'}"
+                            " the patterns' scores: pass pattern_scores (P, 2) exactly when it does")
+        X = window_features(xy, t_now, self.dt, scene, tuple(self.context), pattern_scores)
         proba = self.categorical_.predict_proba(0, self._standardise(X))  # (P, C)
         behaviours = self.categories_[:-1]
         spread = {"keep": self.keep_std_, "wait": self.wait_.std}
@@ -247,6 +265,7 @@ class BehaviourModel(Estimator):
         """The fitted model as plain values and tensors (``torch.load(weights_only=True)``)."""
         self._check_fitted()
         return {"behaviours": list(self.behaviours), "context": list(self.context),
+                "pattern_scores": bool(self.pattern_scores),
                 "dt": self.dt, "obs_s": self.obs_s, "horizon_s": self.horizon_s,
                 "categorical": self.categorical_.to_state(),
                 "feature_mean": self.feature_mean_.tolist(),
@@ -264,7 +283,8 @@ class BehaviourModel(Estimator):
         cat = BayesianTransitionModel.from_state(state["categorical"])
         model = cls(behaviours=tuple(state["behaviours"]), context=tuple(state["context"]),
                     config=cat.config, dt=state["dt"], obs_s=state["obs_s"],
-                    horizon_s=state["horizon_s"])
+                    horizon_s=state["horizon_s"],
+                    pattern_scores=bool(state.get("pattern_scores", False)))
         model.categorical_ = cat
         model.feature_mean_ = np.asarray(state["feature_mean"], dtype=np.float64)
         model.feature_scale_ = np.asarray(state["feature_scale"], dtype=np.float64)
@@ -273,7 +293,7 @@ class BehaviourModel(Estimator):
         model.wait_ = WaitProfile(float(tau), np.asarray(std, dtype=np.float64), int(n_tau),
                                   int(n_std))
         model.categories_ = check_behaviours(model.behaviours) + (PATTERN,)
-        model.feature_names_ = feature_names(model.context)
+        model.feature_names_ = feature_names(model.context, model.pattern_scores)
         model.label_counts_ = {str(k): int(v) for k, v in state["label_counts"]}
         model.n_windows_ = int(state["n_windows"])
         model.n_unlabelled_ = int(state["n_unlabelled"])

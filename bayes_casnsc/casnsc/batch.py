@@ -16,6 +16,7 @@ The estimator's :meth:`~bayes_casnsc.casnsc.CASNSC.predict_batch` calls them in 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -23,7 +24,7 @@ import numpy as np
 import torch
 
 from ..data.tracks import Track
-from ..exceptions import DataError, ParameterError
+from ..exceptions import DataError, DataWarning, ParameterError
 from ..features import FeatureSet
 from ..kinematics import observed_speed, start_direction, unit_velocity
 from ..patterns.bank import GPEntries
@@ -33,7 +34,7 @@ from .candidates import CandidateRows
 
 __all__ = ["Observation", "observation_window", "min_observed_samples", "likelihood_mask",
            "observe", "source_log_likelihoods", "candidate_log_likelihoods", "assemble",
-           "with_behaviours", "MIN_OBSERVED_FRACTION", "MIN_OBSERVED_SAMPLES"]
+           "with_behaviours", "MIN_OBSERVED_FRACTION", "MIN_OBSERVED_SAMPLES", "MAX_T_NOW_GAP_S"]
 
 #: An observation must hold, in its last ``obs_s`` seconds and before any resampling, at
 #: least this share of the ``round(obs_s / dt)`` steps of the window at ``dt``
@@ -128,7 +129,15 @@ class Observation:
         return int(self.xy.shape[0])
 
 
-def _prediction_times(t_now, last: np.ndarray) -> np.ndarray:
+#: A prediction starts from the last observed position: ``t_now`` may lie at most this many
+#: seconds after the last observed sample (and not before it).
+MAX_T_NOW_GAP_S = 1.0
+
+
+def _prediction_times(t_now, last: np.ndarray, tracks: Sequence[Track] = ()) -> np.ndarray:
+    """``t_now (P,)``: the last observed times by default; a given time must lie in
+    ``[t_last, t_last + MAX_T_NOW_GAP_S]`` of its track (an earlier one would put future
+    samples in the observation, a later one start the rollout from a stale position)."""
     P = last.shape[0]
     if t_now is None:
         return last
@@ -137,7 +146,32 @@ def _prediction_times(t_now, last: np.ndarray) -> np.ndarray:
     tn = np.broadcast_to(np.asarray(t_now, dtype=np.float64), (P,)).copy()
     if not np.all(np.isfinite(tn)):
         raise ParameterError(f"t_now must be finite, got {tn}")
+    gap = tn - last
+    bad = np.flatnonzero((gap < -1e-6) | (gap > MAX_T_NOW_GAP_S + 1e-9))
+    if len(bad):
+        i = int(bad[0])
+        tid = tracks[i].track_id if len(tracks) > i else i
+        raise DataError(
+            f"t_now = {tn[i]:.6g} s disagrees with observed track {tid!r}, whose last sample "
+            f"is at t = {last[i]:.6g} s ({len(bad)} of {P} such): a prediction starts from the "
+            f"last observed position, so t_now must lie within {MAX_T_NOW_GAP_S:g} s after it "
+            "(pass the track up to t_now, or t_now=None)")
     return tn
+
+
+def _check_signal_span(scene, tn: np.ndarray) -> None:
+    """Warn (:class:`~bayes_casnsc.exceptions.DataWarning`) when prediction times lie outside
+    the scene's signal timeline: the signals read ``UNKNOWN`` there."""
+    sig = getattr(scene, "signals", None)
+    if sig is None or not sig.signal_ids:
+        return
+    out = (tn < sig.t_start) | (tn > sig.t_end)
+    if out.any():
+        warnings.warn(
+            f"{int(out.sum())} of {len(tn)} prediction times lie outside the signal timeline "
+            f"[{sig.t_start:.6g}, {sig.t_end:.6g}] s (e.g. t_now = {tn[out][0]:.6g} s): the "
+            "signals read UNKNOWN there; is t_now in the recording's clock?", DataWarning,
+            stacklevel=4)
 
 
 def observe(tracks: Sequence[Track], fs: FeatureSet, scene, t_now, *, dt: float, obs_s: float,
@@ -150,7 +184,9 @@ def observe(tracks: Sequence[Track], fs: FeatureSet, scene, t_now, *, dt: float,
     xy = np.stack([tr.xy for tr in obs])  # (P, n, 2)
     ts = np.stack([tr.t for tr in obs])  # (P, n)
     P, n = ts.shape
-    tn = _prediction_times(t_now, ts[:, -1])
+    tn = _prediction_times(t_now, ts[:, -1], obs)
+    if fs.needs_scene:
+        _check_signal_span(scene, tn)
     u, speed, moving = unit_velocity(xy, dt, min_speed)
     kw = dict(dtype=dtype, device=device)
     X = fs(xy.reshape(-1, 2), ts.reshape(-1), scene)  # (P*n, d)

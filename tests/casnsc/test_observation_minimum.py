@@ -51,3 +51,37 @@ def test_predict_refuses_it(fitted_asnsc):
     two = Track("two", [0.0, 2.5], [[10.0, 10.0], [13.0, 10.0]])
     with pytest.raises(DataError, match="'two' has 2 samples"):
         fitted_asnsc.predict(two)
+
+
+def test_t_now_must_follow_the_observed_track(fitted_asnsc, small_dataset):
+    """``t_now`` before the last observed sample (future samples in the observation) or long
+    after it (a stale start) is refused with the track and both times; within
+    ``MAX_T_NOW_GAP_S`` after it is the prediction time."""
+    from bayes_casnsc.casnsc.batch import MAX_T_NOW_GAP_S
+
+    m, ds = fitted_asnsc, small_dataset
+    tr = ds.test[0]
+    obs = tr.slice_time(tr.t[0], tr.t[0] + 3.0)
+    last = float(obs.t[-1])
+    ok = m.predict(obs, ds.scene, last + 0.5 * MAX_T_NOW_GAP_S)
+    assert ok.t_now == pytest.approx(last + 0.5 * MAX_T_NOW_GAP_S)
+    for bad in (last - 1.0, last + MAX_T_NOW_GAP_S + 0.5, last + 1e3):
+        with pytest.raises(DataError, match=rf"disagrees with observed track '{tr.track_id}'"):
+            m.predict(obs, ds.scene, bad)
+
+
+def test_t_now_outside_the_signal_timeline_warns(small_dataset):
+    """Context features read the signals at ``t_now``: outside the timeline they are
+    UNKNOWN, which is said, not hidden."""
+    from bayes_casnsc import CASNSC
+    from bayes_casnsc.data.tracks import TrackSet
+    from bayes_casnsc.exceptions import DataWarning
+
+    ds = small_dataset
+    m = CASNSC(feature_set="casnsc3", n_atoms=6, gp_iters=5, max_points_per_gp=40,
+               dict_max_iter=20).fit(TrackSet(list(ds.train)[:30]), ds.scene)
+    tr = ds.test[0]
+    sig = ds.scene.signals
+    early = tr.replace(t=tr.t + (sig.t_start - 1000.0 - tr.t[-1]))  # before the first change
+    with pytest.warns(DataWarning, match="outside the signal timeline"):
+        m.predict(early.slice_time(early.t[0], early.t[0] + 3.0), ds.scene)
