@@ -69,6 +69,12 @@ def test_check_lists_the_notebooks_with_unexecuted_code_cells(tmp_path, capsys):
     assert "--only 09_nope: no such notebook; available: 01_done" in capsys.readouterr().err
 
 
+def test_the_committed_notebooks_are_executed(capsys):
+    """The notebooks are committed with their full-size outputs (a reader on the web sees
+    every figure): a notebook saved without them fails here."""
+    assert _execute_script().main(["--check"]) == 0, capsys.readouterr().out
+
+
 @pytest.mark.slow
 def test_execute_writes_back_only_a_complete_run_without_the_ci_switch(tmp_path, monkeypatch,
                                                                        capsys):
