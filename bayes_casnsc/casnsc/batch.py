@@ -166,12 +166,12 @@ def _check_signal_span(scene, tn: np.ndarray) -> None:
     if sig is None or not sig.signal_ids:
         return
     out = (tn < sig.t_start) | (tn > sig.t_end)
-    if out.any():
+    if out.any():  # one message per timeline (shown once by Python's default filter)
         warnings.warn(
-            f"{int(out.sum())} of {len(tn)} prediction times lie outside the signal timeline "
-            f"[{sig.t_start:.6g}, {sig.t_end:.6g}] s (e.g. t_now = {tn[out][0]:.6g} s): the "
-            "signals read UNKNOWN there; is t_now in the recording's clock?", DataWarning,
-            stacklevel=4)
+            f"prediction times outside the signal timeline [{sig.t_start:.6g}, "
+            f"{sig.t_end:.6g}] s: the signals read UNKNOWN there (real recordings often start "
+            "before the first known change; elsewhere, is t_now in the recording's clock?)",
+            DataWarning, stacklevel=4)
 
 
 def observe(tracks: Sequence[Track], fs: FeatureSet, scene, t_now, *, dt: float, obs_s: float,
