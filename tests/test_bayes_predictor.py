@@ -5,7 +5,6 @@ import pytest
 import torch
 
 from bayes_casnsc import CASNSC
-from bayes_casnsc.casnsc.novelty import window_scores
 from bayes_casnsc.casnsc.tempering import STD_SCALES, TEMPERATURES
 from bayes_casnsc.transitions import transition_context
 
@@ -41,10 +40,7 @@ def test_weights_are_posterior_predictive_times_tempered_likelihood(fitted_bcasn
     prior = m.transition_model_.predict_proba(pred.source_atom, phi)[0]
     # the project's model: keep and wait first, with the behaviour categorical's
     # probabilities; the patterns share p(pattern)
-    # the categorical reads the kinematics, the context and the patterns' scores of the window
-    scores = np.stack(window_scores(m, [win.observed], ds.scene, [win.t_now]), 1)
-    beh = m.behaviour_model_.predict(win.observed.xy[None], np.array([win.t_now]), ds.scene,
-                                     scores)
+    beh = m.behaviour_model_.predict(win.observed.xy[None], np.array([win.t_now]), ds.scene)
     assert beh.categories == ("keep", "wait", "pattern")
     np.testing.assert_array_equal(pred.atoms[:2], [-2, -3])
     np.testing.assert_allclose(pred.weights[:2], beh.proba[0, :2], atol=1e-12)

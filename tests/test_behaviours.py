@@ -185,9 +185,7 @@ def test_asnsc_cv_needs_no_map_and_round_trips(small_dataset, tmp_path):
     m = CASNSC(prior_mean="constant_velocity", behaviours=("keep",), transition_config=FAST,
                **TEST_FIT).fit(small_dataset.train)  # no scene
     assert m.behaviour_model_.categories_ == ("keep", "pattern")
-    # the kinematics, and the held-out patterns' scores of each window
-    assert m.behaviour_model_.feature_names_ == ("speed", "accel", "turn", "pattern_ll",
-                                                 "pattern_support")
+    assert m.behaviour_model_.feature_names_ == ("speed", "accel", "turn")
     tr = small_dataset.test[0]
     win = tr.window(tr.info["decision_time"])
     pred = m.predict(win.observed, None, win.t_now)

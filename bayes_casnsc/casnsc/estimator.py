@@ -39,7 +39,7 @@ from ..validation import check_bool, check_choice, check_instance, check_number
 from . import batch as B
 from .candidates import bayes_row_log_prior, candidate_rows, count_row_log_prior, source_sets
 from .fitting import DictionaryStage, fit_patterns, fit_transition_model, learn_dictionary
-from .novelty import fit_model_novelty, observation_scores, window_scores
+from .novelty import fit_model_novelty, observation_scores
 from .persistence import load_model, save_model
 from .provenance import check_scene, model_provenance
 from .rollout import rollout_entries
@@ -340,36 +340,27 @@ class CASNSC(Estimator):
 
     def _fit_behaviours(self, fs, tracks, scene, held_out) -> BehaviourModel:
         """The behaviour categorical, labelled on the held-out tracks with the patterns of the
-        model that did not see them, and reading that model's scores of each window
-        (:data:`~bayes_casnsc.behaviours.features.PATTERN_FEATURES`); on every training
-        window by the behaviours alone, without the scores, when there is no held-out
-        model."""
-        def by_model(cases, run):
+        model that did not see them (on every training window by the behaviours alone when
+        there is no held-out model). It does not read the patterns' scores of the windows
+        (``BehaviourModel(pattern_scores=True)``): measured, that changed nothing within a
+        recording and made the transfers worse (``experiments/README.md``)."""
+        def pattern_candidates(cases):
             out = [None] * len(cases)
             for m, val in held_out:
                 ids = set(val.ids)
                 idx = [i for i, c in enumerate(cases) if c.track_id in ids]
-                if idx:
-                    for i, v in zip(idx, run(m, [cases[i] for i in idx])):
-                        out[i] = v
+                sets = m.predict_sets([cases[i].window.observed for i in idx], scene,
+                                      [cases[i].window.t_now for i in idx]) if idx else []
+                for i, ps in zip(idx, sets):
+                    out[i] = ps.paths
             return out
-
-        def pattern_candidates(cases):
-            return by_model(cases, lambda m, cs: [ps.paths for ps in m.predict_sets(
-                [c.window.observed for c in cs], scene, [c.window.t_now for c in cs])])
-
-        def pattern_scores(cases):
-            return np.array(by_model(cases, lambda m, cs: np.stack(window_scores(
-                m, [c.window.observed for c in cs], scene, [c.window.t_now for c in cs]), 1)))
 
         label_tracks = TrackSet([tr for _, val in held_out for tr in val]) if held_out else None
         return BehaviourModel(
             self._behaviours, BEHAVIOUR_CONTEXT if fs.needs_scene else (), self.transition_config,
-            dt=self.dt, obs_s=self.obs_s, horizon_s=self.horizon_s,
-            pattern_scores=bool(held_out)).fit(
+            dt=self.dt, obs_s=self.obs_s, horizon_s=self.horizon_s).fit(
                 tracks, scene, label_tracks=label_tracks,
-                pattern_candidates=pattern_candidates if held_out else None,
-                pattern_scores=pattern_scores if held_out else None)
+                pattern_candidates=pattern_candidates if held_out else None)
 
     def learn_dictionary(self, tracks: Any, scene: Scene | None = None) -> DictionaryStage:
         """The first stage of :meth:`fit`: grid, dictionary and segmentation, no GPs.
@@ -559,14 +550,12 @@ class CASNSC(Estimator):
         pred = B.assemble(rows, slot, paths_e, std_e, ll_e, obs, k_hat, ll_src,
                           temperature=self.temperature_, std_scale=self.std_scale_, dt=self.dt,
                           H=H, timing=timing)
-        ell, sup = observation_scores(uni, ll_src, obs)  # (P,), (P,)
         if self.behaviour_model_ is not None:
-            bm = self.behaviour_model_
-            scores = np.stack([ell, sup], 1) if bm.pattern_scores else None
-            pred = B.with_behaviours(pred, bm.predict(obs.xy, obs.t_now, scene, scores),
+            pred = B.with_behaviours(pred, self.behaviour_model_.predict(obs.xy, obs.t_now, scene),
                                      self.temperature_)
             lap("behaviours_s")
         if self.novelty_ is not None:
+            ell, sup = observation_scores(uni, ll_src, obs)  # (P,), (P,)
             pred = dataclasses.replace(pred, novelty=torch.as_tensor(ell),
                                        support=torch.as_tensor(sup),
                                        novel=torch.as_tensor(self.novelty_.flags(ell, sup)))
