@@ -1153,7 +1153,14 @@ def sec_ablation(inp: dict) -> list[str]:
         "everywhere (synthetic 1.41 to 1.13, Chongqing 1.63 to 0.58). The choice costs one more "
         "inner fit: a Chongqing fold fits in 31.7 s instead of 20.3 s when run alone (the fit "
         "times in the tables above were taken with two folds fitting at once beside other "
-        "jobs). Earlier measurements: adding the GP residuals to the rollout's own moving 0.5 s "
+        "jobs). Tried and left off (2026-12-16): the behaviour categorical reading the patterns' "
+        "scores of each window (best source log likelihood per sample and support, "
+        "`BehaviourModel(pattern_scores=True)`) changed nothing within a recording (Chongqing "
+        "NLL 0.775 against 0.774, Changchun 1.387 against 1.386, synthetic ECE 0.028 against "
+        "0.026) and made the transfers worse (Changchun to Chongqing FDE 2.31 m against 1.99 m, "
+        "ECE 0.196 against 0.146; Chongqing to Changchun ECE 0.082 against 0.047): on another "
+        "intersection the scores move out of the range they were learned on. Earlier "
+        "measurements: adding the GP residuals to the rollout's own moving 0.5 s "
         "chord instead of the observed heading `d_0` gave 93.9% instead of 95.2% on Chongqing, "
         "so the rollout keeps `d_0`.")
     return out
