@@ -131,7 +131,10 @@ def _sets_from_csv_rows(rows):
             "atoms": [int(r["atom"]) for r in first],
             "paths": [[[float(grid[j, h]["x"]), float(grid[j, h]["y"])] for h in range(1, H + 1)]
                       for j in range(J)],
-            "std": [[float(grid[j, h]["std"]) for h in range(1, H + 1)] for j in range(J)]})
+            "std": [[float(grid[j, h]["std"]) for h in range(1, H + 1)] for j in range(J)],
+            **({} if "novel" not in rs[0] else {
+                "novelty": float(rs[0]["novelty"]), "support": float(rs[0]["support"]),
+                "novel": rs[0]["novel"] == "True"})})
     return sets
 
 
@@ -155,7 +158,8 @@ def test_predict_all_writes_long_csv_equal_to_the_json_lines(tmp_path, capsys):
 
     sets = [json.loads(x) for x in (tmp_path / "all.jsonl").read_text().splitlines()]
     columns, rows = _read_csv(tmp_path / "all.csv")
-    assert columns == [*CSV_COLUMNS, "p0_x", "p0_y", "method", "source_atom"]
+    assert columns == [*CSV_COLUMNS, "p0_x", "p0_y", "method", "source_atom", "novelty",
+                       "support", "novel"]
     assert len(rows) == sum(len(s["weights"]) * len(s["t"]) for s in sets)
     weights = defaultdict(dict)
     for r in rows:
