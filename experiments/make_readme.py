@@ -577,7 +577,7 @@ def sec_synthetic(inp: dict) -> list[str]:
             f"{num(g('CASNSC-3', 'brier'), 2)}, ECE {num(g('CASNSC-3', 'ece'), 2)}). "
             "**B-CASNSC-3** (the Bayesian transition model, with the GP likelihood tempered and "
             "the positional spread scaled on an inner split of the training folds) is the best "
-            f"row on accuracy ({num(g('B-CASNSC-3', 'accuracy_pct'), 1)}%: "
+            f"learned row on accuracy ({num(g('B-CASNSC-3', 'accuracy_pct'), 1)}%: "
             f"{num(g('B-CASNSC-3', 'accuracy_pct', 'turning'), 1)}% of the turning and "
             f"{num(g('B-CASNSC-3', 'accuracy_pct', 'straight'), 1)}% of the straight cases), "
             "MHD, ADE and FDE, with calibrated weights (ECE "
