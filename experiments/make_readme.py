@@ -741,7 +741,9 @@ def sec_marginal(inp: dict) -> list[str]:
         pass
     rows += marg["rows"]
     out += [caption(marg, "synthetic_bcasnsc3_marginal_source_table1.json")
-            + " The B-CASNSC-3 row is that of `synthetic_table1.json`.", ""]
+            + " The B-CASNSC-3 row is that of `synthetic_table1.json`, with today's defaults;"
+            " the marginalised row was measured with the earlier ones (zero prior mean, no"
+            " behaviours), so the two differ in more than the source marginalisation.", ""]
     out += result_table(rows, METRICS) + [""]
 
     def reading() -> list[str]:
