@@ -1327,7 +1327,8 @@ def headline_table(results: Path = DEFAULT_RESULTS) -> str:
                        _read_json(results / "synthetic_table1.json"))
     cols = [("accuracy_pct", "Accuracy (%)", 1), ("fde_m", "FDE (m)", 2), ("nll", "NLL", 2),
             ("ece", "ECE", 3)]
-    rows = [r for r in data["rows"] if r["method"] in ("CVM", "ASNSC", "CASNSC-3", "B-CASNSC-3")]
+    rows = [r for r in data["rows"]
+            if r["method"] in ("CVM", "Oracle", "ASNSC", "CASNSC-3", "B-CASNSC-3")]
     body = [[r["method"]] + [cell(r, k, nd) for k, _, nd in cols] for r in rows]
     return "\n".join(md_table(["Method"] + [h for _, h, _ in cols], body)) + "\n"
 

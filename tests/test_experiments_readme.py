@@ -83,7 +83,7 @@ def test_table_without_a_metric_fails_clearly(tmp_path):
     results = _results_copy(tmp_path)
     path = results / "synthetic_table1.json"
     data = json.loads(path.read_text(encoding="utf-8"))
-    del data["rows"][1]["nll"]
+    next(r for r in data["rows"] if r["method"] == "ASNSC").pop("nll")
     path.write_text(json.dumps(data), encoding="utf-8")
     res = run("--results", str(results), "--out", str(tmp_path / "README.md"))
     assert res.returncode != 0
