@@ -60,7 +60,8 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
         "B-CASNSC-3 -prior-mean": lambda: CASNSC(prior_mean="zero", **b3),
     }
     if SMOKE or synthetic_tracks is not None:  # 3-4x slower fits: the headline rows only
-        rows = {k: rows[k] for k in ("CVM", "ASNSC-CV", "B-CASNSC-3", "B-CASNSC-3 CV mean")}
+        keep = ("CVM", "ASNSC-CV", "B-CASNSC-3") + (() if SMOKE else ("B-CASNSC-3 CV mean",))
+        rows = {k: rows[k] for k in keep}
         if synthetic_tracks is not None:
             rows = {"CVM": rows.pop("CVM"),
                     "Oracle": lambda: RouteOracle(tracks=synthetic_tracks), **rows}
