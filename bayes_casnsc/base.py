@@ -70,6 +70,15 @@ class Estimator:
         args = ", ".join(f"{k}={v!r}" for k, v in self.non_default_params().items())
         return f"{type(self).__name__}({args})"
 
+    def fit_cost(self) -> float:
+        """Relative cost of one :meth:`fit`, in model fits (``0``: nothing is learned).
+
+        A scheduling hint, read before fitting: parallel cross-validation starts its costliest
+        tasks first (longest-processing-time order), so that one long fit does not run alone
+        at the end. Estimators that learn something override it.
+        """
+        return 0.0
+
     def _is_fitted(self) -> bool:
         return bool(fitted_attributes(self))
 

@@ -3,10 +3,12 @@
 Everything is measured in one process on the same fitted model and the same inputs:
 
 * ``predict_single_ms``: median wall time of :meth:`CASNSC.predict` over single decision
-  cases (after a warm-up);
+  cases (after a warm-up); ``predict_single_ms_fast`` with fast variances;
 * ``predict_batch_ms_per_ped``: :meth:`CASNSC.predict_batch` on batches of 1, 64 and 1024
   observed sliding-protocol windows (cycled from the test tracks), wall time per pedestrian;
   ``predict_batch_stages_ms_per_ped`` splits the largest batch into its stages (a profile);
+  ``predict_batch_ms_per_ped_fast`` and ``predict_batch_stages_ms_per_ped_fast`` the same
+  with fast variances (``variance="fast"``, the default rank);
 * ``speedup_vs_gpytorch_loop``: the median time of the step-by-step prediction with the stock
   gpytorch models (:func:`~bayes_casnsc.casnsc.reference.gpytorch_reference_predict`) over
   the median of the fast path, on the same single cases (``..._batched``: over the
@@ -20,7 +22,9 @@ Everything is measured in one process on the same fitted model and the same inpu
   cache of ``A^{-1}``, :mod:`~bayes_casnsc.patterns.lowrank`) against the exact ones on the
   same model and windows, per rank: variance, path, weight, std and mixture-NLL differences,
   and the per-pedestrian time of the source-likelihood stage
-  (:func:`fast_variance_figures`);
+  (:func:`fast_variance_figures`); ``fast_var_max_path_err_m`` and ``fast_var_max_weight_err``
+  are its path and weight differences at the default rank
+  (:data:`~bayes_casnsc.patterns.bank.DEFAULT_FAST_RANKS`);
 * ``reproduce_quick_s``: wall time of a small ``reproduce --quick``-like cross-validation
   (:func:`~bayes_casnsc.evaluation.cross_validate` of rows of
   :func:`~bayes_casnsc.methods.standard_methods` with the quick sizes, decision protocol, fixed
@@ -46,6 +50,7 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from .patterns.bank import DEFAULT_FAST_RANKS
 from .validation import check_bool, check_choice, check_number
 
 __all__ = ["fast_variance_figures", "run_benchmark"]
@@ -81,7 +86,7 @@ class _Sizes:
     def of(cls, quick: bool) -> _Sizes:
         if quick:
             return cls(60, 20, (1, 8, 32), ("casnsc3",), 30, (1, 2, 4), 2,
-                       40, 2, ("CVM", "ASNSC"), 10, 32, (16, 64), 32)
+                       40, 2, ("CVM", "ASNSC"), 10, 32, (16, 96), 32)
         return cls(218, 55, (1, 64, 1024), ("asnsc", "casnsc1", "casnsc2", "casnsc3"), 218,
                    (1, 4, 16), 5, 120, 3, ("CVM", "ASNSC", "CASNSC-3", "B-CASNSC-3"), None,
                    200, (8, 16, 32, 64, 96, 128), 256)
@@ -132,35 +137,44 @@ def _bank_figures(model, tdt, device) -> dict[str, Any]:
             "max_points_per_gp": int(max(gp.n for gp in model.gps_.values()))}
 
 
-def _single_ms(model, wins, scene) -> float:
-    """Median wall time (ms) of single predictions, after a warm-up on the first three."""
+def _single_ms(model, wins, scene, variance: str = "exact") -> float:
+    """Median wall time (ms) of single predictions (:meth:`CASNSC.predict_batch` of one
+    track, as :meth:`CASNSC.predict` calls it), after a warm-up on the first three."""
+    def one(w):
+        return model.predict_batch([w.observed], scene, [w.t_now], variance=variance)
+
     for w in wins[:3]:
-        model.predict(w.observed, scene, w.t_now)
+        one(w)
     single = []
     for w in wins:
         t0 = time.perf_counter()
-        model.predict(w.observed, scene, w.t_now)
+        one(w)
         single.append(time.perf_counter() - t0)
     return 1e3 * float(np.median(single))
 
 
 def _batch_figures(model, cases, scene, batch_sizes, tdt, device) -> dict[str, Any]:
-    """Per-pedestrian batch times, the stages of the largest batch, and float32 beside it."""
-    per_ped, stages = {}, {}
-    for P in batch_sizes:
-        sel = [cases[i % len(cases)] for i in range(P)]
-        obs = [c.window.observed for c in sel]
-        tn = [c.window.t_now for c in sel]
-        model.predict_batch(obs[:min(P, 4)], scene, tn[:min(P, 4)], device=device, dtype=tdt)
-        reps = 5 if P == 1 else (3 if P <= 64 else 1)
-        times = []
-        for _ in range(reps):
-            t0 = time.perf_counter()
-            b = model.predict_batch(obs, scene, tn, device=device, dtype=tdt)
-            times.append(time.perf_counter() - t0)
-        per_ped[str(P)] = 1e3 * float(np.median(times)) / P
-        stages = {k: 1e3 * v / P for k, v in b.timing.items()}
-    out = {"predict_batch_ms_per_ped": per_ped, "predict_batch_stages_ms_per_ped": stages}
+    """Per-pedestrian batch times and the stages of the largest batch, with exact and with
+    fast variances (``..._fast``), and float32 beside them."""
+    out: dict[str, Any] = {}
+    for variance, suffix in (("exact", ""), ("fast", "_fast")):
+        per_ped, stages = {}, {}
+        for P in batch_sizes:
+            sel = [cases[i % len(cases)] for i in range(P)]
+            obs = [c.window.observed for c in sel]
+            tn = [c.window.t_now for c in sel]
+            kw = dict(device=device, dtype=tdt, variance=variance)
+            model.predict_batch(obs[:min(P, 4)], scene, tn[:min(P, 4)], **kw)
+            reps = 5 if P == 1 else (3 if P <= 64 else 1)
+            times = []
+            for _ in range(reps):
+                t0 = time.perf_counter()
+                b = model.predict_batch(obs, scene, tn, **kw)
+                times.append(time.perf_counter() - t0)
+            per_ped[str(P)] = 1e3 * float(np.median(times)) / P
+            stages = {k: 1e3 * v / P for k, v in b.timing.items()}
+        out["predict_batch_ms_per_ped" + suffix] = per_ped
+        out["predict_batch_stages_ms_per_ped" + suffix] = stages
     if tdt == torch.float64:  # the same largest batch in float32, for comparison
         model.predict_batch(obs[:4], scene, tn[:4], device=device, dtype=torch.float32)
         t0 = time.perf_counter()
@@ -407,7 +421,7 @@ def run_benchmark(quick: bool = False, seed: int = 0, device: str = "cpu",
     quick : small sizes (CI smoke run): 60 training tracks, batches of 1/8/32, scaling at
         1x/2x/4x of 30 tracks, one feature set fitted, a cross-validation of CVM and ASNSC on
         40 tracks (2 folds, 10 cases each) for ``reproduce_quick_s``, ``fast_variance`` at
-        ranks 16 and 64 on 32 windows (non-quick: ranks 8 to 128 on 200 windows, timed at a
+        ranks 16 and 96 on 32 windows (non-quick: ranks 8 to 128 on 200 windows, timed at a
         batch of 256)
     seed : seed of the synthetic data and the models
     device : torch device of the prediction path
@@ -435,6 +449,7 @@ def run_benchmark(quick: bool = False, seed: int = 0, device: str = "cpu",
     out.update(_bank_figures(model, tdt, device))
     wins = _decision_windows(ds.test, 30)
     out["predict_single_ms"] = _single_ms(model, wins, ds.scene)
+    out["predict_single_ms_fast"] = _single_ms(model, wins, ds.scene, "fast")
     bar.update(1)
     out.update(_batch_figures(model, sliding_cases(ds.test), ds.scene, sz.batch_sizes, tdt,
                               device))
@@ -443,8 +458,11 @@ def run_benchmark(quick: bool = False, seed: int = 0, device: str = "cpu",
                                   out["predict_batch_ms_per_ped"][str(sz.batch_sizes[-1])]))
     bar.update(1)
     fv_wins = [c.window for c in sliding_cases(ds.test)[:sz.fv_windows]]
-    out["fast_variance"] = fast_variance_figures(model, fv_wins, ds.scene, sz.fv_ranks,
-                                                 batch=sz.fv_batch)
+    fv = out["fast_variance"] = fast_variance_figures(model, fv_wins, ds.scene, sz.fv_ranks,
+                                                      batch=sz.fv_batch)
+    at_default = fv["ranks"][str(DEFAULT_FAST_RANKS[fv["scheme"]])]
+    out["fast_var_max_path_err_m"] = at_default["path_max_m"]
+    out["fast_var_max_weight_err"] = at_default["weight_max"]
     bar.update(1)
     # fit-time scaling with the number of training tracks (the prediction models are freed
     # first, so peak_rss_mb is the larger of the two phases, not their sum)

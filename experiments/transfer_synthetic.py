@@ -2,7 +2,9 @@
 second geometry (other road and sidewalk widths, corner radius, rotation and offset).
 
 Probes the paper's claim that curb-relative features (CASNSC-3) carry over to new
-intersections; ASNSC (world positions) and constant velocity are the references.
+intersections; ASNSC (world positions) and constant velocity are the references, the project's
+model (B-CASNSC-3) and ASNSC-CV the map-free variant (both full size only), and ``Oracle`` (the
+simulator's true route probabilities on the target) the best any predictor can reach there.
 
     python experiments/transfer_synthetic.py [OUT_DIR]
 """
@@ -12,7 +14,7 @@ import os
 import sys
 from pathlib import Path
 
-from bayes_casnsc.data.synthetic import TRANSFER_GEOMETRY, make_dataset
+from bayes_casnsc.data.synthetic import TRANSFER_GEOMETRY, RouteOracle, make_dataset
 from bayes_casnsc.evaluation import evaluate_transfer, table_markdown
 from bayes_casnsc.methods import standard_methods
 
@@ -24,9 +26,15 @@ if __name__ == "__main__":
     src = make_dataset(seed=0, n_train=40 if SMOKE else 218, n_test=5 if SMOKE else 55)
     dst = make_dataset(seed=1, n_train=20 if SMOKE else 150, n_test=5 if SMOKE else 50,
                        geometry=TRANSFER_GEOMETRY)
+    test = dst.train.concat(dst.test)
     methods, _ = standard_methods(quick=SMOKE)
-    methods = {k: methods[k] for k in ("CVM", "ASNSC", "CASNSC-3")}
-    res = evaluate_transfer(methods, src.train, src.scene, dst.train.concat(dst.test), dst.scene,
+    rows = ("CVM", "ASNSC", "CASNSC-3") + (() if SMOKE else ("ASNSC-CV", "B-CASNSC-3"))
+    methods = {k: methods[k] for k in rows}
+    # the best any predictor can reach on the target: the simulator's route probabilities
+    methods = {"CVM": methods.pop("CVM"),
+               "Oracle": lambda: RouteOracle(tracks=test, geometry=TRANSFER_GEOMETRY),
+               **methods}
+    res = evaluate_transfer(methods, src.train, src.scene, test, dst.scene,
                             dataset="synthetic default -> synthetic TRANSFER_GEOMETRY")
     table = res.table()
     (out / "transfer.json").write_text(json.dumps(table, indent=1))

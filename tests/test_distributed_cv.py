@@ -137,3 +137,30 @@ def test_jobs_and_a_dask_cluster_give_the_serial_table(small_dataset, one_torch_
                 == [c.case_id for c in serial.first_fold.cases])
     assert _without_timings(cvm.records) == _without_timings(
         [r for r in serial.records if r["method"] == "CVM"])
+
+
+def test_fit_cost_counts_the_inner_fits():
+    from bayes_casnsc import CASNSC
+
+    assert ConstantVelocity().fit_cost() == 0.0
+    assert CASNSC().fit_cost() == 1.0  # the paper's rows hold nothing out
+    # ASNSC-CV: one inner fit on 80 % of the tracks (the keep-going labels)
+    assert CASNSC(prior_mean="constant_velocity", behaviours=("keep",)).fit_cost() == 1.8
+    # B-CASNSC: the transition model doubles each fit; "auto" fits both prior means inside
+    assert CASNSC(transition_model="bayes").fit_cost() == pytest.approx(2 * (1 + 2 * 0.8))
+    assert CASNSC(transition_model="bayes", prior_mean="zero",
+                  held_out_folds=4).fit_cost() == pytest.approx(2 * (1 + 4 * 0.75))
+    with pytest.raises(ParameterError, match="transition_model"):
+        CASNSC(transition_model="nope").fit_cost()
+
+
+def test_parallel_tasks_start_costliest_first():
+    from bayes_casnsc import CASNSC
+    from bayes_casnsc.evaluation.cross_validation import _costliest_first
+
+    cheap, bayes = ConstantVelocity, lambda: CASNSC(transition_model="bayes")
+    paper = CASNSC
+    # two folds of (CVM, ASNSC, B-CASNSC) in the serial order: B first, then ASNSC, then CVM,
+    # each group in its serial order
+    assert _costliest_first([cheap, paper, bayes, cheap, paper, bayes]) == [2, 5, 1, 4, 0, 3]
+    assert _costliest_first([object, cheap]) == [0, 1]  # no hint: cost 0, serial order

@@ -169,6 +169,18 @@ def test_mhd_asymmetric_directed_distances():
     assert modified_hausdorff([[0.0, 0.0]], [[0.0, 0.0], [3.0, 0.0]]) == pytest.approx(1.5)
 
 
+def test_mhd_agrees_with_scipy_cdist():
+    from scipy.spatial.distance import cdist
+
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(4, 50, 2)).cumsum(1) + 512345.0  # far from the origin, too
+    b = rng.normal(size=(30, 2)).cumsum(0) + 512345.0
+    out = modified_hausdorff(a, np.broadcast_to(b, (4, 30, 2)))
+    for j in range(4):
+        d = cdist(a[j], b)  # (50, 30) Euclidean distances
+        assert out[j] == pytest.approx(max(d.min(1).mean(), d.min(0).mean()), rel=0, abs=1e-12)
+
+
 def test_mhd_batch_and_order_invariance():
     a = np.array([[[0.0, 0.0], [1.0, 0.0]], [[0.0, 0.0], [2.0, 0.0]]])
     b = np.array([[[0.0, 4.0], [0.0, 0.0]], [[0.0, 1.0], [2.0, 1.0]]])

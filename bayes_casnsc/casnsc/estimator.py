@@ -256,7 +256,10 @@ class CASNSC(Estimator):
         if self.transition_model == "bayes" and scene is None:
             raise ParameterError("transition_model='bayes' needs a scene (its context features "
                                  "read the signals and the corners)")
-        stage = self.learn_dictionary(tracks, scene)
+        # an inner model of _held_out may be given the stage and the transition model that
+        # its sibling with the other prior mean learned on the same tracks (neither reads it)
+        given = self.__dict__.pop("_shared_fit", None)
+        stage = given[0] if given is not None else self.learn_dictionary(tracks, scene)
         seg = stage.segmentation
         self.__dict__.pop("_bank_cache", None)
         for name in ("prior_mean_", "selection_scores_", "_scene_checks"):
@@ -271,7 +274,7 @@ class CASNSC(Estimator):
         priors = self._prior_options()
         held = {p: [] for p in priors}
         if len(priors) > 1 or self._behaviours or (bayes and self.temper):
-            held = {p: self._held_out(stage.tracks, scene, p) for p in priors}
+            held = self._held_out(stage.tracks, scene, priors)
         temperings = {p: (fit_tempering(held[p], scene) if bayes and self.temper and held[p]
                           else Tempering()) for p in priors}
         selection = Selection(priors[0])
@@ -287,9 +290,16 @@ class CASNSC(Estimator):
         self.transition_model_ = None
         self.behaviour_model_ = None
         if bayes:
-            self.transition_model_ = fit_transition_model(
-                stage.tracks, seg, scene, self._candidate_support(), self.transition_features,
-                self.transition_config, self.seed)
+            support = self._candidate_support()
+            if given is not None and given[1].support_ == {k: tuple(v)
+                                                          for k, v in support.items()}:
+                self.transition_model_ = given[1]
+            else:
+                self.transition_model_ = fit_transition_model(
+                    stage.tracks, seg, scene, support, self.transition_features,
+                    self.transition_config, self.seed)
+        if self.__dict__.get("_inner_model"):
+            self._stage = stage  # for a sibling inner model (see _held_out)
         held_out = held[self.prior_mean_]
         tempering = temperings[self.prior_mean_]
         if self._behaviours:
@@ -306,6 +316,25 @@ class CASNSC(Estimator):
         self.fit_time_s_ = time.perf_counter() - t0
         return self
 
+    def fit_cost(self) -> float:
+        r"""Relative cost of :meth:`fit` in model fits: the final fit plus the inner fits of
+        :meth:`_held_out` (each on 80 % of the tracks with ``held_out_folds=1``, on
+        ``(K - 1) / K`` with ``K`` folds), once per prior mean of ``prior_mean="auto"``; the
+        Pyro transition model counts as one fit more wherever it is fitted.
+
+        .. math:: c = (1 + b)\,\bigl(1 + [\text{held out}]\; f\, n_{prior}\, s\bigr)
+
+        (``b = 1`` with ``transition_model="bayes"``, ``f`` the folds, ``s`` the inner share).
+        A scheduling hint (:meth:`~bayes_casnsc.base.Estimator.fit_cost`), not a timing.
+        """
+        self._validate_params()
+        bayes = self.transition_model == "bayes"
+        priors = self._prior_options()
+        held = len(priors) > 1 or bool(self._behaviours) or (bayes and self.temper)
+        folds = int(self.held_out_folds)
+        share = 0.8 if folds <= 1 else (folds - 1) / folds
+        return (1.0 + bayes) * (1.0 + held * max(folds, 1) * len(priors) * share)
+
     def _prior_options(self) -> tuple[str, ...]:
         """The prior means ``fit`` chooses among (:mod:`~.selection`), the project's default
         first: with the Bayesian transition model ``"auto"`` offers both; with the counts
@@ -314,28 +343,40 @@ class CASNSC(Estimator):
             return (self.prior_mean,)
         return ("constant_velocity", "zero") if self.transition_model == "bayes" else ("zero",)
 
-    def _held_out(self, tracks, scene, prior_mean: str) -> list:
-        """``(model, val)`` pairs of :func:`~.tempering.inner_split` with ``held_out_folds``:
-        each model fitted on the training tracks outside ``val`` with ``prior_mean``,
-        without tempering and behaviours; the held-out predictions that B-CASNSC's
-        tempering, the behaviour labels and the choice of ``"auto"`` components need.
-        Empty when a split leaves too few tracks to fit on (fewer than K, or 2)."""
+    def _held_out(self, tracks, scene, priors: Sequence[str]) -> dict[str, list]:
+        """``{prior mean: [(model, val), ...]}`` over the pairs of :func:`~.tempering.inner_split`
+        with ``held_out_folds``: each model fitted on the training tracks outside ``val`` with
+        that prior mean, without tempering and behaviours; the held-out predictions that
+        B-CASNSC's tempering, the behaviour labels and the choice of ``"auto"`` components
+        need. Empty lists when a split leaves too few tracks to fit on (fewer than K, or 2).
+
+        The models of one split share what the prior mean does not change: the first learns
+        the dictionary, the segmentation and the Pyro transition model (which read neither the
+        GPs' targets nor their mean), the others reuse them and fit their own GP patterns:
+        the same models as fitting each from scratch, one dictionary and one transition
+        model fewer per split and extra prior mean (tested)."""
         splits = inner_split(tracks, self.seed, self.held_out_folds)
         K = int(self.atoms_.shape[0])
+        out: dict[str, list] = {p: [] for p in priors}
         if any(len(inner) < max(2, K) or not len(val) for inner, val in splits):
-            return []
-        over = {"progress": False, "behaviours": (), "held_out_folds": 1,
-                "prior_mean": prior_mean}
+            return out
+        over = {"progress": False, "behaviours": (), "held_out_folds": 1}
         if self.transition_model == "bayes":
             over["temper"] = False
         else:
             over["transition_config"] = None  # read only by the behaviours there
         params = self.get_params() | over
-        out = []
         for inner, val in splits:
-            model = type(self)(**params)
-            model._inner_model = True
-            out.append((model.fit(inner, scene), val))
+            first = None
+            for prior in priors:
+                model = type(self)(**(params | {"prior_mean": prior}))
+                model._inner_model = True
+                if first is not None:
+                    model._shared_fit = (first._stage, first.transition_model_)
+                out[prior].append((model.fit(inner, scene), val))
+                first = first or model
+            for model, _ in (out[p][-1] for p in priors):
+                model.__dict__.pop("_stage", None)
         return out
 
     def _fit_behaviours(self, fs, tracks, scene, held_out) -> BehaviourModel:

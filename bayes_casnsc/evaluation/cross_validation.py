@@ -206,6 +206,15 @@ def _dask_client(scheduler) -> Iterator[Any]:
         client.close()
 
 
+def _costliest_first(factories: Sequence[Callable[[], Any]]) -> list[int]:
+    """Task indices in the order to start them: the highest
+    :meth:`~bayes_casnsc.base.Estimator.fit_cost` first, ties in the serial order (the
+    longest-processing-time rule: with the one long row of a table last, it would run alone
+    while the other workers wait). A factory is called only to read the hint."""
+    costs = [float(getattr(f(), "fit_cost", lambda: 0.0)()) for f in factories]
+    return sorted(range(len(costs)), key=lambda i: -costs[i])
+
+
 def _parallel_folds(res: EvaluationResult, methods, tracks: TrackSet, scene, splits, fold_cases,
                     jobs: int, progress: bool, client=None) -> None:
     """Every (fold, method) fitted and scored in worker processes; gathered in serial order.
@@ -226,10 +235,11 @@ def _parallel_folds(res: EvaluationResult, methods, tracks: TrackSet, scene, spl
     tasks = [(f, name, factory, tracks.subset(train_ids), fold_cases[f])
              for f, (train_ids, _) in enumerate(splits) for name, factory in methods.items()]
     done: list[Any] = [None] * len(tasks)
+    order = _costliest_first([factory for _, _, factory, _, _ in tasks])
     with config:
         out = Parallel(n_jobs=n_jobs, return_as="generator_unordered", batch_size=1)(
             delayed(_fit_score_task)(i, f, name, factory, train, scene, cases, threads)
-            for i, (f, name, factory, train, cases) in enumerate(tasks))
+            for i, (f, name, factory, train, cases) in ((i, tasks[i]) for i in order))
         for i, records, fit_s, model in tqdm(out, total=len(tasks), desc="CV",
                                              disable=not progress):
             done[i] = (records, fit_s, model if tasks[i][0] == 0 else None)

@@ -183,9 +183,13 @@ def _scalar(out: np.ndarray) -> Any:
 
 def _mhd(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Unchecked MHD of ``a : (..., Ha, 2)`` and ``b : (..., Hb, 2)`` (leading dims broadcast)."""
-    dist = np.linalg.norm(a[..., :, None, :] - b[..., None, :, :], axis=-1)  # (..., Ha, Hb)
-    d_ab = dist.min(axis=-1).mean(axis=-1)
-    d_ba = dist.min(axis=-2).mean(axis=-1)
+    # squared distances, the root taken of the minima only (the root is monotonic: the same
+    # numbers as the minima of the distances, ~7x faster than norm over every pair)
+    dx = a[..., :, None, 0] - b[..., None, :, 0]
+    dy = a[..., :, None, 1] - b[..., None, :, 1]
+    d2 = dx * dx + dy * dy  # (..., Ha, Hb)
+    d_ab = np.sqrt(d2.min(axis=-1)).mean(axis=-1)
+    d_ba = np.sqrt(d2.min(axis=-2)).mean(axis=-1)
     return np.maximum(d_ab, d_ba)
 
 

@@ -63,3 +63,34 @@ def test_auto_prior_mean_is_chosen_and_persisted(fitted_bcasnsc3, fitted_asnsc, 
     # the paper's rows (count weights) keep the zero mean, with nothing chosen
     assert fitted_asnsc.prior_mean_ == "zero" and fitted_asnsc.selection_scores_ == {}
     assert CASNSC(transition_model="bayes", prior_mean="zero")._prior_options() == ("zero",)
+
+
+def test_inner_models_share_the_dictionary_and_transition_model(fitted_bcasnsc3,
+                                                                small_dataset):
+    """The inner model of the second prior mean reuses the first's dictionary, segmentation
+    and Pyro transition model, and predicts exactly as one fitted from scratch."""
+    import numpy as np
+
+    from bayes_casnsc.casnsc.fitting import prepare_tracks
+    from bayes_casnsc.casnsc.tempering import inner_split, validation_cases
+
+    m = fitted_bcasnsc3
+    tracks = prepare_tracks(small_dataset.train, m.dt, m.min_segment)
+    held = m._held_out(tracks, small_dataset.scene, ("constant_velocity", "zero"))
+    (cv, val), (zero, val0) = held["constant_velocity"][0], held["zero"][0]
+    assert val.ids == val0.ids
+    assert zero.transition_model_ is cv.transition_model_ and zero.atoms_ is cv.atoms_
+    assert not hasattr(cv, "_stage") and not hasattr(zero, "_stage")
+    assert cv.prior_mean_ == "constant_velocity" and zero.prior_mean_ == "zero"
+    inner, val1 = inner_split(tracks, m.seed, 1)[0]
+    assert val1.ids == val.ids
+    scratch = CASNSC(**(m.get_params() | dict(prior_mean="zero", temper=False, behaviours=(),
+                                              progress=False)))
+    scratch._inner_model = True
+    scratch.fit(inner, small_dataset.scene)
+    cases = validation_cases(val, small_dataset.scene, zero)
+    obs, tn = [c.window.observed for c in cases], [c.window.t_now for c in cases]
+    a = zero.predict_batch(obs, small_dataset.scene, tn)
+    b = scratch.predict_batch(obs, small_dataset.scene, tn)
+    np.testing.assert_array_equal(a.weights.numpy(), b.weights.numpy())
+    np.testing.assert_array_equal(a.paths.numpy(), b.paths.numpy())
