@@ -138,10 +138,11 @@ def _bank_figures(model, tdt, device) -> dict[str, Any]:
 
 
 def _single_ms(model, wins, scene, variance: str = "exact") -> float:
-    """Median wall time (ms) of single predictions (:meth:`CASNSC.predict_batch` of one
-    track, as :meth:`CASNSC.predict` calls it), after a warm-up on the first three."""
+    """Median wall time (ms) of single predictions, after a warm-up on the first three:
+    :meth:`CASNSC.predict` (its batch of one, unpacked), with ``variance``."""
     def one(w):
-        return model.predict_batch([w.observed], scene, [w.t_now], variance=variance)
+        return model.predict_batch([w.observed], scene, [w.t_now], variance=variance
+                                   ).prediction_set(0, model.method)
 
     for w in wins[:3]:
         one(w)

@@ -126,13 +126,18 @@ def check_bench(path: Path, data: Any) -> dict:
     for key in BENCH_REQUIRED:
         if key not in data:
             raise ResultsError(f"{path}: missing key {key!r}")
-    for key, val in data.items():
+    def leaves(val: Any, where: str) -> None:
         if isinstance(val, dict):
             for sub, v in val.items():
-                if not (_is_num(v) or isinstance(v, str)):
-                    raise ResultsError(f"{path}: {key}.{sub} is not a number or string")
+                leaves(v, f"{where}.{sub}")
+        elif isinstance(val, list):
+            for i, v in enumerate(val):
+                leaves(v, f"{where}[{i}]")
         elif not (_is_num(val) or isinstance(val, (str, bool)) or val is None):
-            raise ResultsError(f"{path}: {key!r} is not a number, string or object")
+            raise ResultsError(f"{path}: {where} is not a number, string or object")
+
+    for key, val in data.items():
+        leaves(val, key)
     return data
 
 
@@ -170,10 +175,14 @@ def load_inputs(results: Path, figures: Path) -> dict:
     post_path = figures / "transition_posterior.md"
     if post_path.is_file():
         posterior_md = post_path.read_text(encoding="utf-8")
+    compile_fig = None
+    comp_path = figures / "compile_rollout.json"
+    if comp_path.is_file():
+        compile_fig = check_bench(comp_path, _read_json(comp_path))
     figure_files = sorted(p.name for p in figures.iterdir() if p.is_file()) \
         if figures.is_dir() else []
     return {"tables": tables, "bench": bench, "calibration": calibration,
-            "posterior_md": posterior_md, "figures": figure_files}
+            "posterior_md": posterior_md, "figures": figure_files, "compile": compile_fig}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -392,6 +401,8 @@ FIGURE_COMMANDS = {
     "transition_posterior.md": "`python experiments/transition_posterior.py`",
     "transition_context_effect.png": "`python experiments/transition_posterior.py`",
     "transition_inference.md": "`python experiments/transition_posterior.py --measure`",
+    "compile_rollout.json": "`compile_rollout.json` of `python experiments/compile_rollout.py "
+                            "out/compile`",
 }
 for _rec in RECORDINGS:
     FIGURE_COMMANDS[f"sind_{_rec}_map.png"] = "`python experiments/sind_maps.py`"
@@ -1198,6 +1209,14 @@ BENCH_DESCRIPTIONS = {
     "reproduce_quick_s": "a small quick cross-validation, the same run serially (`jobs1`) "
                          "and with 2 worker processes (`jobs2`; wall s); `speedup` = "
                          "`jobs1 / jobs2`",
+    "predict_single_ms_fast": "one `predict` call with fast variances (ms)",
+    "predict_batch_ms_per_ped_fast": "`predict_batch` with fast variances, per pedestrian (ms)",
+    "predict_batch_stages_ms_per_ped_fast": "stages of the largest batch with fast variances, "
+                                            "per pedestrian (ms)",
+    "fast_var_max_path_err_m": "fast against exact variances at the default rank: largest path "
+                               "difference (m)",
+    "fast_var_max_weight_err": "fast against exact variances at the default rank: largest "
+                               "weight difference",
 }
 
 # (key, subkey, comparison, target, text of the target); targets are requirements, not results
@@ -1208,6 +1227,11 @@ BENCH_TARGETS = [
     ("predict_single_ms", None, "<=", 5.0, "<= 5 ms"),
     ("predict_batch_ms_per_ped", "1024", "<=", 0.1, "<= 0.1 ms per pedestrian"),
     ("speedup_vs_gpytorch_loop", None, ">=", 100.0, ">= 100x"),
+    ("predict_batch_ms_per_ped_fast", "1024", "<=", 0.3,
+     "<= 0.3 ms per pedestrian with fast variances"),
+    ("fast_var_max_path_err_m", None, "<=", 0.01, "<= 0.01 m"),
+    ("fast_var_max_weight_err", None, "<=", 1e-3, "<= 1e-3"),
+    ("reproduce_quick_s", "speedup", ">=", 1.6, ">= 1.6x with 2 workers"),
 ]
 
 
@@ -1229,6 +1253,67 @@ def bench_value(v: Any) -> str:
     return f"`{v}`"
 
 
+def fast_variance_table(fv: Any) -> list[str]:
+    """The fast-variance figures of the bench, one row per rank of the low-rank cache."""
+    if not isinstance(fv, dict) or not isinstance(fv.get("ranks"), dict):
+        return []
+    out = para(
+        f"Fast predictive variances (`GPBank(variance=\"fast\")`, scheme `{fv['scheme']}`) "
+        f"against the exact ones on {fv['n_windows']} sliding windows of the bench model, per "
+        f"rank of the low-rank cache; the source stage is timed on a batch of {fv['batch']} "
+        f"({num(fv['source_ms_per_ped_exact'], 3)} ms per pedestrian exact). Paths differ only "
+        "where the source atom or the candidates changed.")
+    body = []
+    for r in sorted(fv["ranks"], key=_sub_key):
+        f = fv["ranks"][r]
+        body.append([r, f"{f['var_rel_max']:.2g}", f"{f['path_max_m']:.3g}",
+                     f"{f['weight_max']:.2g}", f"{f['nll_mean_diff']:+.2g}",
+                     str(f["source_changes"]), num(f["source_ms_per_ped"], 3),
+                     num(f["speedup_source"], 2)])
+    out += md_table(["rank", "max rel. variance error", "max path diff (m)", "max weight diff",
+                     "mean NLL diff", "windows with another source", "source ms / ped",
+                     "source speedup"], body) + [""]
+    return out
+
+
+def compile_table(fig: Any) -> list[str]:
+    """``figures/compile_rollout.json``: torch.compile of the rollout of one pedestrian."""
+    if not isinstance(fig, dict) or "eager" not in fig:
+        return []
+    out = para(
+        f"torch.compile of the rollout on CPU (`python experiments/compile_rollout.py`, "
+        f"[`compile_rollout.json`]({FIGURES_LINK}/compile_rollout.json)): the rollout of "
+        f"one pedestrian's candidates, H = {fig['H']} steps, {fig['n_windows']} decision "
+        f"windows of the bench model, torch {fig['torch']}, {fig['threads']} threads, backend "
+        f"`{fig.get('backend', 'inductor')}`. Compile time is cold (an empty inductor cache) and "
+        "includes the recompilation on a later window's shapes.")
+    body = []
+    for name in ("eager", "compiled_function", "compiled_step", "compiled_loop"):
+        f = fig.get(name)
+        if not isinstance(f, dict):
+            continue
+        be = f.get("break_even_predictions")
+        body.append([f"`{name}`", num(f["compile_s"], 1), num(f["steady_ms"], 2),
+                     num(f["speedup"], 2), "–" if be is None else str(be),
+                     f"{f['max_abs_diff_m']:.1g}"])
+    out += md_table(["variant", "compile s", "steady ms", "speedup", "break-even predictions",
+                     "max diff (m)"], body) + [""]
+    loop, step = fig.get("compiled_loop"), fig.get("compiled_step")
+    if isinstance(loop, dict) and isinstance(step, dict):
+        out += para(
+            "Compiling the step function alone does not win: each of the 50 calls pays the "
+            "compiled graph's guards and dispatch, about what the eager operations cost. "
+            "Compiling `rollout_entries` as it stands is slower still: the entry slicing builds "
+            "a `GPEntries` per chunk (a graph break). Only the 50 steps unrolled in one graph "
+            f"win, {num(loop['speedup'], 1)}x at steady state, after {num(loop['compile_s'], 0)} "
+            f"s of compiling: they repay it after {loop['break_even_predictions']} single "
+            "predictions. The estimator therefore does not compile (nothing requires a "
+            "compiler); a long-running service predicting one pedestrian at a time is where "
+            "the unrolled loop would pay, and it needs the feature programs' tables passed as "
+            "tensors (a program is a closure rebuilt for every prediction's signal times).")
+    return out
+
+
 def sec_bench(inp: dict) -> list[str]:
     out = ["## Speed benchmark", ""]
     bench = inp["bench"]
@@ -1240,6 +1325,8 @@ def sec_bench(inp: dict) -> list[str]:
         return out + para("`results/bench.json` is missing; run the command above.")
     body = []
     for key in sorted(bench):
+        if key == "fast_variance":
+            continue  # its own table below
         v = bench[key]
         desc = BENCH_DESCRIPTIONS.get(key, "")
         if isinstance(v, dict):
@@ -1263,6 +1350,9 @@ def sec_bench(inp: dict) -> list[str]:
         out += [f"Against the speed targets ({bench.get('threads', '?')} threads, "
                 f"`{bench.get('device', '?')}`, `{bench.get('dtype', '?')}`):", ""]
         out += md_table(["measure", "measured", "target", ""], targets) + [""]
+
+    out += fast_variance_table(bench.get("fast_variance"))
+    out += compile_table(inp.get("compile"))
 
     def reading() -> list[str]:
         st = bench["predict_batch_stages_ms_per_ped"]
