@@ -120,10 +120,11 @@ def check_table(path: Path, data: Any) -> dict:
     return data
 
 
-def check_bench(path: Path, data: Any) -> dict:
+def check_bench(path: Path, data: Any, required: tuple[str, ...] = BENCH_REQUIRED) -> dict:
+    """A JSON object of ``required`` keys whose leaves are numbers, strings or None."""
     if not isinstance(data, dict):
         raise ResultsError(f"{path}: expected a JSON object")
-    for key in BENCH_REQUIRED:
+    for key in required:
         if key not in data:
             raise ResultsError(f"{path}: missing key {key!r}")
     def leaves(val: Any, where: str) -> None:
@@ -178,7 +179,7 @@ def load_inputs(results: Path, figures: Path) -> dict:
     compile_fig = None
     comp_path = figures / "compile_rollout.json"
     if comp_path.is_file():
-        compile_fig = check_bench(comp_path, _read_json(comp_path))
+        compile_fig = check_bench(comp_path, _read_json(comp_path), ("H", "eager", "torch"))
     figure_files = sorted(p.name for p in figures.iterdir() if p.is_file()) \
         if figures.is_dir() else []
     return {"tables": tables, "bench": bench, "calibration": calibration,
@@ -1227,6 +1228,7 @@ BENCH_TARGETS = [
     ("predict_single_ms", None, "<=", 5.0, "<= 5 ms"),
     ("predict_batch_ms_per_ped", "1024", "<=", 0.1, "<= 0.1 ms per pedestrian"),
     ("speedup_vs_gpytorch_loop", None, ">=", 100.0, ">= 100x"),
+    ("predict_single_ms_fast", None, "<=", 5.0, "<= 5 ms (with fast variances)"),
     ("predict_batch_ms_per_ped_fast", "1024", "<=", 0.3,
      "<= 0.3 ms per pedestrian with fast variances"),
     ("fast_var_max_path_err_m", None, "<=", 0.01, "<= 0.01 m"),
@@ -1276,7 +1278,7 @@ def fast_variance_table(fv: Any) -> list[str]:
     return out
 
 
-def compile_table(fig: Any) -> list[str]:
+def compile_table(fig: Any, single_ms: Any = None) -> list[str]:
     """``figures/compile_rollout.json``: torch.compile of the rollout of one pedestrian."""
     if not isinstance(fig, dict) or "eager" not in fig:
         return []
@@ -1300,8 +1302,13 @@ def compile_table(fig: Any) -> list[str]:
                      "max diff (m)"], body) + [""]
     loop, step = fig.get("compiled_loop"), fig.get("compiled_step")
     if isinstance(loop, dict) and isinstance(step, dict):
+        share = ""
+        if _is_num(single_ms):
+            share = (f"The eager rollout of one pedestrian takes "
+                     f"{num(fig['eager']['steady_ms'], 1)} ms of the bench's "
+                     f"{num(single_ms, 1)} ms single prediction. ")
         out += para(
-            "Compiling the step function alone does not win: each of the 50 calls pays the "
+            share + "Compiling the step function alone does not win: each of the 50 calls pays the "
             "compiled graph's guards and dispatch, about what the eager operations cost. "
             "Compiling `rollout_entries` as it stands is slower still: the entry slicing builds "
             "a `GPEntries` per chunk (a graph break). Only the 50 steps unrolled in one graph "
@@ -1352,7 +1359,7 @@ def sec_bench(inp: dict) -> list[str]:
         out += md_table(["measure", "measured", "target", ""], targets) + [""]
 
     out += fast_variance_table(bench.get("fast_variance"))
-    out += compile_table(inp.get("compile"))
+    out += compile_table(inp.get("compile"), bench.get("predict_single_ms"))
 
     def reading() -> list[str]:
         st = bench["predict_batch_stages_ms_per_ped"]
