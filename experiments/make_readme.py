@@ -465,7 +465,8 @@ def sec_overview(inp: dict) -> list[str]:
     out = ["## Learned models against constant velocity", ""]
     out += para(
         "For every Table I file (all cases): constant velocity (CVM) beside the best learned row "
-        "on accuracy (higher is better), FDE and NLL (lower is better). Computed from the JSONs.")
+        "on accuracy (higher is better), FDE and NLL (lower is better); the synthetic `Oracle` "
+        "row is a bound, not a learned row. Computed from the JSONs.")
     body = []
     order = (["synthetic_table1.json"]
              + [sind_name(r, p) for r in RECORDINGS for p in PROTOCOLS]
@@ -478,7 +479,8 @@ def sec_overview(inp: dict) -> list[str]:
             cvm = row_of(data, "CVM")
         except Missing:
             continue
-        learned = [r for r in data["rows"] if r["method"] != "CVM"]
+        # the Oracle reads the simulator's truth: a bound, not a learned row
+        learned = [r for r in data["rows"] if r["method"] not in ("CVM", "Oracle")]
         if not learned:
             continue
         def best(key: str, nd: int, high: bool, learned: list = learned) -> str:
@@ -509,7 +511,19 @@ def sec_overview(inp: dict) -> list[str]:
     def reading() -> list[str]:
         sliding = [inp["tables"].get(sind_name(r, "sliding")) for r in RECORDINGS]
         if not all(learned_below_cvm(d) for d in sliding):
-            return []
+            b = [row_of(d, "B-CASNSC-3") for d in sliding]
+            c = [row_of(d, "CVM") for d in sliding]
+            if not all(x["nll"] < y["nll"] and x["accuracy_pct"] >= y["accuracy_pct"] - 0.5
+                       for x, y in zip(b, c)):
+                return []
+            return para(
+                "On the two SinD recordings (sliding protocol) the project's model B-CASNSC-3 "
+                "reaches constant velocity's accuracy ("
+                + " and ".join(f"{num(x['accuracy_pct'], 1)}% against "
+                               f"{num(y['accuracy_pct'], 1)}%" for x, y in zip(b, c))
+                + ") with a lower mixture NLL; that it is better on turning windows is not "
+                "established (see [the SinD readings](#reading-the-sind-results)). The paper's "
+                "rows stay below constant velocity there.")
         decision = [inp["tables"].get(sind_name(r, "decision")) for r in RECORDINGS]
         dec = " and ".join(str(d["n_cases"]) for d in decision if d is not None)
         return para(
@@ -878,21 +892,23 @@ def sind_notes(tabs: dict) -> list[str]:
             f"{num(val(cc_s, 'CVM', 'accuracy_pct', 'turning'), 0)}%.")
 
     def n2() -> list[str]:
-        a = lambda d, m, s: num(val(d, m, "accuracy_pct", s), 0)  # noqa: E731
+        a = lambda d, m, s=None: num(val(d, m, "accuracy_pct", s), 1)  # noqa: E731
         return bullet(
-            "**CASNSC-3 does not beat CVM clearly there.** On turning windows it scores "
-            f"{a(cq_s, 'CASNSC-3', 'turning')}% (Chongqing) and {a(cc_s, 'CASNSC-3', 'turning')}% "
-            f"(Changchun) against CVM's {a(cq_s, 'CVM', 'turning')}% and "
-            f"{a(cc_s, 'CVM', 'turning')}%, with wide, overlapping intervals "
-            f"({val(cq_s, 'CVM', 'n_cases', 'turning')} and "
-            f"{val(cc_s, 'CVM', 'n_cases', 'turning')} turning windows), and it "
-            f"loses on straight windows ({a(cq_s, 'CASNSC-3', 'straight')}% and "
-            f"{a(cc_s, 'CASNSC-3', 'straight')}% against {a(cq_s, 'CVM', 'straight')}%). The "
-            "dictionary methods all behave alike; ASNSC and CASNSC-1/2 are slightly better than "
-            "CASNSC-3 on straight windows."
-            + (" Over all windows every learned row is below CVM on accuracy, FDE and NLL on "
-               "both recordings." if learned_below_cvm(cq_s) and learned_below_cvm(cc_s)
-               else ""))
+            "**The paper's rows stay below CVM; the project's rows reach it.** CASNSC-3 scores "
+            f"{a(cq_s, 'CASNSC-3')}% (Chongqing) and {a(cc_s, 'CASNSC-3')}% (Changchun) over "
+            f"the sliding windows against CVM's {a(cq_s, 'CVM')}% and {a(cc_s, 'CVM')}%, and "
+            f"loses most on straight windows ({a(cq_s, 'CASNSC-3', 'straight')}% and "
+            f"{a(cc_s, 'CASNSC-3', 'straight')}% against {a(cq_s, 'CVM', 'straight')}% and "
+            f"{a(cc_s, 'CVM', 'straight')}%); ASNSC and CASNSC-1/2 behave alike. B-CASNSC-3 "
+            f"(the project's model) scores {a(cq_s, 'B-CASNSC-3')}% and "
+            f"{a(cc_s, 'B-CASNSC-3')}%, and ASNSC-CV (no map) {a(cq_s, 'ASNSC-CV')}% and "
+            f"{a(cc_s, 'ASNSC-CV')}%: keeping on is one of their candidates and the behaviour "
+            "categorical gives it most of the weight on straight windows. Paired on the same "
+            "windows (track-clustered bootstrap): in Chongqing, "
+            + paired_sentence(cq_s, "B-CASNSC-3") + " In Changchun, "
+            + paired_sentence(cc_s, "B-CASNSC-3")
+            + f" ({val(cq_s, 'CVM', 'n_cases', 'turning')} and "
+            f"{val(cc_s, 'CVM', 'n_cases', 'turning')} turning windows.)")
 
     def n3() -> list[str]:
         return bullet(
@@ -912,21 +928,18 @@ def sind_notes(tabs: dict) -> list[str]:
     def n4() -> list[str]:
         b = lambda d, m, k: val(d, m, k)  # noqa: E731
         return bullet(
-            "**B-CASNSC-3 fixes the NLL, not the accuracy.** Its NLL is far below every other "
-            f"dictionary row (e.g. {num(b(cq_d, 'B-CASNSC-3', 'nll'), 1)} against "
-            f"{num(b(cq_d, 'CASNSC-3', 'nll'), 1)} nats/step for CASNSC-3 on the Chongqing "
-            f"decision cases, {num(b(cc_s, 'B-CASNSC-3', 'nll'), 1)} against "
-            f"{num(b(cc_s, 'CASNSC-3', 'nll'), 1)} on the Changchun sliding windows), because "
-            "the inner-split fit scales the positional std up several times and tempers the "
-            "likelihood; the price is a large AUC. Its Brier and ECE on the Changchun sliding "
-            f"windows ({num(b(cc_s, 'B-CASNSC-3', 'brier'), 3)} / "
-            f"{num(b(cc_s, 'B-CASNSC-3', 'ece'), 3)}) are the lowest of the dictionary rows; on "
-            "the sliding windows its accuracy is about one point below CASNSC-3's "
-            f"({num(b(cq_s, 'B-CASNSC-3', 'accuracy_pct'), 1)}% against "
-            f"{num(b(cq_s, 'CASNSC-3', 'accuracy_pct'), 1)}% in Chongqing, "
-            f"{num(b(cc_s, 'B-CASNSC-3', 'accuracy_pct'), 1)}% against "
-            f"{num(b(cc_s, 'CASNSC-3', 'accuracy_pct'), 1)}% in Changchun). Constant velocity "
-            "remains the best-calibrated model on these mostly straight windows.")
+            "**B-CASNSC-3 is sharper in likelihood, CVM better calibrated in its weights.** "
+            "B-CASNSC-3's mixture NLL is below CVM's on the sliding windows "
+            f"({num(b(cq_s, 'B-CASNSC-3', 'nll'), 2)} against {num(b(cq_s, 'CVM', 'nll'), 2)} "
+            f"nats/step in Chongqing, {num(b(cc_s, 'B-CASNSC-3', 'nll'), 2)} against "
+            f"{num(b(cc_s, 'CVM', 'nll'), 2)} in Changchun; CASNSC-3's are "
+            f"{num(b(cq_s, 'CASNSC-3', 'nll'), 1)} and {num(b(cc_s, 'CASNSC-3', 'nll'), 1)}): the "
+            "inner-split fit scales the positional std and tempers the likelihood. Its ECE "
+            f"({num(b(cq_s, 'B-CASNSC-3', 'ece'), 3)} and {num(b(cc_s, 'B-CASNSC-3', 'ece'), 3)}) "
+            f"stays above CVM's ({num(b(cq_s, 'CVM', 'ece'), 3)} and "
+            f"{num(b(cc_s, 'CVM', 'ece'), 3)}): with one candidate of weight 1, CVM's "
+            "confidence is its accuracy on these mostly straight windows, while keeping on and "
+            "a straight pattern are near duplicates of which only the closer counts as correct.")
 
     for fn in (n1, n2, n3, n4):
         lines = note(fn)
@@ -979,7 +992,8 @@ def paired_sentence(t: dict | None, method: str) -> str:
     acc, tur, fde, nll = d("accuracy_pct"), d("accuracy_pct", "turning"), d("fde_m"), d("nll")
 
     def iv(p, nd):
-        return f"{p['diff']:+.{nd}f} [{p['ci95'][0]:+.{nd}f}, {p['ci95'][1]:+.{nd}f}]"
+        r = [round(v, nd) + 0.0 for v in (p["diff"], *p["ci95"])]  # + 0.0: no "-0.00"
+        return f"{r[0]:+.{nd}f} [{r[1]:+.{nd}f}, {r[2]:+.{nd}f}]"
 
     lo, hi = round(tur["ci95"][0], 2), round(tur["ci95"][1], 2)
     sig = ("a gain whose interval excludes zero" if lo > 0 else
