@@ -385,6 +385,10 @@ for _name in ABLATION_FILES:
     COMMANDS[_name] = (f"the ablation of the project's model on {_where}",
                        "python experiments/ablation.py out/ablation")
 
+COMMANDS["transfer_synthetic.json"] = (
+    "fitted on the default synthetic geometry, tested on the second one (decision protocol)",
+    "python experiments/transfer_synthetic.py out/transfer  # out/transfer/transfer.json")
+
 COMMANDS["oracle_synthetic_decision.json"] = (
     "the route oracle (true route probabilities over the routes) beside CVM, synthetic "
     "intersection, decision protocol, Table I folds",
@@ -810,12 +814,12 @@ def sec_ard() -> list[str]:
 def sec_transfer_synthetic(inp: dict) -> list[str]:
     out = ["## Transfer to a new synthetic intersection", ""]
     out += para(
-        "`python experiments/transfer_synthetic.py out/transfer` fits CVM, ASNSC and CASNSC-3 on "
-        "the default geometry (218 training tracks) and tests them on the simulator's second "
-        "geometry (wider road, narrower sidewalk, larger corner radius, another rotation; "
-        "decision cases). It writes `out/transfer/transfer.json`, which is not stored in "
-        "`results/` (copy it to `results/transfer_synthetic.json` to get its table in this "
-        "file).")
+        "`python experiments/transfer_synthetic.py out/transfer` fits CVM, ASNSC, CASNSC-3, "
+        "ASNSC-CV and B-CASNSC-3 on the default geometry (218 training tracks) and tests them "
+        "on the simulator's second geometry (wider road, narrower sidewalk, larger corner "
+        "radius, another rotation; decision cases), beside `Oracle`, the simulator's true "
+        "route probabilities on the target. It writes `out/transfer/transfer.json`, stored as "
+        "`results/transfer_synthetic.json`.")
     if "transfer_synthetic.json" not in inp["tables"]:
         out += para(
             "What a past run showed, without its numbers: ASNSC's GPs see positions they never "
