@@ -5,7 +5,9 @@ dictionary is a grid over one scene's world coordinates, so atoms (and the trans
 between them) of two intersections do not line up. CASNSC-3 predicts from scene-relative
 features only (curb distances to the nearest corner, its signals, corner-frame velocities),
 so a model fitted on one intersection can be *applied* to the other; this script measures
-how well that carries over, beside constant velocity (which needs no training).
+how well that carries over, beside constant velocity (which needs no training) and ASNSC-CV
+(no map: world-position GPs with the constant-velocity prior mean and keep-going, so on
+another intersection only its keep-going and its prior mean carry over).
 
     python experiments/transfer_sind.py [OUT_DIR] [--protocol sliding|decision]
 
@@ -46,7 +48,9 @@ def main(argv: list[str]) -> int:
         return 0
     out.mkdir(parents=True, exist_ok=True)
     methods, _ = standard_methods(quick=SMOKE)
-    names = ("CVM", "CASNSC-3") if SMOKE else ("CVM", "CASNSC-3", "B-CASNSC-3")
+    # ASNSC-CV reads no map: its GPs see world positions of the other intersection, so only
+    # its keep-going behaviour carries over
+    names = ("CVM", "CASNSC-3") if SMOKE else ("CVM", "ASNSC-CV", "CASNSC-3", "B-CASNSC-3")
     methods = {k: methods[k] for k in names}
     pairs = [(0, 1)] if SMOKE else [(0, 1), (1, 0)]
     md = []
