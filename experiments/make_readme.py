@@ -982,10 +982,19 @@ def sec_sind_transfer(inp: dict) -> list[str]:
                 f"Fitted on {CITY[RECORDINGS[x]]}, tested on {CITY[RECORDINGS[y]]}: "
                 + paired_sentence(t, "B-CASNSC-3")
                 + f" CASNSC-3 (count weights): {num(val(t, 'CASNSC-3', 'accuracy_pct'), 1)}% "
-                f"against CVM's {num(val(t, 'CVM', 'accuracy_pct'), 1)}%.")
+                f"against CVM's {num(val(t, 'CVM', 'accuracy_pct'), 1)}%." + map_free(t))
         return lines
 
-    out += note(reading)
+    def map_free(t: dict) -> str:
+        try:
+            return (" ASNSC-CV (no map): "
+                    f"{num(val(t, 'ASNSC-CV', 'accuracy_pct'), 1)}%, top-candidate FDE "
+                    f"{num(val(t, 'ASNSC-CV', 'fde_m'), 2)} m against CVM's "
+                    f"{num(val(t, 'CVM', 'fde_m'), 2)} m.")
+        except Missing:
+            return ""
+
+    out += note(reading) + [""]
     return out
 
 

@@ -256,8 +256,9 @@ class CASNSC(Estimator):
         if self.transition_model == "bayes" and scene is None:
             raise ParameterError("transition_model='bayes' needs a scene (its context features "
                                  "read the signals and the corners)")
-        # an inner model of _held_out may be given the stage and the transition model that
-        # its sibling with the other prior mean learned on the same tracks (neither reads it)
+        # an inner model of _held_out may be given the dictionary stage and the transition
+        # model that its sibling learned on the same tracks with another prior mean (neither
+        # depends on the prior mean)
         given = self.__dict__.pop("_shared_fit", None)
         stage = given[0] if given is not None else self.learn_dictionary(tracks, scene)
         seg = stage.segmentation
