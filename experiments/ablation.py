@@ -6,7 +6,9 @@ project's model with its defaults: Bayesian transitions, keep-going and waiting 
 categories, the prior mean chosen on held-out training tracks, ``prior_mean="auto"``);
 ``B-CASNSC-3 CV mean`` (the same with the constant-velocity prior mean fixed); and that with
 one component off: ``-wait`` (keep-going only), ``-behaviours`` (neither keep-going nor
-waiting), ``-prior-mean`` (the zero prior mean). Every row fits with the estimator's
+waiting), ``-prior-mean`` (the zero prior mean); ``motion-only behaviours``: the behaviour
+categorical without the nearest corner's signals and curb distances
+(``behaviour_context=()``, as ASNSC-CV's). Every row fits with the estimator's
 defaults otherwise (``n_atoms="auto"``) and the same folds and seed. On the synthetic
 intersection, whose fits are 3-4 times slower, only ``CVM``, ``Oracle`` (the simulator's
 route probabilities: the best any predictor can reach), ``ASNSC-CV``, ``B-CASNSC-3`` and
@@ -58,6 +60,7 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
         "B-CASNSC-3 -wait": lambda: CASNSC(behaviours=("keep",), **cv),
         "B-CASNSC-3 -behaviours": lambda: CASNSC(behaviours=(), **cv),
         "B-CASNSC-3 -prior-mean": lambda: CASNSC(prior_mean="zero", **b3),
+        "B-CASNSC-3 motion-only behaviours": lambda: CASNSC(behaviour_context=(), **b3),
     }
     if SMOKE or synthetic_tracks is not None:  # 3-4x slower fits: the headline rows only
         keep = ("CVM", "ASNSC-CV", "B-CASNSC-3") + (() if SMOKE else ("B-CASNSC-3 CV mean",))

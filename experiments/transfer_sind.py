@@ -21,6 +21,7 @@ import os
 import sys
 from pathlib import Path
 
+from bayes_casnsc import CASNSC
 from bayes_casnsc.evaluation import evaluate_transfer, table_markdown
 from bayes_casnsc.methods import standard_methods
 
@@ -52,6 +53,9 @@ def main(argv: list[str]) -> int:
     # its keep-going behaviour carries over
     names = ("CVM", "CASNSC-3") if SMOKE else ("CVM", "ASNSC-CV", "CASNSC-3", "B-CASNSC-3")
     methods = {k: methods[k] for k in names}
+    if not SMOKE:  # the behaviour categorical without the scene context, as ASNSC-CV's
+        methods["B-CASNSC-3 motion-only behaviours"] = lambda: CASNSC(
+            feature_set="casnsc3", transition_model="bayes", behaviour_context=())
     pairs = [(0, 1)] if SMOKE else [(0, 1), (1, 0)]
     md = []
     for a, b in pairs:

@@ -112,6 +112,11 @@ class CASNSC(Estimator):
         scene, the nearest corner's signals and curb distances), fitted on every window of
         the training tracks (:class:`~bayes_casnsc.behaviours.BehaviourModel`); the
         patterns' candidates share ``p(pattern)``
+    behaviour_context : ``"auto"`` (default: the nearest corner's signals and curb distances,
+        ``("signals", "curbs")``, for feature sets that read the scene; none otherwise) or a
+        tuple of context groups of :func:`~bayes_casnsc.transitions.transition_context`
+        (``()``: the observed motion only) beside the motion features of the behaviour
+        categorical
     held_out_folds : int, how the training tracks are held out for B-CASNSC's tempering and
         the behaviour labels: ``1`` (default) one model fitted on 80 % of them predicts the
         other 20 %; ``K >= 2`` K models cross-fitted so that every training track is
@@ -152,7 +157,8 @@ class CASNSC(Estimator):
                  transition_features: tuple[str, ...] = ("signals",),
                  transition_config: Any = None, temper: bool = True,
                  marginalize_source: bool = False, prior_mean: str = "auto",
-                 behaviours: Any = "auto", held_out_folds: int = 1, seed: int = 0,
+                 behaviours: Any = "auto", behaviour_context: Any = "auto",
+                 held_out_folds: int = 1, seed: int = 0,
                  progress: bool = False):
         self.feature_set = feature_set
         self.n_atoms = n_atoms
@@ -176,6 +182,7 @@ class CASNSC(Estimator):
         self.marginalize_source = marginalize_source
         self.prior_mean = prior_mean
         self.behaviours = behaviours
+        self.behaviour_context = behaviour_context
         self.held_out_folds = held_out_folds
         self.seed = seed
         self.progress = progress
@@ -213,11 +220,19 @@ class CASNSC(Estimator):
         if not (isinstance(self.behaviours, str) and self.behaviours == "auto"):
             check_behaviours(self.behaviours)
         context_feature_names(self.transition_features)  # raises on unknown groups
+        if not (isinstance(self.behaviour_context, str) and self.behaviour_context == "auto"):
+            if isinstance(self.behaviour_context, str):
+                raise ParameterError(f"behaviour_context must be 'auto' or a tuple of context "
+                                     f"groups, got {self.behaviour_context!r}")
+            if tuple(self.behaviour_context):  # () is the motion only
+                context_feature_names(tuple(self.behaviour_context))
         check_instance("transition_config", self.transition_config, TransitionModelConfig,
                        allow_none=True)
         idle = _COUNTS_ONLY if self.transition_model == "bayes" else _BAYES_ONLY
         if self._behaviours:  # the behaviour categorical reads transition_config too
             idle = tuple(p for p in idle if p != "transition_config")
+        else:
+            idle += ("behaviour_context",)
         if not (self._behaviours or len(self._prior_options()) > 1
                 or (self.transition_model == "bayes" and self.temper)):
             idle += ("held_out_folds",)  # nothing is held out
@@ -256,6 +271,9 @@ class CASNSC(Estimator):
         if self.transition_model == "bayes" and scene is None:
             raise ParameterError("transition_model='bayes' needs a scene (its context features "
                                  "read the signals and the corners)")
+        if self._behaviours and self._behaviour_context(fs) and scene is None:
+            raise ParameterError(f"behaviour_context={self.behaviour_context!r} reads the scene; "
+                                 "pass fit(tracks, scene) or behaviour_context=()")
         # an inner model of _held_out may be given the dictionary stage and the transition
         # model that its sibling learned on the same tracks with another prior mean (neither
         # depends on the prior mean)
@@ -361,7 +379,8 @@ class CASNSC(Estimator):
         out: dict[str, list] = {p: [] for p in priors}
         if any(len(inner) < max(2, K) or not len(val) for inner, val in splits):
             return out
-        over = {"progress": False, "behaviours": (), "held_out_folds": 1}
+        over = {"progress": False, "behaviours": (), "behaviour_context": "auto",
+                "held_out_folds": 1}
         if self.transition_model == "bayes":
             over["temper"] = False
         else:
@@ -399,7 +418,7 @@ class CASNSC(Estimator):
 
         label_tracks = TrackSet([tr for _, val in held_out for tr in val]) if held_out else None
         return BehaviourModel(
-            self._behaviours, BEHAVIOUR_CONTEXT if fs.needs_scene else (), self.transition_config,
+            self._behaviours, self._behaviour_context(fs), self.transition_config,
             dt=self.dt, obs_s=self.obs_s, horizon_s=self.horizon_s).fit(
                 tracks, scene, label_tracks=label_tracks,
                 pattern_candidates=pattern_candidates if held_out else None)
@@ -423,6 +442,12 @@ class CASNSC(Estimator):
         first option."""
         prior = self.__dict__.get("prior_mean_") or self._prior_options()[0]
         return prior == "constant_velocity"
+
+    def _behaviour_context(self, fs) -> tuple[str, ...]:
+        """The context groups of the behaviour categorical (``behaviour_context``)."""
+        if isinstance(self.behaviour_context, str):  # "auto"
+            return BEHAVIOUR_CONTEXT if fs.needs_scene else ()
+        return tuple(self.behaviour_context)
 
     @property
     def _behaviours(self) -> tuple[str, ...]:

@@ -32,8 +32,9 @@ def _params_state(params: dict[str, Any]) -> dict[str, Any]:
     if params["transition_config"] is not None:
         params["transition_config"] = asdict(params["transition_config"])
     params["transition_features"] = list(params["transition_features"])
-    if not isinstance(params.get("behaviours", "auto"), str):
-        params["behaviours"] = list(params["behaviours"])
+    for name in ("behaviours", "behaviour_context"):
+        if not isinstance(params.get(name, "auto"), str):
+            params[name] = list(params[name])
     return params
 
 
@@ -43,8 +44,9 @@ def _params_from_state(params: dict[str, Any]) -> dict[str, Any]:
         params["transition_config"] = TransitionModelConfig(**params["transition_config"])
     if "transition_features" in params:
         params["transition_features"] = tuple(params["transition_features"])
-    if isinstance(params.get("behaviours"), list):
-        params["behaviours"] = tuple(params["behaviours"])
+    for name in ("behaviours", "behaviour_context"):
+        if isinstance(params.get(name), list):
+            params[name] = tuple(params[name])
     return params
 
 
