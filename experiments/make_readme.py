@@ -1175,7 +1175,34 @@ def sec_ablation(inp: dict) -> list[str]:
             f"{num(val(t, 'B-CASNSC-3 CV mean', 'ece'), 3)}), ASNSC-CV {a(t, 'ASNSC-CV')}%, "
             f"CVM {a(t, 'CVM')}%; the route oracle reaches {oracle}% on the same cases.")
 
-    out += note(reading) + note(synthetic) + [""]
+    def motion_only() -> list[str]:
+        m = "B-CASNSC-3 motion-only behaviours"
+        within = []
+        for rec in RECORDINGS:
+            t = tabs.get(f"ablation_{rec}_sliding.json")
+            within.append(f"{CITY[rec]} FDE {num(val(t, m, 'fde_m'), 2)} m and ECE "
+                          f"{num(val(t, m, 'ece'), 3)} against "
+                          f"{num(val(t, 'B-CASNSC-3', 'fde_m'), 2)} m and "
+                          f"{num(val(t, 'B-CASNSC-3', 'ece'), 3)}")
+        across = []
+        for x, y in ((0, 1), (1, 0)):
+            t = tabs.get(transfer_name(RECORDINGS[x], RECORDINGS[y]))
+            across.append(f"{CITY[RECORDINGS[x]]} to {CITY[RECORDINGS[y]]} FDE "
+                          f"{num(val(t, m, 'fde_m'), 2)} m against "
+                          f"{num(val(t, 'B-CASNSC-3', 'fde_m'), 2)} m (CVM "
+                          f"{num(val(t, 'CVM', 'fde_m'), 2)} m), ECE {num(val(t, m, 'ece'), 3)} "
+                          f"against {num(val(t, 'B-CASNSC-3', 'ece'), 3)}")
+        return bullet(
+            f"`{m}` (`behaviour_context=()`: the behaviour categorical reads the observed "
+            "motion only, as ASNSC-CV's, not the nearest corner's signals and curb distances): "
+            "within a recording it changes little (" + "; ".join(within) + "). Across the two "
+            "intersections (`python experiments/transfer_sind.py`) it is better where the "
+            "default is worst (" + "; ".join(across) + "). The default is left as it is: the "
+            "evidence comes from these two recordings' test windows, and choosing the "
+            "behaviours' context for other intersections needs a rule on training data or a "
+            "held-out intersection.")
+
+    out += note(reading) + note(motion_only) + note(synthetic) + [""]
     out += para(
         "Lab note (2026-12-16). With the constant-velocity prior mean fixed, B-CASNSC-3 lost its "
         "former lead over CVM on the synthetic decision protocol (the `CV mean` row: the keep "

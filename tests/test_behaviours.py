@@ -17,6 +17,7 @@ from bayes_casnsc.behaviours import (
 from bayes_casnsc.behaviours.rollouts import TAU_GRID
 from bayes_casnsc.data.tracks import Track, TrackSet
 from bayes_casnsc.exceptions import DataError, NotFittedError, ParameterError
+from bayes_casnsc.features import get_feature_set
 from bayes_casnsc.transitions import TransitionModelConfig
 
 DT = 0.1
@@ -197,6 +198,31 @@ def test_asnsc_cv_needs_no_map_and_round_trips(small_dataset, tmp_path):
                                atol=1e-12)
     with pytest.raises(ParameterError, match="behaviours repeats a name"):
         CASNSC(behaviours=("keep", "keep")).fit(small_dataset.train)
+
+
+def test_behaviour_context_is_a_parameter(small_dataset, tmp_path):
+    from conftest import TEST_FIT
+
+    from bayes_casnsc import CASNSC
+
+    kw = dict(prior_mean="constant_velocity", behaviours=("keep",), transition_config=FAST,
+              **TEST_FIT)
+    m = CASNSC(feature_set="casnsc3", behaviour_context=["signals"], **kw).fit(
+        small_dataset.train, small_dataset.scene)
+    names = m.behaviour_model_.feature_names_
+    assert names[:3] == ("speed", "accel", "turn") and len(names) > 3
+    assert not any("curb" in n for n in names)  # the signals only, not the curb distances
+    m2 = CASNSC.load(m.save(tmp_path / "ctx.pt"))
+    assert m2.behaviour_context == ("signals",)
+    assert m2.behaviour_model_.feature_names_ == names
+    # "auto" with a scene-free feature set reads no context; a context needs the scene
+    assert CASNSC(**kw)._behaviour_context(get_feature_set("asnsc")) == ()
+    with pytest.raises(ParameterError, match="reads the scene"):
+        CASNSC(behaviour_context=("curbs",), **kw).fit(small_dataset.train)
+    with pytest.raises(ParameterError, match="no effect"):
+        CASNSC(behaviour_context=())._validate_params()  # no behaviours with the counts
+    with pytest.raises(ParameterError, match="behaviour_context must be"):
+        CASNSC(behaviour_context="none", **kw)._validate_params()
 
 
 def test_held_out_pattern_candidates_enter_the_labels():
