@@ -141,8 +141,7 @@ def _single_ms(model, wins, scene, variance: str = "exact") -> float:
     """Median wall time (ms) of single predictions, after a warm-up on the first three:
     :meth:`CASNSC.predict` (its batch of one, unpacked), with ``variance``."""
     def one(w):
-        return model.predict_batch([w.observed], scene, [w.t_now], variance=variance
-                                   ).prediction_set(0, model.method)
+        return model.predict_sets([w.observed], scene, [w.t_now], variance=variance)[0]
 
     for w in wins[:3]:
         one(w)

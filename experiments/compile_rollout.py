@@ -12,19 +12,20 @@ single decision windows, the rollout of every candidate of one pedestrian:
 * ``compiled_loop``: the ``H`` steps unrolled in one compiled graph (the paths only: the
   variance product after the loop is one matrix product either way).
 
-Each compiled variant calls the rule functions of the package (:func:`next_direction`, the
-bank's :meth:`~bayes_casnsc.patterns.bank.GPEntries.mean`) and is checked against the eager
-paths. Reported: ``compile_s`` (the first call, with an empty inductor cache, plus what the
-first calls on later windows took beyond their steady time), ``later_first_call_max_ms`` (the slowest
-first call on another window, with its own shapes and signal table: a recompilation shows
-here), ``steady_ms`` (median of repeated calls on each other window) and
-``break_even_predictions`` (how many predictions repay the compile time, where the variant
-is faster).
+Each compiled variant calls the package's step (:func:`rollout_step`: the bank's
+:meth:`~bayes_casnsc.patterns.bank.GPEntries.mean` and :func:`next_direction`) and is checked
+against the eager paths. Reported: ``compile_s`` (the first call, with an empty inductor
+cache, plus what the first calls on later windows took beyond their steady time),
+``later_first_call_max_ms`` (the slowest first call on another window, with its own shapes
+and signal table: a recompilation shows here), ``steady_ms`` (median of repeated calls on
+each other window) and ``break_even_predictions`` (how many predictions repay the compile
+time, where the variant is faster).
 
     python experiments/compile_rollout.py [OUT_DIR]
 
-Writes ``OUT_DIR/compile_rollout.json``. ``CI=1``: a light model, ``H = 2``, the eager and the compiled loop only, traced by dynamo
-without inductor (the smoke run checks the script, not the compiler).
+Writes ``OUT_DIR/compile_rollout.json``. ``CI=1``: a light model, ``H = 2``, the eager and
+the compiled loop only, traced by dynamo without inductor (the smoke run checks the script,
+not the compiler).
 """
 
 import json
@@ -39,7 +40,7 @@ import torch
 
 from bayes_casnsc import CASNSC
 from bayes_casnsc.casnsc import batch as B
-from bayes_casnsc.casnsc.rollout import next_direction, rollout_entries
+from bayes_casnsc.casnsc.rollout import rollout_entries, rollout_step
 from bayes_casnsc.data.synthetic import make_dataset
 from bayes_casnsc.features import get_feature_set
 from bayes_casnsc.methods import QUICK
@@ -53,13 +54,10 @@ REPO = Path(__file__).resolve().parents[1]
 
 def _step(entries, program, p0, q, direction, step, flat_ped, ones, init_dir,
           heading_prior: bool):
-    """One step of :func:`rollout_entries`' loop (the same operations)."""
-    E, c = step.shape
-    X, R = program((p0 + q).reshape(-1, 2), flat_ped)
-    mean = entries.mean(X.reshape(E, c, -1), ones)  # (E, c, 2)
-    if R is not None:
-        mean = (mean.reshape(-1, 1, 2) @ R).reshape(E, c, 2)
-    direction = next_direction(mean, direction, init_dir if heading_prior else None)
+    """One step of :func:`rollout_entries`' loop (:func:`rollout_step` and the position
+    update)."""
+    direction, _ = rollout_step(entries, program, p0 + q, flat_ped, ones, direction,
+                                init_dir if heading_prior else None)
     return q + step[..., None] * direction, direction
 
 

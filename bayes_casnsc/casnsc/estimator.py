@@ -274,9 +274,9 @@ class CASNSC(Estimator):
         if self._behaviours and self._behaviour_context(fs) and scene is None:
             raise ParameterError(f"behaviour_context={self.behaviour_context!r} reads the scene; "
                                  "pass fit(tracks, scene) or behaviour_context=()")
-        # an inner model of _held_out may be given the dictionary stage and the transition
-        # model that its sibling learned on the same tracks with another prior mean (neither
-        # depends on the prior mean)
+        # an inner model of _held_out is given the dictionary stage of its split and the
+        # transition model that a sibling learned on the same tracks with another prior mean
+        # (or None; neither depends on the prior mean)
         given = self.__dict__.pop("_shared_fit", None)
         stage = given[0] if given is not None else self.learn_dictionary(tracks, scene)
         seg = stage.segmentation
@@ -310,15 +310,13 @@ class CASNSC(Estimator):
         self.behaviour_model_ = None
         if bayes:
             support = self._candidate_support()
-            if given is not None and given[1].support_ == {k: tuple(v)
-                                                          for k, v in support.items()}:
+            if given is not None and given[1] is not None and given[1].support_ == {
+                    k: tuple(v) for k, v in support.items()}:
                 self.transition_model_ = given[1]
             else:
                 self.transition_model_ = fit_transition_model(
                     stage.tracks, seg, scene, support, self.transition_features,
                     self.transition_config, self.seed)
-        if self.__dict__.get("_inner_model"):
-            self._stage = stage  # for a sibling inner model (see _held_out)
         held_out = held[self.prior_mean_]
         tempering = temperings[self.prior_mean_]
         if self._behaviours:
@@ -352,7 +350,7 @@ class CASNSC(Estimator):
         held = len(priors) > 1 or bool(self._behaviours) or (bayes and self.temper)
         folds = int(self.held_out_folds)
         share = 0.8 if folds <= 1 else (folds - 1) / folds
-        return (1.0 + bayes) * (1.0 + held * max(folds, 1) * len(priors) * share)
+        return (1.0 + bayes) * (1.0 + held * folds * len(priors) * share)
 
     def _prior_options(self) -> tuple[str, ...]:
         """The prior means ``fit`` chooses among (:mod:`~.selection`), the project's default
@@ -369,9 +367,10 @@ class CASNSC(Estimator):
         B-CASNSC's tempering, the behaviour labels and the choice of ``"auto"`` components
         need. Empty lists when a split leaves too few tracks to fit on (fewer than K, or 2).
 
-        The models of one split share what the prior mean does not change: the first learns
-        the dictionary, the segmentation and the Pyro transition model (which read neither the
-        GPs' targets nor their mean), the others reuse them and fit their own GP patterns:
+        The models of one split share what the prior mean does not change: the split's
+        dictionary and segmentation (learned once here) and the Pyro transition model that the
+        first fits (they read neither the GPs' targets nor their mean); each fits its own GP
+        patterns:
         the same models as fitting each from scratch, one dictionary and one transition
         model fewer per split and extra prior mean (tested)."""
         splits = inner_split(tracks, self.seed, self.held_out_folds)
@@ -387,16 +386,13 @@ class CASNSC(Estimator):
             over["transition_config"] = None  # read only by the behaviours there
         params = self.get_params() | over
         for inner, val in splits:
-            first = None
+            stage, transitions = self.learn_dictionary(inner, scene), None
             for prior in priors:
                 model = type(self)(**(params | {"prior_mean": prior}))
                 model._inner_model = True
-                if first is not None:
-                    model._shared_fit = (first._stage, first.transition_model_)
+                model._shared_fit = (stage, transitions)
                 out[prior].append((model.fit(inner, scene), val))
-                first = first or model
-            for model, _ in (out[p][-1] for p in priors):
-                model.__dict__.pop("_stage", None)
+                transitions = model.transition_model_
         return out
 
     def _fit_behaviours(self, fs, tracks, scene, held_out) -> BehaviourModel:

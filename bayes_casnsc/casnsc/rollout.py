@@ -39,7 +39,8 @@ import torch
 
 from ..patterns.bank import GPEntries
 
-__all__ = ["next_direction", "positional_std", "rollout_entries", "MIN_MEAN_NORM"]
+__all__ = ["next_direction", "positional_std", "rollout_step", "rollout_entries",
+           "MIN_MEAN_NORM"]
 
 #: Below this norm the predicted mean velocity carries no heading: keep the last direction.
 MIN_MEAN_NORM = 1e-6
@@ -82,6 +83,32 @@ def positional_std(step: torch.Tensor, velocity_var: torch.Tensor) -> torch.Tens
     return ((step ** 2)[..., None] * velocity_var).cumsum(-1).sqrt()
 
 
+def rollout_step(entries: GPEntries, program, p: torch.Tensor, flat_ped: torch.Tensor,
+                 ones: torch.Tensor, direction: torch.Tensor, prior: torch.Tensor | None
+                 ) -> tuple[torch.Tensor, torch.Tensor]:
+    """One step of the rule for every row: the features at ``p``, the GP mean rotated back to
+    the world frame and the next direction (:func:`next_direction`).
+
+    Parameters
+    ----------
+    entries : GP parameters of the ``E`` entries; program : batched feature program
+    p, direction : (E, c, 2) positions and current unit directions
+    flat_ped : (E*c,) long, the pedestrian of each row; ones : (E, c, 1) ones
+    prior : (E, c, 2) the constant-velocity prior mean (``d_0``), or None
+
+    Returns
+    -------
+    direction : (E, c, 2) and X : (E, c, d), the features at ``p``
+    """
+    E, c = direction.shape[:2]
+    X, R = program(p.reshape(-1, 2), flat_ped)
+    X = X.reshape(E, c, -1)
+    mean = entries.mean(X, ones)  # (E, c, 2)
+    if R is not None:  # back from the velocity frame: mu_world = R^T mu
+        mean = (mean.reshape(-1, 1, 2) @ R).reshape(E, c, 2)
+    return next_direction(mean, direction, prior), X
+
+
 def rollout_entries(entries: GPEntries, program, p0: torch.Tensor, ped: torch.Tensor,
                     speed: torch.Tensor, init_dir: torch.Tensor, H: int, dt: float,
                     memory_mb: float = 64.0, heading_prior: bool = False
@@ -119,15 +146,11 @@ def rollout_entries(entries: GPEntries, program, p0: torch.Tensor, ped: torch.Te
     flat_ped = ped.reshape(-1)
     ones = torch.ones(E, c, 1, dtype=p.dtype, device=p.device)
     for h in range(H):
-        X, R = program(p.reshape(-1, 2), flat_ped)
+        direction, X = rollout_step(entries, program, p, flat_ped, ones, direction,
+                                    init_dir if heading_prior else None)
         if feats is None:
             feats = torch.empty(E, c, H, X.shape[-1], dtype=p.dtype, device=p.device)
-        X = X.reshape(E, c, -1)
         feats[:, :, h] = X
-        mean = entries.mean(X, ones)  # (E, c, 2)
-        if R is not None:  # back from the velocity frame: mu_world = R^T mu
-            mean = (mean.reshape(-1, 1, 2) @ R).reshape(E, c, 2)
-        direction = next_direction(mean, direction, init_dir if heading_prior else None)
         q = q + step[..., None] * direction
         p = p0 + q
         paths[:, :, h] = p
