@@ -191,20 +191,29 @@ TRANSFER_METHODS = ("CVM", "CASNSC-3", "B-CASNSC-3")
 
 def cmd_transfer(args) -> int:
     from .data.spec import load_data_spec
-    from .evaluation import evaluate_transfer, table_markdown
+    from .evaluation import evaluate_transfer, leave_one_scene_out, table_markdown
     from .methods import standard_methods
 
-    if len(args.train) != 1:
+    if args.leave_one_out == (args.test is not None):
+        raise ParameterError("give --test SPEC (fit on the --train data, test there) or "
+                             "--leave-one-out (each --train data set in turn tested on the "
+                             "others pooled), not both nor neither")
+    if args.leave_one_out and len(args.train) < 2:
+        raise ParameterError("--leave-one-out needs two or more --train data sets")
+    trains = [load_data_spec(spec, quick=args.quick) for spec in args.train]
+    test = None if args.test is None else load_data_spec(args.test, quick=args.quick)
+    pooled = len(trains) > 1 and not (args.leave_one_out and len(trains) == 2)
+    if pooled and any(t.scene is None for t in trains):
         raise ParameterError(
-            f"got {len(args.train)} --train specs; a model is fitted on one scene (its "
-            "dictionary grid lies in that scene's world frame), so pass one --train: pooling "
-            "several intersections needs the corner-frame model, which is not built yet")
-    train = load_data_spec(args.train[0], quick=args.quick)
-    test = load_data_spec(args.test, quick=args.quick)
-    if args.protocol == "decision" and test.scene is None:
+            "several --train data sets are pooled by their scenes (each intersection laid "
+            "beside the others, bayes_casnsc.data.pooling.pool_scenes), so each needs one; "
+            + ", ".join(t.name for t in trains if t.scene is None) + " has none")
+    tested = trains if args.leave_one_out else [test]
+    if args.protocol == "decision" and any(t.scene is None for t in tested):
         raise ParameterError("the decision protocol needs a test scene with corner zones")
-    methods, skipped = standard_methods(args.quick, args.seed,
-                                        train.scene is not None and test.scene is not None,
+    scenes = all(t.scene is not None for t in trains) and (test is None
+                                                            or test.scene is not None)
+    methods, skipped = standard_methods(args.quick, args.seed, scenes, pooled=pooled,
                                         progress=not args.no_progress)
     methods = _select_methods(methods, args.methods or ",".join(
         m for m in TRANSFER_METHODS if m in methods))
@@ -212,16 +221,41 @@ def cmd_transfer(args) -> int:
         print(f"skipped: {s}", file=sys.stderr)
     with RunFolder(args.out, "transfer", vars(args)) as run:
         t0 = time.perf_counter()
-        res = evaluate_transfer(methods, train.tracks, train.scene, test.tracks, test.scene,
-                                protocol=args.protocol, dataset=f"{train.name} -> {test.name}",
-                                seed=args.seed, progress=not args.no_progress)
+        if args.leave_one_out:
+            results = leave_one_scene_out(methods, [(t.tracks, t.scene) for t in trains],
+                                          [t.name for t in trains], protocol=args.protocol,
+                                          seed=args.seed, progress=not args.no_progress)
+            for k, (res, held) in enumerate(zip(results, trains)):
+                res.skipped = skipped
+                table = res.table()
+                table["train"] = " + ".join(t.name for t in trains if t is not held)
+                table["test"] = held.name
+                table["wall_time_s"] = time.perf_counter() - t0
+                name = f"table1_{k}_{_file_name(held.name)}"
+                run.write(f"{name}.json", json.dumps(table, indent=1))
+                md = table_markdown(table)
+                run.write(f"{name}.md", md)
+                print(md)
+            return 0
+        train = (trains[0].tracks if len(trains) == 1
+                 else [(t.tracks, t.scene) for t in trains])
+        label = " + ".join(t.name for t in trains)
+        res = evaluate_transfer(methods, train, trains[0].scene if len(trains) == 1 else None,
+                                test.tracks, test.scene, protocol=args.protocol,
+                                dataset=f"{label} -> {test.name}", seed=args.seed,
+                                progress=not args.no_progress)
         res.skipped = skipped
         table = res.table()
-        table["train"], table["test"] = train.name, test.name
+        table["train"], table["test"] = label, test.name
         table["wall_time_s"] = time.perf_counter() - t0
         md = table_markdown(table)
         _write_table(run, table, md)
     return 0
+
+
+def _file_name(text: str) -> str:
+    """``text`` with every character but letters, digits, ``-``, ``_`` and ``.`` as ``_``."""
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in text)
 
 
 def cmd_fit(args) -> int:
@@ -539,10 +573,16 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-figures", action="store_true")
     r.set_defaults(func=cmd_reproduce)
 
-    t = sub.add_parser("transfer", help="fit on one data set, test on every case of another")
+    t = sub.add_parser("transfer", help="fit on one data set (or several, pooled), test on "
+                                        "every case of another")
     t.add_argument("--train", action="append", required=True,
-                   help="data spec of the training data (synthetic | csv:FILE | sind:PATH)")
-    t.add_argument("--test", required=True, help="data spec of the test data")
+                   help="data spec of the training data (synthetic | csv:FILE | sind:PATH); "
+                        "repeat it to pool several intersections (each with its scene)")
+    t.add_argument("--test", default=None, help="data spec of the test data")
+    t.add_argument("--leave-one-out", action="store_true",
+                   help="instead of --test: each --train data set in turn is the test data "
+                        "of the methods fitted on the others pooled (one table1_<k>_<name>"
+                        ".json each)")
     t.add_argument("--protocol", choices=["decision", "sliding"], default="sliding")
     t.add_argument("--out", default="out/transfer")
     t.add_argument("--methods", default=None,

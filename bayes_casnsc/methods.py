@@ -40,7 +40,8 @@ BAYES_PREFIX = "B-"
 
 def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool = True,
                      progress: bool = False, obs_s: float | None = None,
-                     horizon_s: float | None = None, oracle_tracks: Any = None
+                     horizon_s: float | None = None, oracle_tracks: Any = None,
+                     pooled: bool = False
                      ) -> tuple[dict[str, Callable[[], Any]], list[str]]:
     """Factories of the table's methods by row name, and the rows skipped (with why).
 
@@ -57,6 +58,9 @@ def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool =
         (:class:`~bayes_casnsc.data.synthetic.RouteOracle`, the simulator's route
         probabilities over its routes: the best any predictor can reach there; it predicts
         the first decision only, so the decision protocol)
+    pooled : the rows are fitted on several intersections pooled
+        (:func:`~bayes_casnsc.data.pooling.pool_scenes`): the rows whose feature set reads the
+        whole map (:attr:`~bayes_casnsc.features.FeatureSet.poolable`) are skipped
 
     Returns
     -------
@@ -71,6 +75,7 @@ def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool =
     check_number("seed", seed, 0, integer=True, strict=False)
     check_bool("scene_available", scene_available)
     check_bool("progress", progress)
+    check_bool("pooled", pooled)
     kw: dict[str, Any] = dict(seed=seed, progress=progress)
     if quick:
         kw.update(QUICK)
@@ -95,6 +100,10 @@ def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool =
         if fs.needs_scene and not scene_available:
             skipped.append(f"{fs.method_name}: feature set {fs_name!r} needs a scene "
                            "(map and signals)")
+            continue
+        if pooled and not fs.poolable:
+            skipped.append(f"{fs.method_name}: feature set {fs_name!r} reads the whole map, "
+                           "so it cannot be fitted on several intersections pooled")
             continue
         methods[fs.method_name] = (lambda name=fs_name: CASNSC(feature_set=name, **kw))
         if fs_name == "asnsc":

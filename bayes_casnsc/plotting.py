@@ -69,7 +69,8 @@ def plot_atoms(atoms, grid: GridSpec, scene: Scene | None = None, ax=None,
     Parameters
     ----------
     atoms : (K, 3G) tensor or array
-    grid : GridSpec with G cells
+    grid : GridSpec with G cells (a model's ``grid_``: with ``frame="corner"`` its cells are
+        in corner coordinates, so pass ``scene=None`` there)
     atom_ids : atoms to draw (default all)
     min_activeness : cells whose activeness is below this fraction of the atom's maximum are
         not drawn

@@ -377,6 +377,12 @@ for _rec in RECORDINGS:
         f"{CITY[_rec]}, sliding protocol, beside CVM",
         "python experiments/prior_mean_sind.py out/prior_mean_sind")
 
+for _a, _b in ((0, 1), (1, 0)):
+    COMMANDS[f"pooled_{RECORDINGS[_a]}_sliding.json"] = (
+        f"SinD {CITY[RECORDINGS[_a]]}, 5-fold track CV (sliding), every training fold pooled "
+        f"with all of {CITY[RECORDINGS[_b]]}",
+        "python experiments/pooled_sind.py out/pooled_sind")
+
 ABLATION_FILES = [f"ablation_{rec}_sliding.json" for rec in RECORDINGS] + [
     "ablation_synthetic_decision.json"]
 for _name in ABLATION_FILES:
@@ -955,10 +961,7 @@ def sind_notes(tabs: dict) -> list[str]:
 def sec_sind_transfer(inp: dict) -> list[str]:
     out = ["## Across the two SinD intersections", ""]
     out += para(
-        "The two recordings cannot be pooled into one model as the design stands: the ASNSC "
-        "dictionary is a grid over one scene's world coordinates, so the atoms and transition "
-        "counts of two intersections do not line up (pooling would need atoms in a "
-        "scene-relative frame, not built yet). CASNSC-3 and B-CASNSC-3 predict from "
+        "CASNSC-3 and B-CASNSC-3 predict from "
         "scene-relative features only (and B-CASNSC-3's behaviours from the pedestrian's own "
         "motion and the nearest corner), so a model fitted on one intersection can be applied "
         "to the other: `python experiments/transfer_sind.py out/transfer_sind` (sliding "
@@ -995,6 +998,59 @@ def sec_sind_transfer(inp: dict) -> list[str]:
             return ""
 
     out += note(reading) + [""]
+    return out
+
+
+def paired_block(tabs: dict, name: str) -> list[str]:
+    """The full tables of result file ``name`` and its paired differences against CVM (or
+    the command that makes it, when missing)."""
+    if name not in tabs:
+        return para(f"`results/{name}` is missing; run `{COMMANDS[name][1]}`.")
+    return full_tables(tabs[name], name, METRICS) + [""] + paired_table(tabs[name]) + [""]
+
+
+def sec_pooled(inp: dict) -> list[str]:
+    out = ["## Pooling the two SinD intersections", ""]
+    out += para(
+        "Each recording cross-validated as in Table I (the same folds, seed and test windows), "
+        "but every training fold pooled with all the tracks of the other recording: the two "
+        "scenes laid side by side in one (`bayes_casnsc.data.pooling.pool_scenes`; "
+        "`cross_validate(extra_train=...)`). `B-CASNSC-3` keeps its world-frame dictionary (a "
+        "grid over both intersections: each keeps its own atoms, while the GP patterns, the "
+        "transition model and the behaviour categorical read corner-relative features and "
+        "pool); `B-CASNSC-3 corner frame` (`frame=\"corner\"`) learns the atoms in each "
+        "sample's nearest-corner frame, so that the eight corners share atoms and transition "
+        "counts. `python experiments/pooled_sind.py out/pooled_sind`.")
+    tabs = inp["tables"]
+    for a, b in ((0, 1), (1, 0)):
+        name = f"pooled_{RECORDINGS[a]}_sliding.json"
+        out += [f"### {CITY[RECORDINGS[a]]} `{RECORDINGS[a]}`, trained with "
+                f"{CITY[RECORDINGS[b]]} pooled", ""]
+        out += paired_block(tabs, name)
+
+    def reading() -> list[str]:
+        lines = []
+        for rec in RECORDINGS:
+            t = tabs.get(f"pooled_{rec}_sliding.json")
+            alone = tabs.get(f"ablation_{rec}_sliding.json")
+            for m in ("B-CASNSC-3", "B-CASNSC-3 corner frame"):
+                lines += bullet(
+                    f"{CITY[rec]}, pooled: " + paired_sentence(t, m)
+                    + f" ECE {num(val(t, m, 'ece'), 3)}; trained on {CITY[rec]} alone "
+                    f"(the ablation) {num(val(alone, m, 'accuracy_pct'), 1)}%, turning "
+                    f"{num(val(alone, m, 'accuracy_pct', 'turning'), 1)}%, FDE "
+                    f"{num(val(alone, m, 'fde_m'), 2)} m, ECE {num(val(alone, m, 'ece'), 3)}.")
+        return lines
+
+    out += note(reading) + [""]
+    out += para(
+        "Lab note (2026-12-17). Pooling the other intersection does not make B-CASNSC-3 better "
+        "than training on the recording alone: in Chongqing the turning interval still "
+        "includes zero, Changchun's turning windows are unchanged, and the top-candidate FDE "
+        "rises a little in both (the other intersection's patterns compete with the home "
+        "ones on straight windows). Twice the tracks is not the missing ingredient, as far as "
+        "two intersections can show; what limits the turning windows is discussed in [the SinD "
+        "readings](#reading-the-sind-results).")
     return out
 
 
@@ -1144,10 +1200,7 @@ def sec_ablation(inp: dict) -> list[str]:
         title = ("Synthetic intersection, decision protocol" if "synthetic" in name else
                  f"{CITY[name[9:-13]]} `{name[9:-13]}`, sliding protocol")
         out += [f"### {title}", ""]
-        if name not in tabs:
-            out += para(f"`results/{name}` is missing; run `{COMMANDS[name][1]}`.")
-            continue
-        out += full_tables(tabs[name], name, METRICS) + [""] + paired_table(tabs[name]) + [""]
+        out += paired_block(tabs, name)
 
     def reading() -> list[str]:
         lines = []
@@ -1202,7 +1255,34 @@ def sec_ablation(inp: dict) -> list[str]:
             "behaviours' context for other intersections needs a rule on training data or a "
             "held-out intersection.")
 
-    out += note(reading) + note(motion_only) + note(synthetic) + [""]
+    def corner_frame() -> list[str]:
+        m = "B-CASNSC-3 corner frame"
+        parts = []
+        for rec in RECORDINGS:
+            t = tabs.get(f"ablation_{rec}_sliding.json")
+            parts.append(f"{CITY[rec]} accuracy {num(val(t, m, 'accuracy_pct'), 1)}% "
+                         f"(turning {num(val(t, m, 'accuracy_pct', 'turning'), 1)}%), FDE "
+                         f"{num(val(t, m, 'fde_m'), 2)} m, NLL {num(val(t, m, 'nll'), 2)}, ECE "
+                         f"{num(val(t, m, 'ece'), 3)} against "
+                         f"{num(val(t, 'B-CASNSC-3', 'accuracy_pct'), 1)}% "
+                         f"({num(val(t, 'B-CASNSC-3', 'accuracy_pct', 'turning'), 1)}%), "
+                         f"{num(val(t, 'B-CASNSC-3', 'fde_m'), 2)} m, "
+                         f"{num(val(t, 'B-CASNSC-3', 'nll'), 2)}, "
+                         f"{num(val(t, 'B-CASNSC-3', 'ece'), 3)}")
+        t = tabs.get("ablation_synthetic_decision.json")
+        syn = (f"on the synthetic intersection {num(val(t, m, 'accuracy_pct'), 1)}% against "
+               f"{num(val(t, 'B-CASNSC-3', 'accuracy_pct'), 1)}% (FDE "
+               f"{num(val(t, m, 'fde_m'), 2)} m against {num(val(t, 'B-CASNSC-3', 'fde_m'), 2)} m)")
+        return bullet(
+            f"`{m}` (`frame=\"corner\"`: the dictionary's grid in each sample's nearest-corner "
+            "frame, so that the four corners share atoms and transition counts): within a SinD "
+            "recording the same accuracy with a lower NLL and ECE and a slightly larger FDE ("
+            + "; ".join(parts) + "); " + syn + ", between the `CV mean` row and the default on "
+            "both strata (so the folds' prior-mean choices likely differ; not analysed "
+            "further). The default stays the world frame; pooling two intersections is "
+            "measured [above](#pooling-the-two-sind-intersections).")
+
+    out += note(reading) + note(motion_only) + note(corner_frame) + note(synthetic) + [""]
     out += para(
         "Lab note (2026-12-16). With the constant-velocity prior mean fixed, B-CASNSC-3 lost its "
         "former lead over CVM on the synthetic decision protocol (the `CV mean` row: the keep "
@@ -1464,7 +1544,8 @@ def render(inp: dict) -> str:
     for sec in (sec_intro(), sec_files(inp), sec_overview(inp), sec_metrics(),
                 sec_synthetic(inp), sec_calibration(inp), sec_transition(inp),
                 sec_marginal(inp), sec_ard(), sec_transfer_synthetic(inp), sec_sind(inp),
-                sec_sind_transfer(inp), sec_prior_mean(inp), sec_ablation(inp), sec_bench(inp),
+                sec_sind_transfer(inp), sec_pooled(inp), sec_prior_mean(inp), sec_ablation(inp),
+                sec_bench(inp),
                 sec_others(inp)):
         parts += sec
     text = "\n".join(parts)

@@ -1,9 +1,7 @@
 """Across SinD recordings: fit on one city's intersection, predict the other's pedestrians.
 
-The two recordings cannot be pooled into one model as the design stands: the ASNSC
-dictionary is a grid over one scene's world coordinates, so atoms (and the transition counts
-between them) of two intersections do not line up. CASNSC-3 predicts from scene-relative
-features only (curb distances to the nearest corner, its signals, corner-frame velocities),
+(Training on both recordings pooled is ``experiments/pooled_sind.py``.) CASNSC-3 predicts
+from scene-relative features only (curb distances to the nearest corner, its signals, corner-frame velocities),
 so a model fitted on one intersection can be *applied* to the other; this script measures
 how well that carries over, beside constant velocity (which needs no training) and ASNSC-CV
 (no map: world-position GPs with the constant-velocity prior mean and keep-going, so on

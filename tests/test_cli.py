@@ -203,6 +203,27 @@ def test_transfer_fits_on_one_data_set_and_tests_on_another(tmp_path, capsys):
     assert "paired differences against CVM" in capsys.readouterr().out
 
 
+@pytest.mark.slow
+def test_transfer_pools_several_training_sets_and_leaves_one_out(tmp_path):
+    other = "synthetic:seed=3,n_train=30,n_test=5"
+    out = tmp_path / "pooled"
+    assert main(["transfer", "--train", SMALL, "--train", other, "--test",
+                 "synthetic:seed=5,n_train=20,n_test=5", "--quick", "--methods",
+                 "CVM,CASNSC-3", "--out", str(out), "--no-progress"]) == 0
+    table = json.loads((out / "table1.json").read_text())
+    assert table["train"] == "synthetic:seed=2,quick + synthetic:seed=3,quick"
+    assert [r["method"] for r in table["rows"]] == ["CVM", "CASNSC-3"]
+    loo = tmp_path / "loo"
+    assert main(["transfer", "--train", SMALL, "--train", other, "--leave-one-out",
+                 "--quick", "--methods", "CVM,CASNSC-3", "--out", str(loo),
+                 "--no-progress"]) == 0
+    files = sorted(p.name for p in loo.glob("table1_*.json"))
+    assert len(files) == 2 and files[0].startswith("table1_0_synthetic")
+    t0 = json.loads((loo / files[0]).read_text())
+    assert t0["test"] == "synthetic:seed=2,quick" and t0["train"] == "synthetic:seed=3,quick"
+    assert t0["rows"][1]["paired"]["vs"] == "CVM"
+
+
 def test_out_that_is_a_file_is_refused_before_any_computation(tmp_path, capsys):
     f = tmp_path / "taken"
     f.write_text("x")
@@ -212,7 +233,9 @@ def test_out_that_is_a_file_is_refused_before_any_computation(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["transfer", "--train", SMALL, "--train", SMALL, "--test", SMALL], "pass one --train"),
+    (["transfer", "--train", SMALL], "give --test SPEC"),
+    (["transfer", "--train", SMALL, "--test", SMALL, "--leave-one-out"], "give --test SPEC"),
+    (["transfer", "--train", SMALL, "--leave-one-out"], "two or more --train"),
     (["reproduce", "--data", "bogus"], "unknown data spec 'bogus'"),
     (["reproduce", "--data", "csv:/nonexistent.csv"], "not found"),
     (["reproduce", "--data", SMALL, "--methods", "NOPE"], "unknown or unavailable method"),

@@ -27,7 +27,9 @@ import torch
 from ..base import Estimator
 from ..behaviours import BehaviourModel
 from ..behaviours.labels import check_behaviours
+from ..data.pooling import is_pooled, training_data
 from ..data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, DEFAULT_OBS_S, Track, TrackSet
+from ..dictionary.frames import FRAMES
 from ..exceptions import ParameterError
 from ..features import get_feature_set
 from ..patterns.bank import GPBank, GPEntries, entry_layout
@@ -73,6 +75,14 @@ class CASNSC(Estimator):
         training tracks, between 4 and 24 (:func:`~bayes_casnsc.casnsc.fitting.auto_n_atoms`)
     lam : float, L1 weight of the sparse coding
     cell_size : float, grid cell width w in metres
+    frame : ``"world"`` (default, the paper's) or ``"corner"``: the frame of the dictionary's
+        grid. In the corner frame every training sample is encoded and segmented in its
+        nearest corner's frame (:mod:`~bayes_casnsc.dictionary.frames`), so that the corners
+        of an intersection, and the intersections of a pooled scene
+        (:func:`~bayes_casnsc.data.pooling.pool_scenes`), share atoms and transition counts;
+        needs a scene with corners. Only the dictionary stage reads it: prediction does not
+        use the grid. The world frame stays the default of every row, the project's too
+        (measured: ``experiments/README.md``, the ablation and the pooling sections)
     activeness : float, activeness value alpha of a visited cell
     min_segment : int, shortest atom run kept by the segmentation (samples)
     max_points_per_gp : int, cap on training points per GP
@@ -149,7 +159,8 @@ class CASNSC(Estimator):
     """
 
     def __init__(self, feature_set: str = "asnsc", n_atoms: int | str = "auto", lam: float = 0.1,
-                 cell_size: float = 2.0, activeness: float = 1.0, min_segment: int = 15,
+                 cell_size: float = 2.0, frame: str = "world", activeness: float = 1.0,
+                 min_segment: int = 15,
                  max_points_per_gp: int = 200, gp_iters: int = 40, dt: float = DEFAULT_DT,
                  obs_s: float = DEFAULT_OBS_S, horizon_s: float = DEFAULT_FUTURE_S,
                  min_speed: float = 0.2, count_prior: bool = True, dict_max_iter: int = 150,
@@ -164,6 +175,7 @@ class CASNSC(Estimator):
         self.n_atoms = n_atoms
         self.lam = lam
         self.cell_size = cell_size
+        self.frame = frame
         self.activeness = activeness
         self.min_segment = min_segment
         self.max_points_per_gp = max_points_per_gp
@@ -217,6 +229,7 @@ class CASNSC(Estimator):
             check_bool(name, getattr(self, name))
         check_choice("transition_model", self.transition_model, ("counts", "bayes"))
         check_choice("prior_mean", self.prior_mean, PRIOR_MEANS)
+        check_choice("frame", self.frame, FRAMES)
         if not (isinstance(self.behaviours, str) and self.behaviours == "auto"):
             check_behaviours(self.behaviours)
         context_feature_names(self.transition_features)  # raises on unknown groups
@@ -254,7 +267,11 @@ class CASNSC(Estimator):
 
         Parameters
         ----------
-        tracks : TrackSet or list of Track (resampled to ``dt`` if needed)
+        tracks : TrackSet or list of Track (resampled to ``dt`` if needed), or a list of
+            ``(tracks, scene)`` pairs of several intersections (with ``scene=None``): they are
+            pooled into one scene (:func:`~bayes_casnsc.data.pooling.pool_scenes`), and the
+            model predicts on any of them; with ``frame="corner"`` they share atoms and
+            transition counts
         scene : Scene, needed by context feature sets and the Bayesian transition model;
             its map's ``roi`` bounds the grid (else the tracks' bounding box plus one cell)
 
@@ -265,9 +282,19 @@ class CASNSC(Estimator):
         t0 = time.perf_counter()
         self._validate_params()
         fs = get_feature_set(self.feature_set)
+        tracks, scene = training_data(tracks, scene)
         check_instance("scene", scene, Scene, allow_none=True)
+        if is_pooled(scene) and not fs.poolable:
+            raise ParameterError(
+                f"feature set {fs.name!r} reads the whole map (not only each point's nearest "
+                f"corner), so it cannot be fitted on the pooled scene {scene.scene_id!r} of "
+                "several intersections; use a poolable set such as 'casnsc3'")
         if fs.needs_scene and scene is None:
             raise ParameterError(f"feature set {fs.name!r} needs a scene; pass fit(tracks, scene)")
+        if self.frame == "corner" and (scene is None or not scene.map.corners):
+            raise ParameterError("frame='corner' places every sample in its nearest corner's "
+                                 "frame: pass fit(tracks, scene) with a scene that has corners, "
+                                 "or frame='world'")
         if self.transition_model == "bayes" and scene is None:
             raise ParameterError("transition_model='bayes' needs a scene (its context features "
                                  "read the signals and the corners)")
@@ -430,7 +457,7 @@ class CASNSC(Estimator):
             tracks, scene, n_atoms=self.n_atoms, lam=self.lam, cell_size=self.cell_size,
             activeness=self.activeness, min_segment=self.min_segment, dt=self.dt,
             min_speed=self.min_speed, dict_max_iter=self.dict_max_iter,
-            init_pieces=self.init_pieces, seed=self.seed)
+            init_pieces=self.init_pieces, seed=self.seed, frame=self.frame)
 
     @property
     def _heading_prior(self) -> bool:

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..data.tracks import Track, TrackSet, as_trackset
+from ..dictionary.frames import grid_frame
 from ..dictionary.grid import GridSpec, check_outlier_samples, encode_tracks, tracks_grid_bounds
 from ..dictionary.segmentation import Segmentation, segment_tracks
 from ..dictionary.sparse_coding import DictionaryConfig, SparseDictionary
@@ -120,33 +121,43 @@ def seed_pieces(tracks: Sequence[Track], n_pieces: int, seed: int) -> list[Track
 def learn_dictionary(tracks: Any, scene: Scene | None, *, n_atoms: int | str, lam: float,
                      cell_size: float, activeness: float, min_segment: int, dt: float,
                      min_speed: float, dict_max_iter: int, init_pieces: int,
-                     seed: int) -> DictionaryStage:
-    """Grid, dictionary and segmentation (ASNSC); the grid covers ``scene.map.roi`` (or the
-    tracks' bounding box plus one cell without a scene); ``n_atoms="auto"`` is
+                     seed: int, frame: str = "world") -> DictionaryStage:
+    """Grid, dictionary and segmentation (ASNSC); ``n_atoms="auto"`` is
     :func:`auto_n_atoms` of the tracks kept.
 
+    With ``frame="world"`` the grid covers ``scene.map.roi`` (or the tracks' bounding box
+    plus one cell without a scene); with ``frame="corner"`` every sample is encoded and
+    segmented in its nearest corner's frame (:mod:`~bayes_casnsc.dictionary.frames`) and the
+    grid covers the samples' corner-frame positions plus one cell.
+
     A sample far outside the data's robust extent is refused first, naming its track and row
-    as given (:func:`~bayes_casnsc.dictionary.grid.check_outlier_samples`), with or without a
-    scene: it would stretch the grid, or enter the GP patterns as a far-away input."""
+    as given (:func:`~bayes_casnsc.dictionary.grid.check_outlier_samples`; in the corner
+    frame, of the corner-frame positions, so that a pooled scene's far-apart intersections
+    are not outliers of each other): it would stretch the grid, or enter the GP patterns as
+    a far-away input."""
     tracks = as_trackset(tracks)
-    check_outlier_samples(tracks)
+    fr = grid_frame(frame, scene)
+    check_outlier_samples(tracks if fr is None else fr.tracks(tracks))
     tracks = prepare_tracks(tracks, dt, min_segment)
     if n_atoms == "auto":
         n_atoms = auto_n_atoms(len(tracks))
     if n_atoms > len(tracks):
         raise DataError(
             f"n_atoms={n_atoms} exceeds the number of training tracks ({len(tracks)})")
-    bounds = scene.map.roi if scene is not None else tracks_grid_bounds(tracks, cell_size)
+    if fr is not None:
+        bounds = tracks_grid_bounds(fr.tracks(tracks), cell_size)
+    else:
+        bounds = scene.map.roi if scene is not None else tracks_grid_bounds(tracks, cell_size)
     grid = GridSpec.from_bounds(bounds, cell_size)
-    Z = encode_tracks(tracks, grid, dt, activeness, min_speed)
+    Z = encode_tracks(tracks, grid, dt, activeness, min_speed, fr)
     pieces = encode_tracks(seed_pieces(tracks, init_pieces, seed), grid, dt, activeness,
-                           min_speed)
+                           min_speed, fr)
     pieces = pieces[pieces.abs().sum(1) > 0]
     dic = SparseDictionary(DictionaryConfig(
         n_atoms=int(n_atoms), lam=float(lam), max_iter=int(dict_max_iter),
         seed=int(seed))).fit(Z, init_candidates=pieces)
     seg = segment_tracks(tracks, dic.atoms_, dic.codes_, grid, dt,
-                         min_length=int(min_segment), min_speed=min_speed)
+                         min_length=int(min_segment), min_speed=min_speed, frame=fr)
     return DictionaryStage(tracks, grid, dic, seg)
 
 

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from ..data.pooling import pooled_parts
 from ..data.tracks import TrackSet
 from ..exceptions import SceneMismatchWarning
 from ..scene.fingerprint import compare_fingerprints, scene_fingerprint
@@ -27,20 +28,21 @@ __all__ = ["model_provenance", "check_scene"]
 def model_provenance(model, tracks: TrackSet, scene: Scene | None) -> dict[str, Any]:
     """Plain values (a model file stores them): ``scene`` (its fingerprint, or None),
     ``feature_set``, ``version`` (of bayes_casnsc), ``extent`` (``[xmin, ymin, xmax, ymax]``
-    of the training samples, metres) and ``n_tracks``."""
+    of the training samples, metres), ``n_tracks`` and ``parts`` (the intersections of a
+    pooled scene, :func:`~bayes_casnsc.data.pooling.pooled_parts`; [] otherwise)."""
     from .. import __version__
 
     xy = np.concatenate([tr.xy for tr in tracks]) if len(tracks) else np.zeros((0, 2))
     extent = ([float(v) for v in (*xy.min(0), *xy.max(0))] if len(xy) else [])
     return {"scene": None if scene is None else scene_fingerprint(scene),
             "feature_set": str(model.feature_set), "version": __version__,
-            "extent": extent, "n_tracks": len(tracks)}
+            "extent": extent, "n_tracks": len(tracks), "parts": pooled_parts(scene)}
 
 
 def check_scene(model, scene: Scene | None) -> list[str]:
     """Warn (:class:`~bayes_casnsc.exceptions.SceneMismatchWarning`) when ``scene`` is not
-    the scene ``model`` was fitted on; returns the differences (empty when it is, when
-    either has no scene, or for model files without a fingerprint). Checked once per scene
+    the scene ``model`` was fitted on; returns the differences (empty when it is, when it is
+    one of the intersections of the pooled scene it was fitted on, when either has no scene, or for model files without a fingerprint). Checked once per scene
     object (the result is kept on the model)."""
     stored = (getattr(model, "provenance_", None) or {}).get("scene")
     if scene is None or stored is None:
@@ -49,7 +51,13 @@ def check_scene(model, scene: Scene | None) -> list[str]:
     hit = cache.get(id(scene))
     if hit is not None and hit[0] is scene:
         return hit[1]
-    diffs = compare_fingerprints(stored, scene_fingerprint(scene))
+    actual = scene_fingerprint(scene)
+    diffs = compare_fingerprints(stored, actual)
+    # a model fitted on a pooled scene is at home on each of its parts as given
+    parts = [p["fingerprint"] for p in (getattr(model, "provenance_", None) or {}).get(
+        "parts", ()) if p.get("fingerprint")]
+    if diffs and any(not compare_fingerprints(fp, actual) for fp in parts):
+        diffs = []
     cache[id(scene)] = (scene, diffs)
     if diffs:
         warnings.warn(f"this model was fitted on scene {stored.get('scene_id')!r} and predicts "

@@ -27,7 +27,7 @@ from ..data.tracks import Track
 from ..exceptions import DataError
 from ..kinematics import unit_velocity
 
-__all__ = ["GridSpec", "encode_tracks", "robust_extent", "check_outlier_samples",
+__all__ = ["GridSpec", "encode_tracks", "grid_samples", "robust_extent", "check_outlier_samples",
            "tracks_grid_bounds", "MAX_GRID_CELLS", "OUTLIER_TRIM", "OUTLIER_MARGIN_FACTOR",
            "OUTLIER_MIN_MARGIN_M"]
 
@@ -198,12 +198,33 @@ def tracks_grid_bounds(tracks: Sequence[Track], cell: float) -> tuple[float, flo
     return (float(xmin) - c, float(ymin) - c, float(xmax) + c, float(ymax) + c)
 
 
+def grid_samples(track: Track, grid: GridSpec, dt: float, min_speed: float,
+                 frame=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What the grid sees of each sample of ``track`` (``T`` samples): its unit velocity, its
+    moving flag and its cell, in the world or, with ``frame`` (e.g. a
+    :class:`~bayes_casnsc.dictionary.frames.CornerFrame`), with each position and velocity in
+    its own frame (``frame.map(xy) -> (p (T, 2), R (T, 2, 2))``, ``u' = R u``).
+
+    Returns
+    -------
+    u : (T, 2) unit velocities (zero where not moving); moving : (T,) bool;
+    cells : (T,) int, ``-1`` outside the grid
+    """
+    u, _, moving = unit_velocity(track.xy, dt, min_speed)
+    xy = track.xy
+    if frame is not None:
+        xy, R = frame.map(track.xy)
+        u = np.einsum("nij,nj->ni", R, u)
+    return u, moving, grid.cell_index(xy)
+
+
 def encode_tracks(
     tracks: Sequence[Track],
     grid: GridSpec,
     dt: float,
     activeness: float = 1.0,
     min_speed: float = 0.2,
+    frame=None,
 ) -> torch.Tensor:
     """Encode tracks as ASNSC vectors.
 
@@ -216,6 +237,7 @@ def encode_tracks(
         ``alpha``, the activeness value of a visited cell.
     min_speed : float
         Samples slower than this (m/s) carry no direction and do not mark cells.
+    frame : optional, the grid's frame (:func:`grid_samples`); None is the world
 
     Returns
     -------
@@ -224,8 +246,7 @@ def encode_tracks(
     G = grid.n_cells
     Z = np.zeros((len(tracks), 3 * G))
     for i, tr in enumerate(tracks):
-        u, _, moving = unit_velocity(tr.xy, dt, min_speed)
-        cells = grid.cell_index(tr.xy)
+        u, moving, cells = grid_samples(tr, grid, dt, min_speed, frame)
         ok = moving & (cells >= 0)
         c = cells[ok]
         if c.size == 0:

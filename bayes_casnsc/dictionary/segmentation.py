@@ -27,8 +27,7 @@ import numpy as np
 import torch
 
 from ..data.tracks import Track
-from ..kinematics import unit_velocity
-from .grid import GridSpec
+from .grid import GridSpec, grid_samples
 
 __all__ = ["Segmentation", "segment_tracks", "runs", "purity"]
 
@@ -107,6 +106,7 @@ def segment_tracks(
     min_length: int = 10,
     velocity_weight: float = 1.0,
     min_speed: float = 0.2,
+    frame=None,
 ) -> Segmentation:
     """Label each sample of each track with an atom and count transitions.
 
@@ -120,6 +120,7 @@ def segment_tracks(
     min_length : int, shortest run kept (samples)
     velocity_weight : float, ``beta`` above
     min_speed : float, m/s
+    frame : optional, the grid's frame (:func:`~bayes_casnsc.dictionary.grid.grid_samples`)
 
     Returns
     -------
@@ -138,8 +139,7 @@ def segment_tracks(
     T = np.zeros((K, K), dtype=np.int64)
     ends = np.zeros(K, dtype=np.int64)
     for i, tr in enumerate(tracks):
-        u, _, moving = unit_velocity(tr.xy, dt, min_speed)
-        cells = grid.cell_index(tr.xy)
+        u, moving, cells = grid_samples(tr, grid, dt, min_speed, frame)
         ok = moving & (cells >= 0)
         c = np.where(ok, cells, 0)
         score = S[i][None, :] * (

@@ -23,6 +23,7 @@ from .cross_validation import (
     PredictionHook,
     cross_validate,
     evaluate_transfer,
+    leave_one_scene_out,
 )
 from .protocols import (
     PROTOCOLS,
@@ -61,6 +62,7 @@ __all__ = [
     "reliability_pairs", "results_table",
     "table_markdown",
     # cross-validation
-    "FoldModels", "EvaluationResult", "cross_validate", "evaluate_transfer", "FitHook",
+    "FoldModels", "EvaluationResult", "cross_validate", "evaluate_transfer",
+    "leave_one_scene_out", "FitHook",
     "PredictionHook",
 ]

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 from tqdm.auto import tqdm
 
+from ..data.pooling import pool_scenes, training_data
 from ..data.tracks import TrackSet, as_trackset
 from ..exceptions import DataError, ParameterError
 from ..scene.scene import Scene
@@ -37,6 +38,7 @@ from .scoring import score_cases
 from .tables import reliability_pairs, results_table, summarize_records
 
 __all__ = ["FoldModels", "EvaluationResult", "cross_validate", "evaluate_transfer",
+           "leave_one_scene_out",
            "FitHook", "PredictionHook", "DASK_INSTALL_HINT"]
 
 #: ``on_fit(fold, name, model, train_tracks)``: called after each fit.
@@ -152,14 +154,29 @@ def _capped(cases: list[Case], cap: int | None, rng: np.random.Generator) -> lis
 
 
 def _fit_score_task(index: int, fold: int, name: str, factory, train: TrackSet,
-                    scene: Scene | None, cases: Sequence[Case], threads: int):
+                    train_scene: Scene | None, cases: Sequence[Case], scene: Scene | None,
+                    threads: int):
     """One (fold, method) of a parallel run, in a worker: ``(index, records, fit time, model)``
     (``index``: the task's place in the serial order)."""
     import torch
 
     torch.set_num_threads(int(threads))
-    model, fit_s = _timed_fit(factory, train, scene)
+    model, fit_s = _timed_fit(factory, train, train_scene)
     return index, score_cases(model, name, fold, cases, scene), fit_s, model
+
+
+def _training_data(train: TrackSet, scene: Scene | None,
+                   extra_train: Sequence[tuple[Any, Scene]]) -> tuple[TrackSet, Scene | None]:
+    """A fold's training tracks and scene: as given, or pooled with ``extra_train``'s
+    intersections (:func:`~bayes_casnsc.data.pooling.pool_scenes`, the fold's scene first,
+    so that its coordinates stay those of the test cases)."""
+    if not extra_train:
+        return train, scene
+    if scene is None:
+        raise ParameterError("extra_train pools intersections by their scenes: the data "
+                             "cross-validated need a scene too")
+    pooled = pool_scenes([(train, scene), *extra_train])
+    return pooled.tracks, pooled.scene
 
 
 def _import_distributed():
@@ -216,7 +233,7 @@ def _costliest_first(factories: Sequence[Callable[[], Any]]) -> list[int]:
 
 
 def _parallel_folds(res: EvaluationResult, methods, tracks: TrackSet, scene, splits, fold_cases,
-                    jobs: int, progress: bool, client=None) -> None:
+                    jobs: int, progress: bool, client=None, extra_train=()) -> None:
     """Every (fold, method) fitted and scored in worker processes; gathered in serial order.
 
     With ``client`` None: ``jobs`` local processes (joblib, loky), each task with
@@ -232,13 +249,16 @@ def _parallel_folds(res: EvaluationResult, methods, tracks: TrackSet, scene, spl
     else:
         n_jobs, threads = -1, 1  # -1: every thread of every worker
         config = parallel_config(backend="dask", client=client)
-    tasks = [(f, name, factory, tracks.subset(train_ids), fold_cases[f])
-             for f, (train_ids, _) in enumerate(splits) for name, factory in methods.items()]
+    trains = [_training_data(tracks.subset(train_ids), scene, extra_train)
+              for train_ids, _ in splits]
+    tasks = [(f, name, factory, trains[f], fold_cases[f])
+             for f in range(len(splits)) for name, factory in methods.items()]
     done: list[Any] = [None] * len(tasks)
     order = _costliest_first([factory for _, _, factory, _, _ in tasks])
     with config:
         out = Parallel(n_jobs=n_jobs, return_as="generator_unordered", batch_size=1)(
-            delayed(_fit_score_task)(i, f, name, factory, train, scene, cases, threads)
+            delayed(_fit_score_task)(i, f, name, factory, train[0], train[1], cases, scene,
+                                     threads)
             for i, (f, name, factory, train, cases) in ((i, tasks[i]) for i in order))
         for i, records, fit_s, model in tqdm(out, total=len(tasks), desc="CV",
                                              disable=not progress):
@@ -249,7 +269,7 @@ def _parallel_folds(res: EvaluationResult, methods, tracks: TrackSet, scene, spl
         res.records += records
         if f == 0:
             models[name] = model
-            res.first_fold = FoldModels(models=dict(models), train=train, cases=cases)
+            res.first_fold = FoldModels(models=dict(models), train=train[0], cases=cases)
 
 
 def cross_validate(
@@ -268,6 +288,7 @@ def cross_validate(
     on_prediction: PredictionHook | None = None,
     jobs: int = 1,
     scheduler: Any = None,
+    extra_train: Sequence[tuple[Any, Scene]] = (),
 ) -> EvaluationResult:
     """Track-level K-fold comparison of several methods.
 
@@ -296,6 +317,10 @@ def cross_validate(
         tasks at once as it has threads. The workers need ``bayes_casnsc`` installed. An
         address is connected to for this call only; a given client is left open. Needs the
         ``[dask]`` extra; not with ``jobs > 1`` nor with the hooks.
+    extra_train : ``(tracks, scene)`` pairs of other intersections, added to every training
+        fold: each fold fits on its tracks pooled with these
+        (:func:`~bayes_casnsc.data.pooling.pool_scenes`, the fold's scene first); the folds,
+        cases and test scene are those of ``tracks`` and ``scene`` alone
 
     Returns
     -------
@@ -325,22 +350,24 @@ def cross_validate(
     rng = np.random.default_rng(seed)
     all_cases = [_capped([c for tid in test_ids for c in by_track.get(tid, [])],
                          max_cases_per_fold, rng) for _, test_ids in splits]
+    extra_train = list(extra_train)
     if scheduler is not None:
         with _dask_client(scheduler) as client:
             _parallel_folds(res, methods, tracks, scene, splits, all_cases, jobs, progress,
-                            client)
+                            client, extra_train)
         return res
     if jobs > 1:
-        _parallel_folds(res, methods, tracks, scene, splits, all_cases, jobs, progress)
+        _parallel_folds(res, methods, tracks, scene, splits, all_cases, jobs, progress,
+                        extra_train=extra_train)
         return res
     bar = tqdm(total=folds * len(methods), desc=f"{protocol} CV", disable=not progress)
     for f, (train_ids, _) in enumerate(splits):
-        train = tracks.subset(train_ids)
+        train, train_scene = _training_data(tracks.subset(train_ids), scene, extra_train)
         fold_cases = all_cases[f]
         models = {}
         for name, factory in methods.items():
-            models[name] = _fit_and_score(res, f, name, factory, train, scene, fold_cases,
-                                          scene, on_fit, on_prediction)
+            models[name] = _fit_and_score(res, f, name, factory, train, train_scene,
+                                          fold_cases, scene, on_fit, on_prediction)
             bar.update(1)
         if f == 0:
             res.first_fold = FoldModels(models=models, train=train, cases=fold_cases)
@@ -358,15 +385,20 @@ def evaluate_transfer(
     on_fit: FitHook | None = None,
     on_prediction: PredictionHook | None = None,
 ) -> EvaluationResult:
-    """Fit every method on one scene and evaluate it on another (transfer; no folds).
+    """Fit every method on one scene (or several, pooled) and evaluate it on another
+    (transfer; no folds).
 
-    ``folds`` of the result is 1 (the hooks see fold 0) and ``first_fold`` holds the fitted
-    models; intervals are bootstrap intervals over the test cases.
+    ``train`` is a TrackSet on ``train_scene``, or a list of ``(tracks, scene)`` pairs of
+    several intersections with ``train_scene=None``: every method is then fitted on them
+    pooled (:func:`~bayes_casnsc.data.pooling.pool_scenes`). ``folds`` of the result is 1
+    (the hooks see fold 0) and ``first_fold`` holds the fitted models; intervals are
+    bootstrap intervals over the test cases.
     """
     _check_run_args(methods, on_fit, on_prediction)
     cases = make_cases(protocol, as_trackset(test), test_scene)
     if not cases:
         raise DataError(f"the {protocol!r} protocol found no test cases in the target tracks")
+    train, train_scene = training_data(train, train_scene)
     train = as_trackset(train)
     res = EvaluationResult(dataset=dataset, protocol=protocol, folds=1, seed=seed,
                            methods=list(methods))
@@ -376,3 +408,38 @@ def evaluate_transfer(
                                       test_scene, on_fit, on_prediction)
     res.first_fold = FoldModels(models=models, train=train, cases=cases)
     return res
+
+
+def leave_one_scene_out(
+    methods: Mapping[str, Callable[[], Any]],
+    parts: Sequence[tuple[Any, Scene]],
+    names: Sequence[str],
+    protocol: str = "sliding", seed: int = 0, progress: bool = False,
+) -> list[EvaluationResult]:
+    """Cross-recording validation: each intersection in turn is the test data of every
+    method fitted on all the others pooled (:func:`evaluate_transfer`).
+
+    Parameters
+    ----------
+    methods : mapping name -> factory
+    parts : two or more ``(tracks, scene)`` pairs
+    names : a name per part (its ``dataset`` reads ``"A + B -> C"``)
+
+    Returns
+    -------
+    list of EvaluationResult, one per held-out part, in the order of ``parts``
+    """
+    parts, names = list(parts), [str(n) for n in names]
+    if len(parts) < 2 or len(names) != len(parts):
+        raise ParameterError(f"leave-one-out needs two or more (tracks, scene) parts and a "
+                             f"name each; got {len(parts)} parts and {len(names)} names")
+    out = []
+    for i, (test, test_scene) in enumerate(parts):
+        rest = [p for j, p in enumerate(parts) if j != i]
+        train = rest if len(rest) > 1 else rest[0][0]
+        train_scene = None if len(rest) > 1 else rest[0][1]
+        label = " + ".join(n for j, n in enumerate(names) if j != i) + f" -> {names[i]}"
+        out.append(evaluate_transfer(methods, train, train_scene, test, test_scene,
+                                     protocol=protocol, dataset=label, seed=seed,
+                                     progress=progress))
+    return out

@@ -63,9 +63,9 @@ from .sets import (
     _casnsc1,
     _casnsc2,
     _casnsc3,
-    _corner_frame,
     _curb_aligned_frame,
     _position,
+    corner_frame,
     corner_signal_levels,
     curb_distance_features,
     curbside_orientation_features,
@@ -75,21 +75,21 @@ from .sets import (
 __all__ = [
     "FeatureSet", "register_feature_set", "get_feature_set", "available_feature_sets",
     "corner_signal_levels", "traffic_light_feature", "curb_distance_features",
-    "curbside_orientation_features", "to_velocity_frame",
+    "curbside_orientation_features", "corner_frame", "to_velocity_frame",
 ]
 
 register_feature_set(FeatureSet("asnsc", ("x", "y"), _position, needs_scene=False,
                                 description="position in the scene frame (ASNSC)", method="ASNSC",
-                                batch=batch_asnsc))
+                                batch=batch_asnsc, poolable=True))
 register_feature_set(FeatureSet("casnsc1", ("x", "y", "tr"), _casnsc1, needs_scene=True,
                                 description="position and pedestrian traffic light (CASNSC-1)",
                                 method="CASNSC-1",
-                                batch=batch_casnsc1))
+                                batch=batch_casnsc1, poolable=True))
 register_feature_set(FeatureSet("casnsc2", ("x'", "y'", "tr"), _casnsc2, needs_scene=True,
                                 description="curbside orientation and traffic light (CASNSC-2)",
                                 method="CASNSC-2",
                                 frame=_curb_aligned_frame, batch=batch_casnsc2))
 register_feature_set(FeatureSet("casnsc3", ("c_l", "c_r", "tr"), _casnsc3, needs_scene=True,
                                 description="relative distance to curbside and traffic light "
-                                            "(CASNSC-3)", method="CASNSC-3", frame=_corner_frame,
-                                batch=batch_casnsc3))
+                                            "(CASNSC-3)", method="CASNSC-3", frame=corner_frame,
+                                batch=batch_casnsc3, poolable=True))

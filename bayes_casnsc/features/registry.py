@@ -39,6 +39,12 @@ class FeatureSet:
         the GP motion patterns of this feature set express velocities, ``v_local = R v``.
         ``None`` means the world frame. Scene-relative features with a scene-relative
         velocity frame make the whole model invariant to rigid motions of the scene.
+    poolable : bool, whether ``fn`` and ``frame`` read no scene element but each point's
+        nearest corner (its curbs, its crosswalks' signals) and the point itself: then in a
+        disjoint union of scenes every point has the features it has in its own scene, and
+        the scenes of several intersections can be pooled in one fit
+        (:func:`~bayes_casnsc.data.pooling.pool_scenes`). A set that reads the whole map
+        (an intersection centre, a global orientation) is not
     method : str, the row name of CASNSC with this feature set in result tables
         (``"CASNSC-3"``); default: the set's name
     batch : callable ``(scene, t_now (P,), dtype, device) -> program``, optional
@@ -57,6 +63,7 @@ class FeatureSet:
     frame: Callable[[np.ndarray, Scene | None], np.ndarray] | None = None
     batch: Callable[..., Callable] | None = None
     method: str = ""
+    poolable: bool = False
 
     @property
     def method_name(self) -> str:

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..scene.scene import Scene
 
-__all__ = ["corner_signal_levels", "traffic_light_feature", "curb_distance_features",
+__all__ = ["corner_signal_levels", "traffic_light_feature", "curb_distance_features", "corner_frame",
            "curbside_orientation_features"]
 
 
@@ -104,7 +104,7 @@ def _curb_aligned_frame(xy: np.ndarray, scene: Scene) -> np.ndarray:
     return _rotation_rows(np.full(xy.shape[0], _need_corners(scene, "casnsc2").map.orientation))
 
 
-def _corner_frame(xy: np.ndarray, scene: Scene) -> np.ndarray:
+def corner_frame(xy: np.ndarray, scene: Scene) -> np.ndarray:
     """Orthonormal frame of each point's nearest corner: ``e_l`` and its left normal."""
     scene = _need_corners(scene, "casnsc3")
     corners = scene.map.corner_list()
