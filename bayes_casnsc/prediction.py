@@ -25,7 +25,8 @@ class PredictionSet:
     std : (J, H) isotropic positional standard deviation (metres)
     weights : (J,) nonnegative, summing to 1
     atoms : (J,) int, the next atom of each candidate (``-1`` when not atom-based, ``-2``
-        keep going and ``-3`` wait: :data:`~bayes_casnsc.behaviours.BEHAVIOUR_ATOMS`)
+        keep going, ``-3`` wait, ``-4`` / ``-5`` turn left / right:
+        :data:`~bayes_casnsc.behaviours.BEHAVIOUR_ATOMS`)
     t : (H,) seconds after ``t_now``
     t_now : float
     p0 : (2,) last observed position

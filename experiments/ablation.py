@@ -9,12 +9,14 @@ one component off: ``-wait`` (keep-going only), ``-behaviours`` (neither keep-go
 waiting), ``-prior-mean`` (the zero prior mean); ``motion-only behaviours``: the behaviour
 categorical without the nearest corner's signals and curb distances
 (``behaviour_context=()``, as ASNSC-CV's); ``corner frame``: the dictionary learned in the
-corner frame (``frame="corner"``: the corners share atoms and transition counts). Every row
+corner frame (``frame="corner"``: the corners share atoms and transition counts); ``+turns``: two more
+behaviours, turning left and right at constant speed (angle and time constant fitted on the
+training windows that turn). Every row
 fits with the estimator's
 defaults otherwise (``n_atoms="auto"``) and the same folds and seed. On the synthetic
 intersection, whose fits are 3-4 times slower, only ``CVM``, ``Oracle`` (the simulator's
 route probabilities: the best any predictor can reach), ``ASNSC-CV``, ``B-CASNSC-3``,
-``B-CASNSC-3 CV mean`` and ``B-CASNSC-3 corner frame``.
+``B-CASNSC-3 CV mean``, ``B-CASNSC-3 corner frame`` and ``B-CASNSC-3 +turns``.
 
     python experiments/ablation.py [OUT_DIR] [--rows NAME,NAME]
 
@@ -64,10 +66,12 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
         "B-CASNSC-3 -prior-mean": lambda: CASNSC(prior_mean="zero", **b3),
         "B-CASNSC-3 motion-only behaviours": lambda: CASNSC(behaviour_context=(), **b3),
         "B-CASNSC-3 corner frame": lambda: CASNSC(frame="corner", **b3),
+        "B-CASNSC-3 +turns": lambda: CASNSC(behaviours=("keep", "wait", "left", "right"),
+                                            **b3),
     }
     if SMOKE or synthetic_tracks is not None:  # 3-4x slower fits: the headline rows only
         keep = ("CVM", "ASNSC-CV", "B-CASNSC-3") + (() if SMOKE else (
-            "B-CASNSC-3 CV mean", "B-CASNSC-3 corner frame"))
+            "B-CASNSC-3 CV mean", "B-CASNSC-3 corner frame", "B-CASNSC-3 +turns"))
         rows = {k: rows[k] for k in keep}
         if synthetic_tracks is not None:
             rows = {"CVM": rows.pop("CVM"),

@@ -1282,7 +1282,33 @@ def sec_ablation(inp: dict) -> list[str]:
             "further). The default stays the world frame; pooling two intersections is "
             "measured [above](#pooling-the-two-sind-intersections).")
 
-    out += note(reading) + note(motion_only) + note(corner_frame) + note(synthetic) + [""]
+    def turns() -> list[str]:
+        m = "B-CASNSC-3 +turns"
+        parts = []
+        for name, where in ((f"ablation_{RECORDINGS[0]}_sliding.json", CITY[RECORDINGS[0]]),
+                            (f"ablation_{RECORDINGS[1]}_sliding.json", CITY[RECORDINGS[1]]),
+                            ("ablation_synthetic_decision.json", "synthetic")):
+            t = tabs.get(name)
+            parts.append(f"{where} accuracy {num(val(t, m, 'accuracy_pct'), 1)}% (turning "
+                         f"{num(val(t, m, 'accuracy_pct', 'turning'), 1)}%), NLL "
+                         f"{num(val(t, m, 'nll'), 2)}, ECE {num(val(t, m, 'ece'), 3)} against "
+                         f"{num(val(t, 'B-CASNSC-3', 'accuracy_pct'), 1)}% "
+                         f"({num(val(t, 'B-CASNSC-3', 'accuracy_pct', 'turning'), 1)}%), "
+                         f"{num(val(t, 'B-CASNSC-3', 'nll'), 2)}, "
+                         f"{num(val(t, 'B-CASNSC-3', 'ece'), 3)}")
+        return bullet(
+            f"`{m}` (`behaviours=(\"keep\", \"wait\", \"left\", \"right\")`: two more "
+            "categories, turning left and right at constant speed, with the angle and time "
+            "constant fitted on the training windows that turn and a signed turn among the "
+            "categorical's features): a lower NLL and ECE everywhere and a lower accuracy on "
+            "every data set, on SinD's turning windows too (" + "; ".join(parts) + "). The "
+            "turns take a share of the weight on windows where the pedestrian walks on (the "
+            "straight stratum loses most, see the tables): from the observed motion and the "
+            "corner's context the categorical does not tell when a turn comes. Measured and "
+            "left off.")
+
+    out += (note(reading) + note(motion_only) + note(corner_frame) + note(turns)
+            + note(synthetic) + [""])
     out += para(
         "Lab note (2026-12-16). With the constant-velocity prior mean fixed, B-CASNSC-3 lost its "
         "former lead over CVM on the synthetic decision protocol (the `CV mean` row: the keep "

@@ -1,4 +1,4 @@
-"""Keep going and waiting: rollouts, labels and the behaviour categorical."""
+"""Keep going, waiting and turning: rollouts, labels and the behaviour categorical."""
 
 import numpy as np
 import pytest
@@ -14,7 +14,13 @@ from bayes_casnsc.behaviours import (
     wait_paths,
     window_features,
 )
-from bayes_casnsc.behaviours.rollouts import TAU_GRID
+from bayes_casnsc.behaviours.rollouts import (
+    TAU_GRID,
+    TURN_ANGLE_GRID,
+    TURN_TAU_GRID,
+    fit_turn_profile,
+    turn_paths,
+)
 from bayes_casnsc.data.tracks import Track, TrackSet
 from bayes_casnsc.exceptions import DataError, NotFittedError, ParameterError
 from bayes_casnsc.features import get_feature_set
@@ -80,6 +86,60 @@ def test_wait_profile_recovers_the_decay_time_and_residual_std_the_noise():
     few = fit_wait_profile(p0[:2], v[:2], fut[:2], DT, fallback_std=np.full(H, 0.7))
     assert few.tau == 1.0 and np.allclose(few.std, 0.7)
     np.testing.assert_allclose(residual_std(fut[:1], fut[:1]), 0.05)  # one window: the floor
+
+
+def test_turn_rollouts_keep_the_speed_and_turn_by_the_angle():
+    p0, v = np.array([[1.0, 2.0]]), np.array([[0.0, 1.5]])
+    left = turn_paths(p0, v, 50, DT, 90.0, 0.3)
+    right = turn_paths(p0, v, 50, DT, -90.0, 0.3)
+    steps = np.linalg.norm(np.diff(np.r_[p0, left[0]], axis=0), axis=1)
+    np.testing.assert_allclose(steps, 1.5 * DT, rtol=1e-12)  # constant speed
+    # heading north, a left turn ends heading west, a right turn east (mirror images)
+    d = left[0, -1] - left[0, -2]
+    np.testing.assert_allclose(d / np.linalg.norm(d), [-1.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(right[0, :, 0] - 1.0, -(left[0, :, 0] - 1.0), atol=1e-12)
+    np.testing.assert_allclose(right[0, :, 1], left[0, :, 1], atol=1e-12)
+    # no turn is keeping on
+    np.testing.assert_allclose(turn_paths(p0, v, 50, DT, 0.0, 1.0), keep_paths(p0, v, 50, DT))
+
+
+def test_turn_profile_recovers_the_angle_and_time_constant():
+    rng = np.random.default_rng(4)
+    N, H, angle, tau = 300, 50, 75.0, TURN_TAU_GRID[7]  # on the grid
+    p0 = rng.normal(0, 5, (N, 2))
+    ang = rng.uniform(0, 2 * np.pi, N)
+    v = 1.3 * np.stack([np.cos(ang), np.sin(ang)], 1)
+    sign = np.where(rng.uniform(size=N) < 0.5, 1.0, -1.0)
+    fut = np.stack([turn_paths(p0[i:i + 1], v[i:i + 1], H, DT, sign[i] * angle, tau)[0]
+                    for i in range(N)]) + rng.normal(0, 0.1, (N, H, 2))
+    prof = fit_turn_profile(p0, v, fut, DT, fallback_std=np.full(H, 9.0))
+    assert prof.angle_deg == angle and prof.n_fit == N
+    assert prof.tau == tau
+    np.testing.assert_allclose(prof.std, 0.1, rtol=0.2)
+    few = fit_turn_profile(p0[:2], v[:2], fut[:2], DT, fallback_std=np.full(H, 0.7))
+    assert (few.angle_deg, few.tau) == (90.0, 1.0) and np.allclose(few.std, 0.7)
+    assert 90.0 in TURN_ANGLE_GRID
+
+
+def test_turning_walkers_are_labelled_and_predicted_as_turns():
+    bm = BehaviourModel(behaviours=("keep", "wait", "left", "right"), config=FAST).fit(
+        _tracks(8))
+    assert bm.categories_ == ("keep", "wait", "left", "right", "pattern")
+    # the simulated walkers turn left only (a few noisy windows end nearer the right turn)
+    assert bm.label_counts_["left"] > 4 * bm.label_counts_["right"]
+    assert 60.0 <= bm.turn_.angle_deg <= 120.0
+    cases = training_windows(_tracks(1, seed=9), 2.5, 5.0, DT)
+    xy = np.stack([c.window.observed.xy for c in cases])
+    pred = bm.predict(xy, np.zeros(len(xy)))
+    np.testing.assert_array_equal(pred.atoms, [-2, -3, -4, -5])
+    # the walkers turn left, never right: left is the likelier turn (their observed motion
+    # before the turn is that of the straight walkers, so the turn comes from the counts)
+    assert pred.proba[:, 2].mean() > 2 * pred.proba[:, 3].mean()
+    assert bm.feature_names_[:4] == ("speed", "accel", "turn", "turn_signed")
+    # and the fitted turn survives a round trip
+    bm2 = BehaviourModel.from_state(bm.to_state())
+    assert (bm2.turn_.angle_deg, bm2.turn_.tau) == (bm.turn_.angle_deg, bm.turn_.tau)
+    np.testing.assert_allclose(bm2.predict(xy, np.zeros(len(xy))).paths, pred.paths)
 
 
 def test_labels_follow_the_ground_truth():

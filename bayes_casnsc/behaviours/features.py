@@ -11,7 +11,9 @@ positions ``o_1..o_n`` (uniform step ``dt``) and the chords ``c_first = o_m - o_
     observation (m/s^2; negative when slowing down);
 ``turn``
     the angle between ``c_first`` and ``c_last`` (radians, in ``[0, pi]``; 0 when either
-    chord is shorter than 1 cm).
+    chord is shorter than 1 cm);
+``turn_signed`` (with ``signed=True``, for the turn behaviours)
+    the same angle with its sense, positive counter-clockwise (left), in ``(-pi, pi]``.
 
 With a scene, the transition context groups (:func:`~bayes_casnsc.transitions.
 transition_context`: the nearest corner's signal levels and curb distances) at the last
@@ -41,6 +43,8 @@ __all__ = ["KINEMATIC_FEATURES", "PATTERN_FEATURES", "MIN_PATTERN_LL", "window_f
            "feature_names"]
 
 KINEMATIC_FEATURES = ("speed", "accel", "turn")
+#: The signed turn (``signed=True``), after the kinematic features.
+SIGNED_TURN = "turn_signed"
 #: The motion patterns' scores of a window (columns after the context).
 PATTERN_FEATURES = ("pattern_ll", "pattern_support")
 #: Floor of ``pattern_ll`` (a window no pattern scores has ``-inf``).
@@ -49,16 +53,18 @@ MIN_PATTERN_LL = -20.0
 _MIN_CHORD = 0.01
 
 
-def feature_names(context: Sequence[str] = (), patterns: bool = False) -> tuple[str, ...]:
-    """The column names of :func:`window_features` with the context groups ``context`` (and
-    the patterns' scores when ``patterns``)."""
-    return (KINEMATIC_FEATURES + (context_feature_names(context) if context else ())
+def feature_names(context: Sequence[str] = (), patterns: bool = False,
+                  signed: bool = False) -> tuple[str, ...]:
+    """The column names of :func:`window_features` with the context groups ``context`` (the
+    patterns' scores when ``patterns``, the signed turn when ``signed``)."""
+    return (KINEMATIC_FEATURES + ((SIGNED_TURN,) if signed else ())
+            + (context_feature_names(context) if context else ())
             + (PATTERN_FEATURES if patterns else ()))
 
 
 def window_features(xy: np.ndarray, t_now: np.ndarray, dt: float, scene: Scene | None = None,
-                    context: Sequence[str] = (), pattern_scores: np.ndarray | None = None
-                    ) -> np.ndarray:
+                    context: Sequence[str] = (), pattern_scores: np.ndarray | None = None,
+                    signed: bool = False) -> np.ndarray:
     """The features of ``P`` observation windows.
 
     Parameters
@@ -69,11 +75,12 @@ def window_features(xy: np.ndarray, t_now: np.ndarray, dt: float, scene: Scene |
     scene : Scene, needed when ``context`` names groups
     context : transition context groups (``("signals", "curbs")``), or ``()``
     pattern_scores : (P, 2) array of ``(pattern_ll, pattern_support)``, or None
+    signed : bool, add ``turn_signed``
 
     Returns
     -------
     (P, p) float array, columns :func:`feature_names` ``(context, pattern_scores is not
-    None)``
+    None, signed)``
     """
     xy = np.asarray(xy, dtype=np.float64)
     P, n = xy.shape[:2]
@@ -88,6 +95,9 @@ def window_features(xy: np.ndarray, t_now: np.ndarray, dt: float, scene: Scene |
     cos = np.sum(v_last * v_first, -1) / np.maximum(s_last * s_first, 1e-12)
     turn = np.where(ok, np.arccos(np.clip(cos, -1.0, 1.0)), 0.0)
     cols = [np.stack([s_last, accel, turn], axis=1)]
+    if signed:
+        cross = v_first[:, 0] * v_last[:, 1] - v_first[:, 1] * v_last[:, 0]
+        cols.append(np.where(ok, np.sign(cross) * turn, 0.0)[:, None])
     if context:
         phi, _ = transition_context(xy[:, -1], np.asarray(t_now, dtype=np.float64), scene,
                                     tuple(context))

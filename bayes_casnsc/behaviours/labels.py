@@ -32,7 +32,7 @@ __all__ = ["BEHAVIOURS", "PATTERN", "check_behaviours", "training_windows", "beh
            "WINDOW_STEP_S"]
 
 #: The behaviours that can be enabled, in output order.
-BEHAVIOURS = ("keep", "wait")
+BEHAVIOURS = ("keep", "wait", "left", "right")
 #: The name of the category "one of the motion patterns".
 PATTERN = "pattern"
 #: Step between training windows (s).

@@ -1,4 +1,5 @@
-r"""The behaviour categorical: ``p(keep | c)``, ``p(wait | c)`` and ``p(pattern | c)``.
+r"""The behaviour categorical: ``p(keep | c)``, ``p(wait | c)``, ``p(left | c)``,
+``p(right | c)`` and ``p(pattern | c)``.
 
 For a window with features ``x`` (:mod:`.features`, standardised with the training mean and
 std: ``phi = (x - m) / s``) the categories ``(behaviours..., pattern)`` have the
@@ -33,13 +34,24 @@ from ..transitions import BayesianTransitionModel, TransitionData, TransitionMod
 from ..validation import check_instance, check_number
 from .features import feature_names, window_features
 from .labels import PATTERN, behaviour_labels, check_behaviours, training_windows
-from .rollouts import WaitProfile, fit_wait_profile, keep_paths, residual_std, wait_paths
+from .rollouts import (
+    TurnProfile,
+    WaitProfile,
+    fit_turn_profile,
+    fit_wait_profile,
+    keep_paths,
+    residual_std,
+    turn_paths,
+    wait_paths,
+)
 
 __all__ = ["BEHAVIOUR_ATOMS", "BehaviourPrediction", "BehaviourModel"]
 
 #: The ``atoms`` code of each behaviour's candidate in a prediction set (``-1`` is padding
 #: or "not atom-based").
-BEHAVIOUR_ATOMS = {"keep": -2, "wait": -3}
+BEHAVIOUR_ATOMS = {"keep": -2, "wait": -3, "left": -4, "right": -5}
+#: The turn behaviours and the sign of their turn (left: counter-clockwise).
+TURN_SIGN = {"left": 1.0, "right": -1.0}
 
 #: Smallest feature scale of the standardisation (a constant feature stays 0).
 _MIN_SCALE = 1e-3
@@ -66,11 +78,12 @@ class BehaviourPrediction:
 
 
 class BehaviourModel(Estimator):
-    """Keep going and waiting as categories beside the motion patterns (scikit-learn style).
+    """Keep going, waiting and turning as categories beside the motion patterns
+    (scikit-learn style).
 
     Parameters
     ----------
-    behaviours : sequence of names from ``("keep", "wait")``
+    behaviours : sequence of names from ``("keep", "wait", "left", "right")``
     context : transition context groups the categorical also reads (``("signals",
         "curbs")``; needs a scene), or ``()`` for the kinematic features only
     config : TransitionModelConfig or None (defaults), the Pyro model's inference settings
@@ -89,6 +102,9 @@ class BehaviourModel(Estimator):
     keep_std_ : (H,) array, the keep rollout's std (RMS residual of the ``keep`` windows)
     wait_ : WaitProfile, the wait rollout's ``tau`` (fitted on the ``stopping`` windows) and
         std (RMS residual of the ``wait`` windows)
+    turn_ : TurnProfile or None (no turn behaviour), the turn rollouts' angle and time
+        constant (fitted on the ``turning`` windows) and std (RMS residual of the windows
+        labelled ``left`` or ``right``)
     label_counts_ : dict category -> number of labelled windows
     n_windows_ : int, labelled windows the categorical was fitted on
     n_unlabelled_ : int, label windows left out (no candidate correct)
@@ -167,11 +183,16 @@ class BehaviourModel(Estimator):
         keep_std = residual_std(keep[cv_hit & ~stop], fut[cv_hit & ~stop])
         stops = fit_wait_profile(p0[stop], v[stop], fut[stop], self.dt, keep_std)
         tau = stops.tau
+        turning = np.array([c.stratum == "turning" for c in cases])
+        turn = (fit_turn_profile(p0[turning], v[turning], fut[turning], self.dt, keep_std)
+                if set(TURN_SIGN) & set(behaviours) else None)
         cats = behaviours + (PATTERN,)
-        labels = behaviour_labels(cases, self._rollouts(xy, behaviours, tau))
+        rolled = self._rollouts(xy, behaviours, tau, turn)
+        labels = behaviour_labels(cases, rolled)
         self.keep_std_, self.wait_ = self._spreads(labels, behaviours, keep, keep_std,
                                                    wait_paths(p0, v, H, self.dt, tau), fut,
                                                    stop, stops)
+        self.turn_ = self._turn_spread(labels, behaviours, rolled, fut, turn)
         lab_cases = cases
         if label_tracks is not None:
             lab_cases = training_windows(as_trackset(label_tracks), self.obs_s, self.horizon_s,
@@ -179,7 +200,7 @@ class BehaviourModel(Estimator):
         if pattern_candidates is not None and lab_cases:
             xy = np.stack([c.window.observed.xy for c in lab_cases])
             t_now = np.array([c.window.t_now for c in lab_cases])
-            labels = behaviour_labels(lab_cases, self._rollouts(xy, behaviours, tau),
+            labels = behaviour_labels(lab_cases, self._rollouts(xy, behaviours, tau, turn),
                                       pattern_candidates(lab_cases))
             self.label_source_ = "held-out patterns"
         else:
@@ -191,10 +212,11 @@ class BehaviourModel(Estimator):
         scores = None if pattern_scores is None else np.asarray(pattern_scores(lab_cases))[use]
         lab_cases = [c for c, u in zip(lab_cases, use) if u]
         labels, xy, t_now = labels[use], xy[use], t_now[use]
-        X = window_features(xy, t_now, self.dt, scene, context, scores)
+        signed = bool(set(TURN_SIGN) & set(behaviours))
+        X = window_features(xy, t_now, self.dt, scene, context, scores, signed)
         self.feature_mean_ = X.mean(0)
         self.feature_scale_ = np.maximum(X.std(0), _MIN_SCALE)
-        names = feature_names(context, bool(self.pattern_scores))
+        names = feature_names(context, bool(self.pattern_scores), signed)
         data = TransitionData(source=np.zeros(len(lab_cases), dtype=np.int64), target=labels,
                               phi=self._standardise(X), feature_names=names,
                               track=np.unique([str(c.track_id) for c in lab_cases],
@@ -218,11 +240,32 @@ class BehaviourModel(Estimator):
                                    std=residual_std(wait[w], fut[w], keep_s),
                                    n_tau=stops.n_tau, n_std=int(w.sum()))
 
-    def _rollouts(self, xy: np.ndarray, behaviours: Sequence[str], tau: float) -> np.ndarray:
+    @staticmethod
+    def _turn_spread(labels, behaviours, rolled, fut, turn: TurnProfile | None
+                     ) -> TurnProfile | None:
+        """The turn profile with the std of the windows whose correct behaviour is a turn
+        (each with its own turn's rollout); the profile's own std below a few of them."""
+        if turn is None:
+            return None
+        idx = [i for i, b in enumerate(behaviours) if b in TURN_SIGN]
+        hit = np.isin(labels, idx)
+        paths = rolled[hit, labels[hit]] if hit.any() else rolled[:0, 0]
+        return TurnProfile(turn.angle_deg, turn.tau, residual_std(paths, fut[hit], turn.std),
+                           turn.n_fit, int(hit.sum()))
+
+    def _rollouts(self, xy: np.ndarray, behaviours: Sequence[str], tau: float,
+                  turn: TurnProfile | None = None) -> np.ndarray:
         """The rollouts ``(N, B, H, 2)`` of ``behaviours`` from observed ``xy (N, n, 2)``."""
         p0, v, H = xy[:, -1], chord_velocity(xy, self.dt), self._H
-        paths = [keep_paths(p0, v, H, self.dt) if b == "keep"
-                 else wait_paths(p0, v, H, self.dt, tau) for b in behaviours]
+        paths = []
+        for b in behaviours:
+            if b == "keep":
+                paths.append(keep_paths(p0, v, H, self.dt))
+            elif b == "wait":
+                paths.append(wait_paths(p0, v, H, self.dt, tau))
+            else:
+                paths.append(turn_paths(p0, v, H, self.dt, TURN_SIGN[b] * turn.angle_deg,
+                                        turn.tau))
         return np.stack(paths, 1) if paths else np.zeros((len(xy), 0, H, 2))
 
     def _standardise(self, X: np.ndarray) -> np.ndarray:
@@ -249,13 +292,16 @@ class BehaviourModel(Estimator):
         if bool(self.pattern_scores) != (pattern_scores is not None):
             raise DataError(f"this behaviour model {'reads' if self.pattern_scores else 'does not read'}"
                             " the patterns' scores: pass pattern_scores (P, 2) exactly when it does")
-        X = window_features(xy, t_now, self.dt, scene, tuple(self.context), pattern_scores)
-        proba = self.categorical_.predict_proba(0, self._standardise(X))  # (P, C)
         behaviours = self.categories_[:-1]
+        X = window_features(xy, t_now, self.dt, scene, tuple(self.context), pattern_scores,
+                            bool(set(TURN_SIGN) & set(behaviours)))
+        proba = self.categorical_.predict_proba(0, self._standardise(X))  # (P, C)
         spread = {"keep": self.keep_std_, "wait": self.wait_.std}
+        if self.turn_ is not None:
+            spread.update(left=self.turn_.std, right=self.turn_.std)
         std = [np.broadcast_to(spread[b], (len(xy), self._H)) for b in behaviours]
         return BehaviourPrediction(
-            proba=proba, paths=self._rollouts(xy, behaviours, self.wait_.tau),
+            proba=proba, paths=self._rollouts(xy, behaviours, self.wait_.tau, self.turn_),
             std=np.stack(std, 1) if std else np.zeros((len(xy), 0, self._H)),
             atoms=np.array([BEHAVIOUR_ATOMS[b] for b in behaviours], dtype=np.int64),
             categories=self.categories_)
@@ -273,6 +319,9 @@ class BehaviourModel(Estimator):
                 "keep_std": self.keep_std_.tolist(),
                 "wait": [self.wait_.tau, self.wait_.std.tolist(), self.wait_.n_tau,
                          self.wait_.n_std],
+                "turn": None if self.turn_ is None else [
+                    self.turn_.angle_deg, self.turn_.tau, self.turn_.std.tolist(),
+                    self.turn_.n_fit, self.turn_.n_std],
                 "label_counts": [[k, v] for k, v in self.label_counts_.items()],
                 "n_windows": self.n_windows_, "n_unlabelled": self.n_unlabelled_,
                 "label_source": self.label_source_}
@@ -292,8 +341,14 @@ class BehaviourModel(Estimator):
         tau, std, n_tau, n_std = state["wait"]
         model.wait_ = WaitProfile(float(tau), np.asarray(std, dtype=np.float64), int(n_tau),
                                   int(n_std))
+        turn = state.get("turn")
+        model.turn_ = None if turn is None else TurnProfile(
+            float(turn[0]), float(turn[1]), np.asarray(turn[2], dtype=np.float64),
+            int(turn[3]), int(turn[4]))
         model.categories_ = check_behaviours(model.behaviours) + (PATTERN,)
-        model.feature_names_ = feature_names(model.context, model.pattern_scores)
+        model.feature_names_ = feature_names(
+            model.context, model.pattern_scores,
+            bool(set(TURN_SIGN) & set(model.categories_)))
         model.label_counts_ = {str(k): int(v) for k, v in state["label_counts"]}
         model.n_windows_ = int(state["n_windows"])
         model.n_unlabelled_ = int(state["n_unlabelled"])

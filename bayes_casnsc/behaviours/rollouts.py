@@ -9,9 +9,20 @@ With ``p_0`` the last observed position, ``v`` the constant-velocity model's vel
     \text{wait:}\quad x_h = p_0 + v\, \tau \bigl(1 - e^{-t_h / \tau}\bigr),
 
 the wait rollout decelerating exponentially to a stop ``|v| tau`` ahead. ``tau`` is fitted by
-least squares on the training windows that end in a stop (:func:`fit_wait_profile`). The
-positional std of each rollout is the per-step RMS residual of its training windows per axis
-(:func:`residual_std`), so its spread is that of the data, not a set constant.
+least squares on the training windows that end in a stop (:func:`fit_wait_profile`).
+
+The turn rollouts keep the speed and turn the heading ``theta_0`` of ``v`` by ``+alpha`` (left)
+or ``-alpha`` (right), approaching the new heading exponentially:
+
+.. math::
+
+    \theta_h = \theta_0 \pm \alpha \bigl(1 - e^{-t_h / \tau_t}\bigr), \qquad
+    x_h = p_0 + |v|\, dt \sum_{k \le h} (\cos\theta_k, \sin\theta_k),
+
+with ``(alpha, tau_t)`` fitted by least squares on the training windows whose ground truth
+turns (:func:`fit_turn_profile`; each window scored by the better of its left and right turn).
+The positional std of each rollout is the per-step RMS residual of its training windows per
+axis (:func:`residual_std`), so its spread is that of the data, not a set constant.
 """
 
 from __future__ import annotations
@@ -20,13 +31,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["keep_paths", "wait_paths", "residual_std", "WaitProfile", "fit_wait_profile",
-           "TAU_GRID", "DEFAULT_TAU", "MIN_STD", "MIN_WINDOWS"]
+__all__ = ["keep_paths", "wait_paths", "turn_paths", "residual_std", "WaitProfile",
+           "fit_wait_profile", "TurnProfile", "fit_turn_profile", "TAU_GRID", "DEFAULT_TAU",
+           "TURN_ANGLE_GRID", "TURN_TAU_GRID", "DEFAULT_TURN", "MIN_STD", "MIN_WINDOWS"]
 
 #: Candidate decay times ``tau`` of the wait rollout (s), log-spaced.
 TAU_GRID = tuple(float(x) for x in np.geomspace(0.1, 5.0, 40))
 #: ``tau`` when fewer than :data:`MIN_WINDOWS` moving windows end in a stop (s).
 DEFAULT_TAU = 1.0
+#: Candidate turn angles ``alpha`` of the turn rollouts (degrees), 30 to 120 by 5.
+TURN_ANGLE_GRID = tuple(float(a) for a in range(30, 121, 5))
+#: Candidate turn time constants ``tau_t`` (s), log-spaced.
+TURN_TAU_GRID = tuple(float(x) for x in np.geomspace(0.2, 5.0, 15))
+#: ``(alpha, tau_t)`` when fewer than :data:`MIN_WINDOWS` moving windows turn (degrees, s):
+#: a right-angle turn (the corners of an intersection) over about a second.
+DEFAULT_TURN = (90.0, 1.0)
 #: The smallest positional std of a behaviour rollout (m).
 MIN_STD = 0.05
 #: Fewest windows from which a spread or ``tau`` is estimated.
@@ -46,6 +65,19 @@ def wait_paths(p0: np.ndarray, v: np.ndarray, H: int, dt: float, tau: float) -> 
     """Rollouts ``(P, H, 2)`` decelerating to a stop: ``p0 + v tau (1 - exp(-t / tau))``."""
     s = tau * (1.0 - np.exp(-_steps(H, dt) / tau))  # (H,)
     return np.asarray(p0)[:, None, :] + s[None, :, None] * np.asarray(v)[:, None, :]
+
+
+def turn_paths(p0: np.ndarray, v: np.ndarray, H: int, dt: float, angle_deg: float,
+               tau: float) -> np.ndarray:
+    """Rollouts ``(P, H, 2)`` at the speed of ``v (P, 2)`` whose heading turns by
+    ``angle_deg`` (positive: left, counter-clockwise) with time constant ``tau`` (s)."""
+    p0 = np.asarray(p0, dtype=np.float64).reshape(-1, 2)
+    v = np.asarray(v, dtype=np.float64).reshape(-1, 2)
+    th0 = np.arctan2(v[:, 1], v[:, 0])  # (P,)
+    speed = np.linalg.norm(v, axis=-1)  # (P,)
+    th = th0[:, None] + np.radians(angle_deg) * (1.0 - np.exp(-_steps(H, dt) / tau))[None]
+    step = (speed * dt)[:, None, None] * np.stack([np.cos(th), np.sin(th)], -1)  # (P, H, 2)
+    return p0[:, None, :] + np.cumsum(step, axis=1)
 
 
 def residual_std(paths: np.ndarray, futures: np.ndarray, fallback: np.ndarray | None = None
@@ -101,3 +133,56 @@ def fit_wait_profile(p0: np.ndarray, v: np.ndarray, futures: np.ndarray, dt: flo
         tau = TAU_GRID[int(np.argmin(sse))]
     std = residual_std(wait_paths(p0, v, H, dt, tau), futures.reshape(-1, H, 2), fallback_std)
     return WaitProfile(tau=float(tau), std=std, n_tau=int(moving.sum()), n_std=int(len(p0)))
+
+
+@dataclass(frozen=True)
+class TurnProfile:
+    """The fitted turn rollouts: angle ``angle_deg`` and time constant ``tau`` (s), the
+    per-step std ``(H,)`` (m) and the number of training windows behind each."""
+
+    angle_deg: float
+    tau: float
+    std: np.ndarray
+    n_fit: int
+    n_std: int
+
+
+def fit_turn_profile(p0: np.ndarray, v: np.ndarray, futures: np.ndarray, dt: float,
+                     fallback_std: np.ndarray, min_speed: float = 0.2) -> TurnProfile:
+    r"""Fit ``(alpha, tau_t)`` of the turn rollouts on the windows that turn.
+
+    .. math:: (\alpha, \tau_t) = \arg\min \sum_n \min_\pm \sum_h
+        |f_{nh} - x_{nh}(\pm\alpha, \tau_t)|^2
+
+    over :data:`TURN_ANGLE_GRID` x :data:`TURN_TAU_GRID` and the windows moving at ``t_now``
+    (``|v_n| >= min_speed``); :data:`DEFAULT_TURN` below :data:`MIN_WINDOWS` of them. The std
+    is :func:`residual_std` of the better turn of every window, ``fallback_std`` below
+    :data:`MIN_WINDOWS`.
+
+    Parameters
+    ----------
+    p0 : (N, 2); v : (N, 2); futures : (N, H, 2); dt : float; fallback_std : (H,)
+    """
+    p0 = np.asarray(p0, dtype=np.float64).reshape(-1, 2)
+    v = np.asarray(v, dtype=np.float64).reshape(-1, 2)
+    futures = np.asarray(futures, dtype=np.float64).reshape(-1, np.asarray(fallback_std).shape[0], 2)
+    H = futures.shape[1]
+    moving = np.linalg.norm(v, axis=-1) >= min_speed
+    angle, tau = DEFAULT_TURN
+
+    def best(a, t, sel):  # (n, H, 2): each window's better turn
+        left = turn_paths(p0[sel], v[sel], H, dt, a, t)
+        right = turn_paths(p0[sel], v[sel], H, dt, -a, t)
+        el = np.sum((futures[sel] - left) ** 2, axis=(1, 2))
+        er = np.sum((futures[sel] - right) ** 2, axis=(1, 2))
+        return np.where((el <= er)[:, None, None], left, right), np.minimum(el, er)
+
+    if moving.sum() >= MIN_WINDOWS:
+        grid = [(a, t) for a in TURN_ANGLE_GRID for t in TURN_TAU_GRID]
+        sse = [best(a, t, moving)[1].sum() for a, t in grid]
+        angle, tau = grid[int(np.argmin(sse))]
+    every = np.ones(len(p0), dtype=bool)
+    paths = best(angle, tau, every)[0] if len(p0) else np.zeros((0, H, 2))
+    std = residual_std(paths, futures, fallback_std)
+    return TurnProfile(angle_deg=float(angle), tau=float(tau), std=std,
+                       n_fit=int(moving.sum()), n_std=int(len(p0)))

@@ -115,8 +115,10 @@ class CASNSC(Estimator):
         (:func:`~bayes_casnsc.kinematics.causal_heading`), which leaves the GP algebra and
         the bank unchanged; used in source selection, candidate likelihoods and rollouts
     behaviours : ``"auto"`` (default: ``("keep", "wait")`` with ``transition_model="bayes"``,
-        none with the counts) or a sequence of ``"keep"`` / ``"wait"``: candidates beside the
-        patterns, keeping on at constant velocity and decelerating to a stop, with the
+        none with the counts) or a sequence of ``"keep"`` / ``"wait"`` / ``"left"`` /
+        ``"right"``: candidates beside the patterns, keeping on at constant velocity,
+        decelerating to a stop and turning left or right at constant speed (the turn's angle
+        and time constant fitted on the training windows that turn), with the
         probabilities of a Pyro categorical over ``(behaviours..., pattern)`` conditioned on
         the observed speed, acceleration and turn (and, for feature sets that read the
         scene, the nearest corner's signals and curb distances), fitted on every window of
