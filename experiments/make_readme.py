@@ -1001,6 +1001,11 @@ def sec_sind_transfer(inp: dict) -> list[str]:
     return out
 
 
+def mean_fit(data: dict | None, method: str) -> float:
+    """The mean fit time (s) of ``method``'s row."""
+    return val(data, method, "fit_time_s")
+
+
 def paired_block(tabs: dict, name: str) -> list[str]:
     """The full tables of result file ``name`` and its paired differences against CVM (or
     the command that makes it, when missing)."""
@@ -1251,9 +1256,8 @@ def sec_ablation(inp: dict) -> list[str]:
             "within a recording it changes little (" + "; ".join(within) + "). Across the two "
             "intersections (`python experiments/transfer_sind.py`) it is better where the "
             "default is worst (" + "; ".join(across) + "). The default is left as it is: the "
-            "evidence comes from these two recordings' test windows, and choosing the "
-            "behaviours' context for other intersections needs a rule on training data or a "
-            "held-out intersection.")
+            "evidence comes from these two recordings' test windows; the `selected behaviour "
+            "context` row below chooses the context by a rule on training data instead.")
 
     def corner_frame() -> list[str]:
         m = "B-CASNSC-3 corner frame"
@@ -1307,8 +1311,43 @@ def sec_ablation(inp: dict) -> list[str]:
             "corner's context the categorical does not tell when a turn comes. Measured and "
             "left off.")
 
+    def selected_context() -> list[str]:
+        m = "B-CASNSC-3 selected behaviour context"
+        within = []
+        for name, where in ((f"ablation_{RECORDINGS[0]}_sliding.json", CITY[RECORDINGS[0]]),
+                            (f"ablation_{RECORDINGS[1]}_sliding.json", CITY[RECORDINGS[1]]),
+                            ("ablation_synthetic_decision.json", "synthetic")):
+            t = tabs.get(name)
+            within.append(f"{where} {num(val(t, m, 'accuracy_pct'), 1)}% and FDE "
+                          f"{num(val(t, m, 'fde_m'), 2)} m against "
+                          f"{num(val(t, 'B-CASNSC-3', 'accuracy_pct'), 1)}% and "
+                          f"{num(val(t, 'B-CASNSC-3', 'fde_m'), 2)} m")
+        across = []
+        for x, y in ((0, 1), (1, 0)):
+            t = tabs.get(transfer_name(RECORDINGS[x], RECORDINGS[y]))
+            across.append(f"{CITY[RECORDINGS[x]]} to {CITY[RECORDINGS[y]]} FDE "
+                          f"{num(val(t, m, 'fde_m'), 2)} m (default "
+                          f"{num(val(t, 'B-CASNSC-3', 'fde_m'), 2)} m, motion only "
+                          f"{num(val(t, 'B-CASNSC-3 motion-only behaviours', 'fde_m'), 2)} m, "
+                          f"CVM {num(val(t, 'CVM', 'fde_m'), 2)} m), turning "
+                          f"{num(val(t, m, 'accuracy_pct', 'turning'), 1)}% (CVM "
+                          f"{num(val(t, 'CVM', 'accuracy_pct', 'turning'), 1)}%)")
+        fit = num(mean_fit(tabs.get(f"ablation_{RECORDINGS[0]}_sliding.json"), m), 1)
+        base = num(mean_fit(tabs.get(f"ablation_{RECORDINGS[0]}_sliding.json"),
+                            "B-CASNSC-3"), 1)
+        return bullet(
+            f"`{m}` (`behaviour_context=\"select\"`: the categorical's context, the corner's "
+            "signals and curbs or the observed motion only, chosen on its own labelled windows "
+            "by the one-standard-error rule on log scores cross-fitted over their tracks, "
+            "`bayes_casnsc/behaviours/selection.py`; a rule on training data only): within a "
+            "data set it matches the default (" + "; ".join(within) + "); across the two "
+            "intersections " + "; ".join(across) + f". Its mean fit per Chongqing fold took "
+            f"{fit} s against the default's {base} s (separate runs of the ablation; ten more "
+            "fits of the categorical). Not the default yet: switching it changes every "
+            "B-CASNSC-3 result in this file, which were not all regenerated.")
+
     out += (note(reading) + note(motion_only) + note(corner_frame) + note(turns)
-            + note(synthetic) + [""])
+            + note(selected_context) + note(synthetic) + [""])
     out += para(
         "Lab note (2026-12-16). With the constant-velocity prior mean fixed, B-CASNSC-3 lost its "
         "former lead over CVM on the synthetic decision protocol (the `CV mean` row: the keep "

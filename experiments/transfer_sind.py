@@ -51,9 +51,12 @@ def main(argv: list[str]) -> int:
     # its keep-going behaviour carries over
     names = ("CVM", "CASNSC-3") if SMOKE else ("CVM", "ASNSC-CV", "CASNSC-3", "B-CASNSC-3")
     methods = {k: methods[k] for k in names}
-    if not SMOKE:  # the behaviour categorical without the scene context, as ASNSC-CV's
+    if not SMOKE:  # the behaviour categorical without the scene context, as ASNSC-CV's,
+        # and with the context chosen on its labelled windows
         methods["B-CASNSC-3 motion-only behaviours"] = lambda: CASNSC(
             feature_set="casnsc3", transition_model="bayes", behaviour_context=())
+        methods["B-CASNSC-3 selected behaviour context"] = lambda: CASNSC(
+            feature_set="casnsc3", transition_model="bayes", behaviour_context="select")
     pairs = [(0, 1)] if SMOKE else [(0, 1), (1, 0)]
     md = []
     for a, b in pairs:

@@ -142,6 +142,25 @@ def test_turning_walkers_are_labelled_and_predicted_as_turns():
     np.testing.assert_allclose(bm2.predict(xy, np.zeros(len(xy))).paths, pred.paths)
 
 
+def test_the_context_is_chosen_by_the_one_standard_error_rule():
+    from bayes_casnsc.behaviours.selection import choose_context
+
+    rng = np.random.default_rng(0)
+    tracks = np.repeat(np.arange(20), 10)  # 20 tracks, 10 windows each
+    base = rng.normal(-1.0, 0.3, 200)
+    # the context helps every track by 0.2 nats: chosen
+    c = choose_context([(), ("curbs",)], [base, base + 0.2 + rng.normal(0, 0.01, 200)],
+                       tracks)
+    assert c.chosen == ("curbs",)
+    assert c.scores["curbs"]["log_score"] > c.scores["motion"]["log_score"]
+    # a gain below its noise over tracks: the simpler option stays
+    noisy = base + 0.01 + np.repeat(rng.normal(0, 0.3, 20), 10)
+    assert choose_context([(), ("curbs",)], [base, noisy], tracks).chosen == ()
+    # one track: nothing to cross-fit, the first option
+    one = choose_context([(), ("curbs",)], [base[:10], base[:10] + 1], tracks[:10])
+    assert one.chosen == () and one.scores == {}
+
+
 def test_labels_follow_the_ground_truth():
     tracks = _tracks(1)
     cases = training_windows(tracks, 2.5, 5.0, DT)
@@ -258,6 +277,27 @@ def test_asnsc_cv_needs_no_map_and_round_trips(small_dataset, tmp_path):
                                atol=1e-12)
     with pytest.raises(ParameterError, match="behaviours repeats a name"):
         CASNSC(behaviours=("keep", "keep")).fit(small_dataset.train)
+
+
+def test_a_selected_behaviour_context_is_fitted_and_saved(small_dataset, tmp_path):
+    from bayes_casnsc import CASNSC
+
+    ds = small_dataset
+    m = CASNSC(feature_set="casnsc3", transition_model="bayes", behaviour_context="select",
+               n_atoms=8, gp_iters=5, max_points_per_gp=40, dict_max_iter=20,
+               transition_config=FAST).fit(ds.train[:50], ds.scene)
+    b = m.behaviour_model_
+    assert b.context_ in ((), ("signals", "curbs")) and b.select_context
+    assert set(b.context_scores_) == {"motion", "signals+curbs"}
+    assert b.feature_names_[3:] == (() if not b.context_ else
+                                    ("sig_l", "sig_r", "curb_l", "curb_r"))
+    m.save(tmp_path / "m.pt")
+    m2 = CASNSC.load(tmp_path / "m.pt")
+    assert m2.behaviour_model_.context_ == b.context_
+    assert m2.behaviour_model_.context_scores_ == b.context_scores_
+    with pytest.raises(ParameterError, match="'auto', 'select'"):
+        CASNSC(feature_set="casnsc3", transition_model="bayes",
+               behaviour_context="pick").fit(ds.train[:10], ds.scene)
 
 
 def test_behaviour_context_is_a_parameter(small_dataset, tmp_path):

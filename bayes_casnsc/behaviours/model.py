@@ -44,6 +44,7 @@ from .rollouts import (
     turn_paths,
     wait_paths,
 )
+from .selection import CONTEXT_FOLDS, choose_context, held_out_log_scores
 
 __all__ = ["BEHAVIOUR_ATOMS", "BehaviourPrediction", "BehaviourModel"]
 
@@ -88,6 +89,9 @@ class BehaviourModel(Estimator):
         "curbs")``; needs a scene), or ``()`` for the kinematic features only
     config : TransitionModelConfig or None (defaults), the Pyro model's inference settings
     dt, obs_s, horizon_s : float, the predictor's step, observation and horizon (s)
+    select_context : bool, choose between ``context`` and the observed motion alone on the
+        labelled windows (the one-standard-error rule on cross-fitted log scores,
+        :mod:`.selection`) instead of always reading ``context``
     pattern_scores : bool, the categorical also reads how well and how near the predictor's
         motion patterns explain the window (:data:`~.features.PATTERN_FEATURES`): given at
         fit for the label windows (by the patterns of a model that did not see them) and at
@@ -96,6 +100,10 @@ class BehaviourModel(Estimator):
     Attributes (after :meth:`fit`)
     ------------------------------
     categories_ : tuple, ``behaviours + ("pattern",)``
+    context_ : tuple, the context groups the categorical reads (``context``, or the choice of
+        ``select_context``)
+    context_scores_ : dict, the held-out figures of ``select_context``'s options (empty
+        without it; :class:`~.selection.ContextChoice`)
     feature_names_ : tuple of str
     feature_mean_, feature_scale_ : (p,) arrays, the standardisation
     categorical_ : BayesianTransitionModel, one source ``0`` over the categories
@@ -114,8 +122,11 @@ class BehaviourModel(Estimator):
     def __init__(self, behaviours: Sequence[str] = ("keep", "wait"),
                  context: Sequence[str] = (), config: TransitionModelConfig | None = None,
                  dt: float = DEFAULT_DT, obs_s: float = DEFAULT_OBS_S,
-                 horizon_s: float = DEFAULT_FUTURE_S, pattern_scores: bool = False):
+                 horizon_s: float = DEFAULT_FUTURE_S, pattern_scores: bool = False,
+                 select_context: bool = False, seed: int = 0):
         self.behaviours = behaviours
+        self.select_context = select_context
+        self.seed = seed
         self.pattern_scores = pattern_scores
         self.context = context
         self.config = config
@@ -213,14 +224,25 @@ class BehaviourModel(Estimator):
         lab_cases = [c for c, u in zip(lab_cases, use) if u]
         labels, xy, t_now = labels[use], xy[use], t_now[use]
         signed = bool(set(TURN_SIGN) & set(behaviours))
+        track = np.unique([str(c.track_id) for c in lab_cases], return_inverse=True)[1]
+        self.context_scores_ = {}
+        if self.select_context and context:
+            options = [(), context]
+            feats = [window_features(xy, t_now, self.dt, scene, o, scores, signed)
+                     for o in options]
+            held = [held_out_log_scores(
+                X, labels, track, feature_names(o, bool(self.pattern_scores), signed),
+                len(cats), self.config, CONTEXT_FOLDS, self.seed)
+                for o, X in zip(options, feats)]
+            choice = choose_context(options, held, track)
+            context, self.context_scores_ = choice.chosen, choice.scores
+        self.context_ = context
         X = window_features(xy, t_now, self.dt, scene, context, scores, signed)
         self.feature_mean_ = X.mean(0)
         self.feature_scale_ = np.maximum(X.std(0), _MIN_SCALE)
         names = feature_names(context, bool(self.pattern_scores), signed)
         data = TransitionData(source=np.zeros(len(lab_cases), dtype=np.int64), target=labels,
-                              phi=self._standardise(X), feature_names=names,
-                              track=np.unique([str(c.track_id) for c in lab_cases],
-                                              return_inverse=True)[1])
+                              phi=self._standardise(X), feature_names=names, track=track)
         self.categorical_ = BayesianTransitionModel(self.config).fit(
             data, support={0: tuple(range(len(cats)))})
         self.categories_ = cats
@@ -293,7 +315,7 @@ class BehaviourModel(Estimator):
             raise DataError(f"this behaviour model {'reads' if self.pattern_scores else 'does not read'}"
                             " the patterns' scores: pass pattern_scores (P, 2) exactly when it does")
         behaviours = self.categories_[:-1]
-        X = window_features(xy, t_now, self.dt, scene, tuple(self.context), pattern_scores,
+        X = window_features(xy, t_now, self.dt, scene, self.context_, pattern_scores,
                             bool(set(TURN_SIGN) & set(behaviours)))
         proba = self.categorical_.predict_proba(0, self._standardise(X))  # (P, C)
         spread = {"keep": self.keep_std_, "wait": self.wait_.std}
@@ -311,6 +333,9 @@ class BehaviourModel(Estimator):
         """The fitted model as plain values and tensors (``torch.load(weights_only=True)``)."""
         self._check_fitted()
         return {"behaviours": list(self.behaviours), "context": list(self.context),
+                "select_context": bool(self.select_context), "seed": int(self.seed),
+                "context_chosen": list(self.context_),
+                "context_scores": {k: dict(v) for k, v in self.context_scores_.items()},
                 "pattern_scores": bool(self.pattern_scores),
                 "dt": self.dt, "obs_s": self.obs_s, "horizon_s": self.horizon_s,
                 "categorical": self.categorical_.to_state(),
@@ -333,8 +358,13 @@ class BehaviourModel(Estimator):
         model = cls(behaviours=tuple(state["behaviours"]), context=tuple(state["context"]),
                     config=cat.config, dt=state["dt"], obs_s=state["obs_s"],
                     horizon_s=state["horizon_s"],
-                    pattern_scores=bool(state.get("pattern_scores", False)))
+                    pattern_scores=bool(state.get("pattern_scores", False)),
+                    select_context=bool(state.get("select_context", False)),
+                    seed=int(state.get("seed", 0)))
         model.categorical_ = cat
+        model.context_ = tuple(state.get("context_chosen", state["context"]))
+        model.context_scores_ = {str(k): dict(v) for k, v in
+                                 state.get("context_scores", {}).items()}
         model.feature_mean_ = np.asarray(state["feature_mean"], dtype=np.float64)
         model.feature_scale_ = np.asarray(state["feature_scale"], dtype=np.float64)
         model.keep_std_ = np.asarray(state["keep_std"], dtype=np.float64)
@@ -347,7 +377,7 @@ class BehaviourModel(Estimator):
             int(turn[3]), int(turn[4]))
         model.categories_ = check_behaviours(model.behaviours) + (PATTERN,)
         model.feature_names_ = feature_names(
-            model.context, model.pattern_scores,
+            model.context_, model.pattern_scores,
             bool(set(TURN_SIGN) & set(model.categories_)))
         model.label_counts_ = {str(k): int(v) for k, v in state["label_counts"]}
         model.n_windows_ = int(state["n_windows"])

@@ -63,6 +63,8 @@ PRIOR_MEANS = ("auto", "zero", "constant_velocity")
 PROJECT_BEHAVIOURS = ("keep", "wait")
 #: The context groups of the behaviour categorical when the feature set reads the scene.
 BEHAVIOUR_CONTEXT = ("signals", "curbs")
+#: The named values of ``behaviour_context``.
+BEHAVIOUR_CONTEXT_CHOICES = ("auto", "select")
 
 
 class CASNSC(Estimator):
@@ -125,10 +127,12 @@ class CASNSC(Estimator):
         the training tracks (:class:`~bayes_casnsc.behaviours.BehaviourModel`); the
         patterns' candidates share ``p(pattern)``
     behaviour_context : ``"auto"`` (default: the nearest corner's signals and curb distances,
-        ``("signals", "curbs")``, for feature sets that read the scene; none otherwise) or a
-        tuple of context groups of :func:`~bayes_casnsc.transitions.transition_context`
-        (``()``: the observed motion only) beside the motion features of the behaviour
-        categorical
+        ``("signals", "curbs")``, for feature sets that read the scene; none otherwise),
+        ``"select"`` (those or the observed motion only, chosen on the labelled windows by
+        the one-standard-error rule on cross-fitted log scores,
+        :mod:`~bayes_casnsc.behaviours.selection`) or a tuple of context groups of
+        :func:`~bayes_casnsc.transitions.transition_context` (``()``: the observed motion
+        only) beside the motion features of the behaviour categorical
     held_out_folds : int, how the training tracks are held out for B-CASNSC's tempering and
         the behaviour labels: ``1`` (default) one model fitted on 80 % of them predicts the
         other 20 %; ``K >= 2`` K models cross-fitted so that every training track is
@@ -235,10 +239,11 @@ class CASNSC(Estimator):
         if not (isinstance(self.behaviours, str) and self.behaviours == "auto"):
             check_behaviours(self.behaviours)
         context_feature_names(self.transition_features)  # raises on unknown groups
-        if not (isinstance(self.behaviour_context, str) and self.behaviour_context == "auto"):
+        if not (isinstance(self.behaviour_context, str)
+                and self.behaviour_context in BEHAVIOUR_CONTEXT_CHOICES):
             if isinstance(self.behaviour_context, str):
-                raise ParameterError(f"behaviour_context must be 'auto' or a tuple of context "
-                                     f"groups, got {self.behaviour_context!r}")
+                raise ParameterError(f"behaviour_context must be 'auto', 'select' or a tuple "
+                                     f"of context groups, got {self.behaviour_context!r}")
             if tuple(self.behaviour_context):  # () is the motion only
                 context_feature_names(tuple(self.behaviour_context))
         check_instance("transition_config", self.transition_config, TransitionModelConfig,
@@ -444,7 +449,8 @@ class CASNSC(Estimator):
         label_tracks = TrackSet([tr for _, val in held_out for tr in val]) if held_out else None
         return BehaviourModel(
             self._behaviours, self._behaviour_context(fs), self.transition_config,
-            dt=self.dt, obs_s=self.obs_s, horizon_s=self.horizon_s).fit(
+            dt=self.dt, obs_s=self.obs_s, horizon_s=self.horizon_s,
+            select_context=self.behaviour_context == "select", seed=self.seed).fit(
                 tracks, scene, label_tracks=label_tracks,
                 pattern_candidates=pattern_candidates if held_out else None)
 
@@ -470,7 +476,7 @@ class CASNSC(Estimator):
 
     def _behaviour_context(self, fs) -> tuple[str, ...]:
         """The context groups of the behaviour categorical (``behaviour_context``)."""
-        if isinstance(self.behaviour_context, str):  # "auto"
+        if isinstance(self.behaviour_context, str):  # "auto", or the candidates of "select"
             return BEHAVIOUR_CONTEXT if fs.needs_scene else ()
         return tuple(self.behaviour_context)
 
