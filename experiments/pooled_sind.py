@@ -15,8 +15,8 @@ the corners of both intersections too).
 Writes ``OUT_DIR/pooled_<recording>_sliding.json`` (the Table I contract, with the paired
 differences against CVM). Data root: ``$BAYES_CASNSC_SIND`` or ``../shared/data/sind``;
 without it (or lanelet2) the script says so and exits 0. ``CI=1``: the synthetic
-intersection split in two (the second half on a moved copy of the scene), light fits, two
-folds.
+intersection split in two (the second half on a moved copy of the scene), one direction,
+the corner-frame row only, light fits, two folds of ten cases.
 """
 
 import json
@@ -26,7 +26,6 @@ from pathlib import Path
 
 from bayes_casnsc import CASNSC, ConstantVelocity
 from bayes_casnsc.evaluation import cross_validate, table_markdown
-from bayes_casnsc.methods import QUICK
 
 SMOKE = "CI" in os.environ
 REPO = Path(__file__).resolve().parents[1]
@@ -35,12 +34,19 @@ RECORDINGS = ("Chongqing/6_22_NR_1", "Changchun/changchun_pudong_507_009")
 JOBS = int(os.environ.get("BAYES_CASNSC_JOBS", "1" if SMOKE else "2"))
 
 
+#: The smoke run's light fits (it checks the plumbing, not the numbers).
+SMOKE_FIT = dict(n_atoms=4, gp_iters=5, max_points_per_gp=30, dict_max_iter=20)
+
+
 def methods(seed: int = 0) -> dict:
-    kw = dict(QUICK, seed=seed) if SMOKE else dict(seed=seed)
+    kw = dict(SMOKE_FIT, seed=seed) if SMOKE else dict(seed=seed)
     b3 = dict(feature_set="casnsc3", transition_model="bayes", **kw)
-    return {"CVM": ConstantVelocity,
+    rows = {"CVM": ConstantVelocity,
             "B-CASNSC-3": lambda: CASNSC(**b3),
             "B-CASNSC-3 corner frame": lambda: CASNSC(frame="corner", **b3)}
+    if SMOKE:  # one learned row
+        rows.pop("B-CASNSC-3")
+    return rows
 
 
 def _smoke_parts():
@@ -88,12 +94,13 @@ def main(argv: list[str]) -> int:
         protocol, folds = "sliding", 5
     out.mkdir(parents=True, exist_ok=True)
     md = []
-    for i, (name, tracks, scene) in enumerate(parts):
+    for i, (name, tracks, scene) in enumerate(parts[:1] if SMOKE else parts):
         others = [(t, s) for j, (_, t, s) in enumerate(parts) if j != i]
         other_names = " + ".join(n for j, (n, _, _) in enumerate(parts) if j != i)
         res = cross_validate(methods(), tracks, scene, protocol=protocol, folds=folds, seed=0,
                              dataset=f"sind:{name} (training folds + {other_names})",
-                             extra_train=others, jobs=JOBS, progress=not SMOKE)
+                             extra_train=others, jobs=JOBS, progress=not SMOKE,
+                             max_cases_per_fold=10 if SMOKE else None)
         table = res.table()
         table["pooled_with"] = other_names
         (out / f"pooled_{name}_{protocol}.json").write_text(json.dumps(table, indent=1))

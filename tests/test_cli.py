@@ -205,16 +205,16 @@ def test_transfer_fits_on_one_data_set_and_tests_on_another(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_transfer_pools_several_training_sets_and_leaves_one_out(tmp_path):
-    other = "synthetic:seed=3,n_train=30,n_test=5"
+    small, other = "synthetic:seed=2,n_train=16,n_test=4", "synthetic:seed=3,n_train=16,n_test=4"
     out = tmp_path / "pooled"
-    assert main(["transfer", "--train", SMALL, "--train", other, "--test",
-                 "synthetic:seed=5,n_train=20,n_test=5", "--quick", "--methods",
+    assert main(["transfer", "--train", small, "--train", other, "--test",
+                 "synthetic:seed=5,n_train=8,n_test=2", "--quick", "--methods",
                  "CVM,CASNSC-3", "--out", str(out), "--no-progress"]) == 0
     table = json.loads((out / "table1.json").read_text())
     assert table["train"] == "synthetic:seed=2,quick + synthetic:seed=3,quick"
     assert [r["method"] for r in table["rows"]] == ["CVM", "CASNSC-3"]
     loo = tmp_path / "loo"
-    assert main(["transfer", "--train", SMALL, "--train", other, "--leave-one-out",
+    assert main(["transfer", "--train", small, "--train", other, "--leave-one-out",
                  "--quick", "--methods", "CVM,CASNSC-3", "--out", str(loo),
                  "--no-progress"]) == 0
     files = sorted(p.name for p in loo.glob("table1_*.json"))
