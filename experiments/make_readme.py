@@ -1286,12 +1286,13 @@ def sec_ablation(inp: dict) -> list[str]:
             "further). The default stays the world frame; pooling two intersections is "
             "measured [above](#pooling-the-two-sind-intersections).")
 
+    every_ablation = [(f"ablation_{rec}_sliding.json", CITY[rec]) for rec in RECORDINGS] + [
+        ("ablation_synthetic_decision.json", "synthetic")]
+
     def turns() -> list[str]:
         m = "B-CASNSC-3 +turns"
         parts = []
-        for name, where in ((f"ablation_{RECORDINGS[0]}_sliding.json", CITY[RECORDINGS[0]]),
-                            (f"ablation_{RECORDINGS[1]}_sliding.json", CITY[RECORDINGS[1]]),
-                            ("ablation_synthetic_decision.json", "synthetic")):
+        for name, where in every_ablation:
             t = tabs.get(name)
             parts.append(f"{where} accuracy {num(val(t, m, 'accuracy_pct'), 1)}% (turning "
                          f"{num(val(t, m, 'accuracy_pct', 'turning'), 1)}%), NLL "
@@ -1314,9 +1315,7 @@ def sec_ablation(inp: dict) -> list[str]:
     def selected_context() -> list[str]:
         m = "B-CASNSC-3 selected behaviour context"
         within = []
-        for name, where in ((f"ablation_{RECORDINGS[0]}_sliding.json", CITY[RECORDINGS[0]]),
-                            (f"ablation_{RECORDINGS[1]}_sliding.json", CITY[RECORDINGS[1]]),
-                            ("ablation_synthetic_decision.json", "synthetic")):
+        for name, where in every_ablation:
             t = tabs.get(name)
             within.append(f"{where} {num(val(t, m, 'accuracy_pct'), 1)}% and FDE "
                           f"{num(val(t, m, 'fde_m'), 2)} m against "

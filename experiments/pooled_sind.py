@@ -15,7 +15,7 @@ the corners of both intersections too).
 Writes ``OUT_DIR/pooled_<recording>_sliding.json`` (the Table I contract, with the paired
 differences against CVM). Data root: ``$BAYES_CASNSC_SIND`` or ``../shared/data/sind``;
 without it (or lanelet2) the script says so and exits 0. ``CI=1``: the synthetic
-intersection split in two (the second half on a moved copy of the scene), one direction,
+intersection's tracks split in two (pooled as two copies of its scene), one direction,
 the corner-frame row only, light fits, two folds of ten cases.
 """
 
@@ -50,26 +50,12 @@ def methods(seed: int = 0) -> dict:
 
 
 def _smoke_parts():
-    """Two 'intersections' from the synthetic one: its tracks split in two halves, the
-    second half on a copy of the scene moved 400 m."""
+    """Two 'intersections' from the synthetic one: its tracks split in two halves on the same
+    scene (``pool_scenes`` lays the second copy beside the first)."""
     from bayes_casnsc.data.synthetic import make_dataset
-    from bayes_casnsc.scene import Scene, SceneMap
 
     ds = make_dataset(seed=0, n_train=40, n_test=0)
-    d = ds.scene.map.to_dict()
-    shift = [400.0, 0.0]
-    for c in d["curbs"]:
-        c["points"] = [[x + shift[0], y + shift[1]] for x, y in c["points"]]
-    for c in d["crosswalks"]:
-        c["polygon"] = [[x + shift[0], y + shift[1]] for x, y in c["polygon"]]
-    for c in d["corners"]:
-        c["point"] = [c["point"][0] + shift[0], c["point"][1] + shift[1]]
-        if c.get("zone") is not None:
-            c["zone"] = [[x + shift[0], y + shift[1]] for x, y in c["zone"]]
-    d["roi"] = None
-    moved = Scene(SceneMap.from_dict(d), ds.scene.signals, scene_id="moved")
-    a, b = ds.train[:20], [tr.replace(xy=tr.xy + shift) for tr in ds.train[20:]]
-    return [("synthetic-a", a, ds.scene), ("synthetic-b", b, moved)]
+    return [("synthetic-a", ds.train[:20], ds.scene), ("synthetic-b", ds.train[20:], ds.scene)]
 
 
 def main(argv: list[str]) -> int:

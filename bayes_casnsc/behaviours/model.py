@@ -30,7 +30,7 @@ from ..data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, DEFAULT_OBS_S, as_tracks
 from ..exceptions import DataError
 from ..kinematics import chord_velocity
 from ..scene.scene import Scene
-from ..transitions import BayesianTransitionModel, TransitionData, TransitionModelConfig
+from ..transitions import BayesianTransitionModel, TransitionModelConfig
 from ..validation import check_instance, check_number
 from .features import feature_names, window_features
 from .labels import PATTERN, behaviour_labels, check_behaviours, training_windows
@@ -44,7 +44,7 @@ from .rollouts import (
     turn_paths,
     wait_paths,
 )
-from .selection import CONTEXT_FOLDS, choose_context, held_out_log_scores
+from .selection import CONTEXT_FOLDS, choose_context, fit_categorical, held_out_log_scores
 
 __all__ = ["BEHAVIOUR_ATOMS", "BehaviourPrediction", "BehaviourModel"]
 
@@ -54,8 +54,10 @@ BEHAVIOUR_ATOMS = {"keep": -2, "wait": -3, "left": -4, "right": -5}
 #: The turn behaviours and the sign of their turn (left: counter-clockwise).
 TURN_SIGN = {"left": 1.0, "right": -1.0}
 
-#: Smallest feature scale of the standardisation (a constant feature stays 0).
-_MIN_SCALE = 1e-3
+
+def _turns(behaviours: Sequence[str]) -> bool:
+    """Whether ``behaviours`` include a turn (its rollouts, profile and signed turn)."""
+    return bool(set(TURN_SIGN) & set(behaviours))
 
 
 @dataclass(frozen=True, eq=False)
@@ -196,7 +198,7 @@ class BehaviourModel(Estimator):
         tau = stops.tau
         turning = np.array([c.stratum == "turning" for c in cases])
         turn = (fit_turn_profile(p0[turning], v[turning], fut[turning], self.dt, keep_std)
-                if set(TURN_SIGN) & set(behaviours) else None)
+                if _turns(behaviours) else None)
         cats = behaviours + (PATTERN,)
         rolled = self._rollouts(xy, behaviours, tau, turn)
         labels = behaviour_labels(cases, rolled)
@@ -223,7 +225,7 @@ class BehaviourModel(Estimator):
         scores = None if pattern_scores is None else np.asarray(pattern_scores(lab_cases))[use]
         lab_cases = [c for c, u in zip(lab_cases, use) if u]
         labels, xy, t_now = labels[use], xy[use], t_now[use]
-        signed = bool(set(TURN_SIGN) & set(behaviours))
+        signed = _turns(behaviours)
         track = np.unique([str(c.track_id) for c in lab_cases], return_inverse=True)[1]
         self.context_scores_ = {}
         if self.select_context and context:
@@ -236,15 +238,13 @@ class BehaviourModel(Estimator):
                 for o, X in zip(options, feats)]
             choice = choose_context(options, held, track)
             context, self.context_scores_ = choice.chosen, choice.scores
+            X = feats[options.index(context)]
+        else:
+            X = window_features(xy, t_now, self.dt, scene, context, scores, signed)
         self.context_ = context
-        X = window_features(xy, t_now, self.dt, scene, context, scores, signed)
-        self.feature_mean_ = X.mean(0)
-        self.feature_scale_ = np.maximum(X.std(0), _MIN_SCALE)
         names = feature_names(context, bool(self.pattern_scores), signed)
-        data = TransitionData(source=np.zeros(len(lab_cases), dtype=np.int64), target=labels,
-                              phi=self._standardise(X), feature_names=names, track=track)
-        self.categorical_ = BayesianTransitionModel(self.config).fit(
-            data, support={0: tuple(range(len(cats)))})
+        self.categorical_, self.feature_mean_, self.feature_scale_ = fit_categorical(
+            X, labels, track, names, len(cats), self.config)
         self.categories_ = cats
         self.feature_names_ = names
         self.label_counts_ = {c: int(np.sum(labels == i)) for i, c in enumerate(cats)}
@@ -316,7 +316,7 @@ class BehaviourModel(Estimator):
                             " the patterns' scores: pass pattern_scores (P, 2) exactly when it does")
         behaviours = self.categories_[:-1]
         X = window_features(xy, t_now, self.dt, scene, self.context_, pattern_scores,
-                            bool(set(TURN_SIGN) & set(behaviours)))
+                            _turns(behaviours))
         proba = self.categorical_.predict_proba(0, self._standardise(X))  # (P, C)
         spread = {"keep": self.keep_std_, "wait": self.wait_.std}
         if self.turn_ is not None:
@@ -377,8 +377,7 @@ class BehaviourModel(Estimator):
             int(turn[3]), int(turn[4]))
         model.categories_ = check_behaviours(model.behaviours) + (PATTERN,)
         model.feature_names_ = feature_names(
-            model.context_, model.pattern_scores,
-            bool(set(TURN_SIGN) & set(model.categories_)))
+            model.context_, model.pattern_scores, _turns(model.categories_))
         model.label_counts_ = {str(k): int(v) for k, v in state["label_counts"]}
         model.n_windows_ = int(state["n_windows"])
         model.n_unlabelled_ = int(state["n_unlabelled"])

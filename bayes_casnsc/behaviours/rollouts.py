@@ -181,8 +181,7 @@ def fit_turn_profile(p0: np.ndarray, v: np.ndarray, futures: np.ndarray, dt: flo
         grid = [(a, t) for a in TURN_ANGLE_GRID for t in TURN_TAU_GRID]
         sse = [best(a, t, moving)[1].sum() for a, t in grid]
         angle, tau = grid[int(np.argmin(sse))]
-    every = np.ones(len(p0), dtype=bool)
-    paths = best(angle, tau, every)[0] if len(p0) else np.zeros((0, H, 2))
+    paths = best(angle, tau, slice(None))[0]
     std = residual_std(paths, futures, fallback_std)
     return TurnProfile(angle_deg=float(angle), tau=float(tau), std=std,
                        n_fit=int(moving.sum()), n_std=int(len(p0)))

@@ -32,12 +32,36 @@ import numpy as np
 from ..evaluation.protocols import kfold_split
 from ..transitions import BayesianTransitionModel, TransitionData, TransitionModelConfig
 
-__all__ = ["ContextChoice", "held_out_log_scores", "choose_context", "CONTEXT_FOLDS"]
+__all__ = ["ContextChoice", "fit_categorical", "held_out_log_scores", "choose_context",
+           "CONTEXT_FOLDS", "MIN_SCALE"]
 
 #: Folds (by track) of the cross-fitted log scores.
 CONTEXT_FOLDS = 5
-#: Smallest feature scale of the standardisation (as the categorical's own).
-_MIN_SCALE = 1e-3
+#: Smallest feature scale of the standardisation (a constant feature stays 0).
+MIN_SCALE = 1e-3
+
+
+def fit_categorical(X: np.ndarray, labels: np.ndarray, track: np.ndarray,
+                    names: Sequence[str], n_categories: int,
+                    config: TransitionModelConfig | None
+                    ) -> tuple[BayesianTransitionModel, np.ndarray, np.ndarray]:
+    """The behaviour categorical on windows' features standardised with their own mean and
+    std (``phi = (X - m) / s``): one source ``0`` over ``n_categories``.
+
+    Parameters
+    ----------
+    X : (N, p) features; labels : (N,) ints; track : (N,) int track index of each window;
+    names : p feature names; config : the Pyro model's inference settings
+
+    Returns
+    -------
+    the fitted BayesianTransitionModel, ``m (p,)`` and ``s (p,)``
+    """
+    mean, scale = X.mean(0), np.maximum(X.std(0), MIN_SCALE)
+    data = TransitionData(source=np.zeros(len(labels), dtype=np.int64), target=labels,
+                          phi=(X - mean) / scale, feature_names=tuple(names), track=track)
+    model = BayesianTransitionModel(config).fit(data, support={0: tuple(range(n_categories))})
+    return model, mean, scale
 
 
 @dataclass(frozen=True)
@@ -72,12 +96,9 @@ def held_out_log_scores(X: np.ndarray, labels: np.ndarray, tracks: np.ndarray,
     out = np.full(len(labels), np.nan)
     for train_ids, test_ids in kfold_split(ids, min(int(folds), len(ids)), seed):
         tr, te = np.isin(tracks, train_ids), np.isin(tracks, test_ids)
-        mean, scale = X[tr].mean(0), np.maximum(X[tr].std(0), _MIN_SCALE)
-        data = TransitionData(source=np.zeros(int(tr.sum()), dtype=np.int64),
-                              target=labels[tr], phi=(X[tr] - mean) / scale,
-                              feature_names=tuple(names),
-                              track=np.unique(tracks[tr], return_inverse=True)[1])
-        cat = BayesianTransitionModel(config).fit(data, support={0: tuple(range(n_categories))})
+        cat, mean, scale = fit_categorical(X[tr], labels[tr],
+                                           np.unique(tracks[tr], return_inverse=True)[1],
+                                           names, n_categories, config)
         p = cat.predict_proba(0, (X[te] - mean) / scale)  # (n_te, C)
         out[te] = np.log(np.maximum(p[np.arange(int(te.sum())), labels[te]], 1e-300))
     return out

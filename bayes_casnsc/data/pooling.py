@@ -204,7 +204,4 @@ def pool_scenes(parts: Sequence[tuple[Any, Scene]]) -> PooledScenes:
             raise DataError(f"part {names[p]!r}: some samples lie nearer another "
                             "intersection's corners than their own once pooled; are its "
                             "tracks in its scene's coordinates?")
-    ids_seen = [tr.track_id for tr in pooled_tracks]
-    if len(set(ids_seen)) != len(ids_seen):
-        raise DataError("pooled track ids repeat: a part has repeated track ids")
     return PooledScenes(TrackSet(pooled_tracks), scene, np.stack(offsets), tuple(names))

@@ -165,7 +165,7 @@ def _fit_score_task(index: int, fold: int, name: str, factory, train: TrackSet,
     return index, score_cases(model, name, fold, cases, scene), fit_s, model
 
 
-def _training_data(train: TrackSet, scene: Scene | None,
+def _fold_training_data(train: TrackSet, scene: Scene | None,
                    extra_train: Sequence[tuple[Any, Scene]]) -> tuple[TrackSet, Scene | None]:
     """A fold's training tracks and scene: as given, or pooled with ``extra_train``'s
     intersections (:func:`~bayes_casnsc.data.pooling.pool_scenes`, the fold's scene first,
@@ -249,7 +249,7 @@ def _parallel_folds(res: EvaluationResult, methods, tracks: TrackSet, scene, spl
     else:
         n_jobs, threads = -1, 1  # -1: every thread of every worker
         config = parallel_config(backend="dask", client=client)
-    trains = [_training_data(tracks.subset(train_ids), scene, extra_train)
+    trains = [_fold_training_data(tracks.subset(train_ids), scene, extra_train)
               for train_ids, _ in splits]
     tasks = [(f, name, factory, trains[f], fold_cases[f])
              for f in range(len(splits)) for name, factory in methods.items()]
@@ -362,7 +362,7 @@ def cross_validate(
         return res
     bar = tqdm(total=folds * len(methods), desc=f"{protocol} CV", disable=not progress)
     for f, (train_ids, _) in enumerate(splits):
-        train, train_scene = _training_data(tracks.subset(train_ids), scene, extra_train)
+        train, train_scene = _fold_training_data(tracks.subset(train_ids), scene, extra_train)
         fold_cases = all_cases[f]
         models = {}
         for name, factory in methods.items():
