@@ -199,8 +199,11 @@ def observe(tracks: Sequence[Track], fs: FeatureSet, scene, t_now, *, dt: float,
 
 
 def source_log_likelihoods(uni: GPEntries, uni_k: Sequence[int], K: int, obs: Observation,
-                           memory_mb: float) -> torch.Tensor:
-    """Stage 2: ``log P(t' | GP^uni_k)``, ``(P, K)`` (``-inf`` for atoms without a pattern).
+                           memory_mb: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """Stage 2: ``log P(t' | GP^uni_k)``, ``(P, K)`` (``-inf`` for atoms without a pattern),
+    and the latent predictive variances at each pedestrian's last sample, ``(K_u, P, 2)``
+    (the novelty's support, :func:`~.novelty.support_from_variances`, reads them instead of
+    predicting that sample again).
 
     ``uni`` holds the unitary patterns ``uni_k`` (one entry each); pedestrians are processed
     in chunks that keep one ``(K_u, 2, m, N+1)`` product within ``memory_mb``.
@@ -209,15 +212,18 @@ def source_log_likelihoods(uni: GPEntries, uni_k: Sequence[int], K: int, obs: Ob
     Ku = len(uni_k)
     step = max(1, uni.rows_per_chunk(n, memory_mb) // Ku)
     ll_src = torch.full((P, K), -math.inf, dtype=obs.X.dtype, device=obs.X.device)
+    var_last = torch.empty(Ku, P, 2, dtype=obs.X.dtype, device=obs.X.device)
     cols = torch.as_tensor(list(uni_k), device=obs.X.device)
     for a in range(0, P, step):
         b = min(P, a + step)
         m = (b - a) * n
-        ll = uni.log_likelihood(obs.X[a:b].reshape(1, m, -1).expand(Ku, m, -1),
-                                obs.U[a:b].reshape(1, m, 2).expand(Ku, m, 2),
-                                obs.mask[a:b].reshape(1, m).expand(Ku, m))
+        ll, var = uni.log_likelihood(obs.X[a:b].reshape(1, m, -1).expand(Ku, m, -1),
+                                     obs.U[a:b].reshape(1, m, 2).expand(Ku, m, 2),
+                                     obs.mask[a:b].reshape(1, m).expand(Ku, m),
+                                     return_var=True)  # (Ku, m), (Ku, m, 2)
         ll_src[a:b, cols] = ll.reshape(Ku, b - a, n).sum(-1).T
-    return ll_src
+        var_last[:, a:b] = var.reshape(Ku, b - a, n, 2)[:, :, -1]
+    return ll_src, var_last
 
 
 def candidate_log_likelihoods(ent: GPEntries, ped: torch.Tensor, valid: torch.Tensor,

@@ -534,7 +534,8 @@ class CASNSC(Estimator):
     def source_log_likelihoods(self, observed: Track, scene: Scene | None = None) -> np.ndarray:
         """``log P(t' | GP^uni_k)`` for every atom ``k``: ``(K,)`` (``-inf`` without a pattern)."""
         with torch.inference_mode():
-            _, _, ll = self._observe_sources([observed], scene, None, torch.float64, "cpu", 64.0)
+            _, _, (ll, _) = self._observe_sources([observed], scene, None, torch.float64,
+                                                  "cpu", 64.0)
         return ll[0].numpy()
 
     def gp_bank(self, dtype: torch.dtype = torch.float64,
@@ -567,8 +568,9 @@ class CASNSC(Estimator):
 
     def _observe_sources(self, observed_tracks, scene, t_now, dtype, device, memory_mb,
                          lap=lambda name: None, variance="exact", rank=None):
-        """Stages 1-2: the bank state, the observation and the source log likelihoods
-        ``(P, K)``."""
+        """Stages 1-2: the bank state, the observation, and the source log likelihoods
+        ``(P, K)`` with the unitary patterns' latent variances at the last samples ``(K_u, P,
+        2)`` (:func:`~.batch.source_log_likelihoods`)."""
         self._check_fitted()
         fs = get_feature_set(self.feature_set)
         if fs.needs_scene and scene is None:
@@ -620,7 +622,7 @@ class CASNSC(Estimator):
         def lap(name: str) -> None:
             timing[name] = time.perf_counter() - t_start - sum(timing.values())
 
-        (bank, gidx, _, uni), obs, ll_src = self._observe_sources(
+        (bank, gidx, _, uni), obs, (ll_src, var_last) = self._observe_sources(
             observed_tracks, scene, t_now, dtype, device, memory_mb, lap, variance,
             variance_rank)  # ll_src (P, K)
         fs = get_feature_set(self.feature_set)
@@ -653,7 +655,7 @@ class CASNSC(Estimator):
                                      self.temperature_)
             lap("behaviours_s")
         if self.novelty_ is not None:
-            ell, sup = observation_scores(uni, ll_src, obs)  # (P,), (P,)
+            ell, sup = observation_scores(uni, ll_src, obs, var_last)  # (P,), (P,)
             pred = dataclasses.replace(pred, novelty=torch.as_tensor(ell),
                                        support=torch.as_tensor(sup),
                                        novel=torch.as_tensor(self.novelty_.flags(ell, sup)))

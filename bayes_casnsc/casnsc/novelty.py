@@ -32,8 +32,8 @@ from ..exceptions import DataError, ParameterError
 from ..scene.scene import Scene
 
 __all__ = ["NoveltyThreshold", "DEFAULT_QUANTILE", "fit_novelty", "novelty_flags",
-           "best_source_ll_per_sample", "support_scores", "Novelty", "observation_scores",
-           "window_scores", "fit_model_novelty", "MAX_NOVELTY_WINDOWS"]
+           "best_source_ll_per_sample", "support_scores", "support_from_variances", "Novelty",
+           "observation_scores", "window_scores", "fit_model_novelty", "MAX_NOVELTY_WINDOWS"]
 
 #: Share of the training windows below the threshold (:func:`fit_novelty`).
 DEFAULT_QUANTILE = 0.01
@@ -222,9 +222,15 @@ def support_scores(uni, X_last: Any) -> np.ndarray:
     import torch
 
     X = torch.as_tensor(X_last)
-    Ku = len(uni)
-    _, var = uni.predict(X[None].expand(Ku, *X.shape))  # (Ku, P, 2)
-    rel = (var / uni.outputscale[:, None, :]).mean(-1)  # (Ku, P)
+    _, var = uni.predict(X[None].expand(len(uni), *X.shape))  # (Ku, P, 2)
+    return support_from_variances(var, uni.outputscale)
+
+
+def support_from_variances(var: Any, outputscale: Any) -> np.ndarray:
+    """The support of :func:`support_scores` from the latent variances ``var (Ku, P, 2)`` at
+    the last observed features and the patterns' prior variances ``outputscale (Ku, 2)``:
+    ``(P,)`` float array."""
+    rel = (var / outputscale[:, None, :]).mean(-1)  # (Ku, P)
     return -rel.min(0).values.double().cpu().numpy()
 
 
@@ -254,11 +260,13 @@ class Novelty:
                    NoveltyThreshold.from_dict(d["support"]))
 
 
-def observation_scores(uni, ll_src: Any, obs) -> tuple[np.ndarray, np.ndarray]:
+def observation_scores(uni, ll_src: Any, obs, var_last: Any) -> tuple[np.ndarray, np.ndarray]:
     """``(ell, support)`` of a batch's observations, each ``(P,)``: from the source log
-    likelihoods ``(P, K)`` and the observation (:class:`~.batch.Observation`)."""
+    likelihoods ``(P, K)``, the observation (:class:`~.batch.Observation`) and the unitary
+    patterns' latent variances at its last samples ``var_last (Ku, P, 2)`` (both from
+    :func:`~.batch.source_log_likelihoods`)."""
     ell = best_source_ll_per_sample(np.asarray(ll_src.cpu()), obs.mask.sum(1).cpu().numpy())
-    return ell, support_scores(uni, obs.X[:, -1])
+    return ell, support_from_variances(var_last, uni.outputscale)
 
 
 def window_scores(model, observed: Sequence[Track], scene: Scene | None,
@@ -267,9 +275,9 @@ def window_scores(model, observed: Sequence[Track], scene: Scene | None,
     import torch
 
     with torch.inference_mode():
-        state, obs, ll = model._observe_sources(list(observed), scene, t_now, torch.float64,
-                                                "cpu", 64.0)
-        return observation_scores(state[3], ll, obs)
+        state, obs, (ll, var_last) = model._observe_sources(list(observed), scene, t_now,
+                                                            torch.float64, "cpu", 64.0)
+        return observation_scores(state[3], ll, obs, var_last)
 
 
 def fit_model_novelty(model, tracks: TrackSet, scene: Scene | None,

@@ -105,7 +105,8 @@ def rollout_step(entries: GPEntries, program, p: torch.Tensor, flat_ped: torch.T
     X = X.reshape(E, c, -1)
     mean = entries.mean(X, ones)  # (E, c, 2)
     if R is not None:  # back from the velocity frame: mu_world = R^T mu
-        mean = (mean.reshape(-1, 1, 2) @ R).reshape(E, c, 2)
+        # (a sum of products: a batched 1x2 @ 2x2 product costs more than the arithmetic)
+        mean = (mean.reshape(-1, 2, 1) * R).sum(1).reshape(E, c, 2)
     return next_direction(mean, direction, prior), X
 
 
@@ -139,21 +140,21 @@ def rollout_entries(entries: GPEntries, program, p0: torch.Tensor, ped: torch.Te
     E, c = ped.shape
     q = torch.zeros_like(p0)  # displacement from p0 (see the module docstring)
     p = p0
-    direction = init_dir.clone()
+    direction = init_dir
     step = speed * dt  # (E, c)
-    paths = torch.empty(E, c, H, 2, dtype=p.dtype, device=p.device)
-    feats = None
+    step3 = step[..., None]  # (E, c, 1)
     flat_ped = ped.reshape(-1)
     ones = torch.ones(E, c, 1, dtype=p.dtype, device=p.device)
-    for h in range(H):
-        direction, X = rollout_step(entries, program, p, flat_ped, ones, direction,
-                                    init_dir if heading_prior else None)
-        if feats is None:
-            feats = torch.empty(E, c, H, X.shape[-1], dtype=p.dtype, device=p.device)
-        feats[:, :, h] = X
-        q = q + step[..., None] * direction
+    prior = init_dir if heading_prior else None
+    steps, xs = [], []  # per step: positions (E, c, 2) and features (E, c, d), stacked once
+    for _ in range(H):
+        direction, X = rollout_step(entries, program, p, flat_ped, ones, direction, prior)
+        xs.append(X)
+        q = torch.addcmul(q, step3, direction)
         p = p0 + q
-        paths[:, :, h] = p
+        steps.append(p)
+    paths = torch.stack(steps, 2)  # (E, c, H, 2)
+    feats = torch.stack(xs, 2)  # (E, c, H, d)
     var = torch.empty(E, c, H, dtype=p.dtype, device=p.device)
     n_chunk = entries.rows_per_chunk(c * H, memory_mb)
     for a in range(0, E, n_chunk):

@@ -19,19 +19,23 @@ __all__ = ["batch_asnsc", "batch_casnsc1", "batch_casnsc2", "batch_casnsc3"]
 
 def _torch_tables(scene: Scene, t_now: np.ndarray, name: str, dtype, device) -> dict:
     scene = _need_corners(scene, name)
+    t = _numpy_tables(scene, t_now)
+    return {k: torch.as_tensor(v, dtype=dtype, device=device) for k, v in t.items()}
+
+
+def _numpy_tables(scene: Scene, t_now: np.ndarray) -> dict:
+    """The tables of :func:`_torch_tables` as numpy arrays (one signal look-up for all
+    pedestrians and corners)."""
     corners = scene.map.corner_list()
     P, C = t_now.shape[0], len(corners)
-    tr = np.empty((P, C))
-    for ci in range(C):
-        tr[:, ci] = traffic_light_feature(corner_signal_levels(scene, np.full(P, ci), t_now))
+    levels = corner_signal_levels(scene, np.repeat(np.arange(C), P), np.tile(t_now, C))
+    tr = traffic_light_feature(levels).reshape(C, P).T  # (P, C)
     pts = np.stack([c.point for c in corners])  # (C, 2)
     normals = np.stack([np.stack(c.normals) for c in corners])  # (C, 2, 2): rows n_l, n_r
     ang = np.array([np.arctan2(c.e_l[1], c.e_l[0]) for c in corners])
     rot = _rotation_rows(ang)  # (C, 2, 2)
-    t = {k: torch.as_tensor(v, dtype=dtype, device=device)
-         for k, v in (("tr", tr), ("pts", pts), ("normals", normals), ("rot", rot))}
-    t["pts_sq"] = (t["pts"] ** 2).sum(-1)  # (C,)
-    return t
+    return {"tr": tr, "pts": pts, "normals": normals, "rot": rot,
+            "pts_sq": (pts ** 2).sum(-1)}  # pts_sq (C,)
 
 
 def _nearest(tab: dict, xy):
@@ -69,24 +73,28 @@ def batch_casnsc2(scene, t_now, dtype, device):
 
 
 def batch_casnsc3(scene, t_now, dtype, device):
-    tab = _torch_tables(scene, t_now, "casnsc3", dtype, device)
+    tab = _numpy_tables(_need_corners(scene, "casnsc3"), t_now)
     P, C = tab["tr"].shape
     # one product gives, for every corner, [c_l, c_r, tr, |xy - p|^2 - |xy|^2]:
     # Y = xy W + bias[ped] with W (2, 4C) and bias (P, 4C)
     nrm, pts = tab["normals"], tab["pts"]  # (C, 2, 2), (C, 2)
-    W = torch.zeros(2, C, 4, dtype=dtype, device=device)
+    W = np.zeros((2, C, 4))
     W[:, :, 0], W[:, :, 1], W[:, :, 3] = nrm[:, 0].T, nrm[:, 1].T, -2.0 * pts.T
-    bias = torch.zeros(P, C, 4, dtype=dtype, device=device)
+    bias = np.zeros((P, C, 4))
     bias[:, :, :2] = -(nrm @ pts[:, :, None])[:, :, 0]
     bias[:, :, 2] = tab["tr"]
     bias[:, :, 3] = tab["pts_sq"]
-    W, bias = W.reshape(2, 4 * C), bias.reshape(P, 4 * C)
+    kw = dict(dtype=dtype, device=device)
+    W = torch.as_tensor(W.reshape(2, 4 * C), **kw)
+    bias = torch.as_tensor(bias.reshape(P, 4 * C), **kw)
+    rot = torch.as_tensor(tab["rot"], **kw)
     single = P == 1
 
     def program(xy, ped):
-        Y = (xy @ W + (bias if single else bias[ped])).view(-1, C, 4)  # (M, C, 4)
-        ci = Y[:, :, 3].argmin(-1)  # nearest corner, as SceneMap.nearest_corner
-        X = Y[torch.arange(Y.shape[0], device=Y.device), ci, :3]  # (M, 3): c_l, c_r, tr
-        return X, tab["rot"][ci]
+        Y = torch.addmm(bias if single else bias.index_select(0, ped), xy, W)
+        Y = Y.view(-1, C, 4)  # (M, C, 4)
+        ci = Y[:, :, 3].argmin(-1, keepdim=True)  # (M, 1) nearest corner, as SceneMap's
+        X = Y.gather(1, ci[:, :, None].expand(-1, 1, 4))[:, 0, :3]  # (M, 3): c_l, c_r, tr
+        return X, rot.index_select(0, ci[:, 0])
 
     return program

@@ -54,6 +54,7 @@ import math
 import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from types import MappingProxyType
 
 import numpy as np
@@ -184,9 +185,10 @@ class GPBank:
     def subset(self, index: Sequence[int] | torch.Tensor) -> GPEntries:
         """Parameters of the GPs ``index : (E,)`` (gathered copies), for the entry layout."""
         idx = torch.as_tensor(index, dtype=torch.long, device=self.device)
-        return GPEntries(self.B[idx], self.C[idx], self.inv_ls[idx], self.outputscale[idx],
-                         self.noise[idx], self.shift[idx], self.inv_scale[idx],
-                         None if self.deflation is None else self.deflation[idx])
+        t = [x.index_select(0, idx) for x in (self.B, self.C, self.inv_ls, self.outputscale,
+                                              self.noise, self.shift, self.inv_scale)]
+        return GPEntries(*t, None if self.deflation is None else
+                         self.deflation.index_select(0, idx))
 
     def predict(self, g: int, X: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Mean and latent variance of GP ``g`` at ``X : (m, d)``: each ``(m, 2)``."""
@@ -228,17 +230,38 @@ class GPEntries:
 
         ``ones``: an optional ``(E, m, 1)`` tensor of ones (reused by the rollout loop).
         """
+        z = self._kernel_inputs(X, ones)[:, None] @ self.B  # (E, 2, m, N)
+        return z.clamp_min_(_CLAMP).exp_()
+
+    def _kernel_inputs(self, X: torch.Tensor, ones: torch.Tensor | None) -> torch.Tensor:
+        """``[z, 1, z^2]`` of ``X (E, m, d)`` in each entry's transform: ``(E, m, 2d+1)``."""
         X = X - self.shift[:, None, :]
         if not self._unit_scale:
             X = X * self.inv_scale[:, None, :]
         if ones is None:
             ones = torch.ones(X.shape[:-1] + (1,), dtype=X.dtype, device=X.device)
-        z = torch.cat([X, ones, X * X], -1)[:, None] @ self.B  # (E, 2, m, N)
-        return z.clamp_min_(_CLAMP).exp_()
+        return torch.cat([X, ones, X * X], -1)
+
+    @cached_property
+    def _mean_layout(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """``B`` with both outputs side by side, ``(E, 2d+1, 2N)``, and ``alpha`` as a block
+        column per output, ``(E, 2N, 2)``: the posterior mean in two plain batched products
+        (no broadcast over the outputs, whose expansion costs more than the product itself
+        at the rollout's few rows per entry)."""
+        E, _, w, N = self.B.shape
+        B2 = self.B.transpose(1, 2).reshape(E, w, 2 * N)  # (E, 2d+1, 2N)
+        A2 = self.alpha.new_zeros(E, 2 * N, 2)
+        A2[:, :N, 0], A2[:, N:, 1] = self.alpha[:, 0, :, 0], self.alpha[:, 1, :, 0]
+        return B2, A2
 
     def mean(self, X: torch.Tensor, ones: torch.Tensor | None = None) -> torch.Tensor:
-        """Posterior mean at ``X (E, m, d)``: ``(E, m, 2)`` (``O(N d)`` per point)."""
-        return (self.kernel(X, ones) @ self.alpha)[..., 0].transpose(1, 2)
+        """Posterior mean at ``X (E, m, d)``: ``(E, m, 2)`` (``O(N d)`` per point).
+
+        The same kernel as :meth:`kernel`, laid out ``(E, m, 2N)`` (:attr:`_mean_layout`).
+        """
+        B2, A2 = self._mean_layout
+        z = torch.bmm(self._kernel_inputs(X, ones), B2)  # (E, m, 2N)
+        return torch.bmm(z.clamp_min_(_CLAMP).exp_(), A2)  # (E, m, 2)
 
     def predict(self, X: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Mean and latent variance at ``X : (E, m, d)`` (entry ``e`` under its GP).
@@ -260,14 +283,18 @@ class GPEntries:
             var = self.outputscale[:, :, None] - self.deflation[:, :, None] * kk + q
         return mean.transpose(1, 2), var.clamp_min_(1e-12).transpose(1, 2)
 
-    def log_likelihood(self, X: torch.Tensor, U: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    def log_likelihood(self, X: torch.Tensor, U: torch.Tensor, mask: torch.Tensor,
+                       return_var: bool = False
+                       ) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
         """Per-sample terms of Habibi et al. eq. 3, zero where ``mask`` is false.
 
         ``X (E, m, d)``, ``U (E, m, 2)``, ``mask (E, m)``; returns ``(E, m)``:
-        ``log N(u_x; mu_x, s_x^2 + noise_x) + log N(u_y; mu_y, s_y^2 + noise_y)``.
+        ``log N(u_x; mu_x, s_x^2 + noise_x) + log N(u_y; mu_y, s_y^2 + noise_y)``, and with
+        ``return_var`` also the latent variances ``(E, m, 2)`` of :meth:`predict`.
         """
         mean, var = self.predict(X)
-        return velocity_log_likelihood(U, mean, var, self.noise[:, None, :]) * mask
+        ll = velocity_log_likelihood(U, mean, var, self.noise[:, None, :]) * mask
+        return (ll, var) if return_var else ll
 
     def rows_per_chunk(self, points_per_entry: int, memory_mb: float) -> int:
         """Entries per chunk so that one variance product (the ``(e, 2, m, N)`` kernel and
