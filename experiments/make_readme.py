@@ -180,10 +180,19 @@ def load_inputs(results: Path, figures: Path) -> dict:
     comp_path = figures / "compile_rollout.json"
     if comp_path.is_file():
         compile_fig = check_bench(comp_path, _read_json(comp_path), ("H", "eager", "torch"))
+    weights = None
+    w_path = figures / "behaviour_weights.json"
+    if w_path.is_file():
+        weights = check_bench(w_path, _read_json(w_path), ("datasets", "method"))
+    turning = None
+    turn_path = figures / "turning_hypotheses.json"
+    if turn_path.is_file():
+        turning = check_bench(turn_path, _read_json(turn_path), ("datasets", "hypotheses"))
     figure_files = sorted(p.name for p in figures.iterdir() if p.is_file()) \
         if figures.is_dir() else []
     return {"tables": tables, "bench": bench, "calibration": calibration,
-            "posterior_md": posterior_md, "figures": figure_files, "compile": compile_fig}
+            "posterior_md": posterior_md, "figures": figure_files, "compile": compile_fig,
+            "turning": turning, "behaviour_weights": weights}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -412,6 +421,10 @@ FIGURE_COMMANDS = {
     "transition_posterior.md": "`python experiments/transition_posterior.py`",
     "transition_context_effect.png": "`python experiments/transition_posterior.py`",
     "transition_inference.md": "`python experiments/transition_posterior.py --measure`",
+    "behaviour_weights.json": "`behaviour_weights.json` of `python "
+                              "experiments/behaviour_weights.py out/bw`",
+    "turning_hypotheses.json": "`turning_hypotheses.json` of `python "
+                               "experiments/turning_hypotheses.py out/turning`",
     "compile_rollout.json": "`compile_rollout.json` of `python experiments/compile_rollout.py "
                             "out/compile`",
 }
@@ -876,6 +889,88 @@ def sec_sind(inp: dict) -> list[str]:
             out += full_tables(tabs[name], name, METRICS + [TIME]) + [""]
     out += ["### Reading the SinD results", ""]
     out += sind_notes(tabs)
+    out += turning_section(inp.get("turning"))
+    return out
+
+
+def missing_figure(name: str) -> list[str]:
+    """The paragraph that stands for a missing ``figures/`` note: what writes it."""
+    return para(f"`figures/{name}` is missing: it is the {FIGURE_COMMANDS[name]}; copy it "
+                "into `experiments/figures/`.")
+
+
+#: Display names of the hypotheses of ``experiments/turning_hypotheses.py``.
+HYPOTHESIS_NAMES = {"crossing": "crossing", "curb_align": "curb alignment",
+                    "any_curb": "any curb direction"}
+
+
+def turning_section(fig: dict | None) -> list[str]:
+    """``figures/turning_hypotheses.json``: which map hypotheses could be right where CVM is
+    not, per data set and stratum."""
+    out = ["### What a map could add on the turning windows", ""]
+    if fig is None:
+        return out + missing_figure("turning_hypotheses.json")
+    out += para(
+        "A predictor gains on CVM only on windows where one of its candidates points the right "
+        "way (within 40 degrees) when CVM's does not; no weighting can gain elsewhere. "
+        "`python experiments/turning_hypotheses.py` counts, with no model fitted, how often "
+        "hypotheses built from the observation and the map would be right there: `crossing` "
+        "(walk to the near end of every crosswalk within reach and on along it), `curb "
+        "alignment` (the nearest corner's curb direction closest to the heading) and `any curb "
+        "direction` (any of the four: near chance, four directions 90 degrees apart cover 89% "
+        "of the circle). Per stratum: windows (tracks), CVM right, then for each hypothesis "
+        "`+gain` (right where CVM is wrong: the most a perfect weighting could add) and "
+        "`-cost` (offered and wrong where CVM is right: where weight given to it loses); "
+        "`offered` counts the windows that have the hypothesis (a crosswalk within reach).")
+    hyps = [h for h in fig["hypotheses"] if h != "keep"]
+    header = ["data", "stratum", "windows (tracks)", "CVM right"] + [
+        f"{HYPOTHESIS_NAMES.get(h, h)}: offered, +gain / -cost" for h in hyps]
+    body = []
+    for ds in fig["datasets"]:
+        for stratum in ("turning", "straight", "stopping"):
+            st = ds["strata"].get(stratum)
+            if st is None:
+                continue
+            body.append([f"`{ds['name']}` ({ds['protocol']})", stratum,
+                         f"{st['windows']} ({st['tracks']})", str(st["keep_right"])] + [
+                f"{st[h]['offered']}, +{st[h]['right_keep_wrong']} / -{st[h]['wrong_keep_right']}"
+                for h in hyps])
+    out += md_table(header, body) + [""]
+
+    def reading() -> list[str]:
+        by = {d["name"]: d["strata"] for d in fig["datasets"]}
+        lines = []
+        for name, label in (("sind:6_22_NR_1", "Chongqing"),
+                            ("sind:changchun_pudong_507_009", "Changchun")):
+            t, s = by[name]["turning"], by[name]["straight"]
+            lines += bullet(
+                f"{label}: CVM misses {t['windows'] - t['keep_right']} of its "
+                f"{t['windows']} turning windows ({t['tracks']} tracks). A crossing candidate "
+                f"would be right on {t['crossing']['right_keep_wrong']} of those and curb "
+                f"alignment on {t['curb_align']['right_keep_wrong']}; a crosswalk is within "
+                f"reach on {s['crossing']['offered']} straight windows, and weight on it loses "
+                f"on {s['crossing']['wrong_keep_right']} of them.")
+        syn = by["synthetic"]["turning"]
+        lines += bullet(
+            f"The synthetic intersection, by contrast: crossing would be right on "
+            f"{syn['crossing']['right_keep_wrong']} of the {syn['windows'] - syn['keep_right']} "
+            "turning cases CVM misses, as its pedestrians turn only onto crosswalks, and the "
+            "learned patterns find many of these routes (the turning stratum of the synthetic "
+            "Table I).")
+        lines += bullet(
+            "So the turning windows that CVM misses on SinD are mostly not pedestrians stepping "
+            "onto a crosswalk or straightening along a curb, and the map hypotheses tried "
+            "here could add only a handful of windows from a few tracks, each at a cost on "
+            "the straight windows. A turning win on these recordings has to come from "
+            "candidates learned from more tracks that turn (more recordings), not from these "
+            "hypotheses; with "
+            + " and ".join(str(by[n]["turning"]["tracks"]) for n in
+                           ("sind:6_22_NR_1", "sind:changchun_pudong_507_009"))
+            + " tracks in the turning strata, its track-clustered interval is wide in any "
+            "case.")
+        return lines
+
+    out += note(reading) + [""]
     return out
 
 
@@ -1375,6 +1470,75 @@ def sec_ablation(inp: dict) -> list[str]:
         "measurements: adding the GP residuals to the rollout's own moving 0.5 s "
         "chord instead of the observed heading `d_0` gave 93.9% instead of 95.2% on Chongqing, "
         "so the rollout keeps `d_0`.")
+    out += behaviour_weights_section(inp.get("behaviour_weights"))
+    return out
+
+
+def behaviour_weights_section(fig: dict | None) -> list[str]:
+    """``figures/behaviour_weights.json``: B-CASNSC-3's weight by kind of candidate and
+    stratum."""
+    out = ["### Where the weight goes", ""]
+    if fig is None:
+        return out + missing_figure("behaviour_weights.json")
+    out += para(
+        "`python experiments/behaviour_weights.py`: B-CASNSC-3 (defaults) on the Table I "
+        "folds, each prediction set's weight split by what proposed the candidate (keep, "
+        "wait, the motion patterns): the mean weight of each kind and its part of the set's "
+        "accuracy (the weight of its candidates within 40 degrees of the true end point; the "
+        "parts sum to the accuracy), beside the accuracy of the pattern candidates alone "
+        "(their weights renormalised) and of the keep candidate alone (constant velocity).")
+    header = ["data", "stratum", "cases (tracks)", "weight keep / wait / patterns",
+              "accuracy (%)", "of it: keep / wait / patterns", "patterns alone (%)",
+              "keep alone (%)"]
+    body = []
+    for ds in fig["datasets"]:
+        for stratum, st in ds["strata"].items():
+            acc = st["keep_accuracy"] + st["wait_accuracy"] + st["patterns_accuracy"]
+            body.append([f"`{ds['name']}` ({ds['protocol']})", stratum,
+                         f"{st['cases']} ({st['tracks']})",
+                         " / ".join(num(st[f"{k}_weight"], 3)
+                                    for k in ("keep", "wait", "patterns")),
+                         num(acc, 1),
+                         " / ".join(num(st[f"{k}_accuracy"], 1)
+                                    for k in ("keep", "wait", "patterns")),
+                         num(st["patterns_only"], 1), num(st["keep_only"], 1)])
+    out += md_table(header, body) + [""]
+
+    def reading() -> list[str]:
+        by = {d["name"]: d["strata"] for d in fig["datasets"]}
+        syn = by["synthetic"]
+        acc = {k: v["keep_accuracy"] + v["wait_accuracy"] + v["patterns_accuracy"]
+               for k, v in syn.items()}
+        lines = bullet(
+            "On the synthetic decision cases the behaviour categorical barely tells the strata "
+            f"apart: keep takes {num(syn['straight']['keep_weight'], 3)} of the weight where "
+            f"the pedestrian walks on and {num(syn['turning']['keep_weight'], 3)} where they "
+            "turn, so the weight it takes from the patterns on the turning cases is lost "
+            f"(accuracy {num(acc['all'], 1)}% against {num(syn['all']['patterns_only'], 1)}% "
+            "for the pattern candidates alone). Its features (the observed motion, the "
+            "corner's signals and curb distances) do not say which way a pedestrian entering "
+            "a corner will go; the patterns' transition model and GP likelihood do, and keep "
+            "dilutes them.")
+        for name, label in (("sind:6_22_NR_1", "Chongqing"),
+                            ("sind:changchun_pudong_507_009", "Changchun")):
+            if name not in by:
+                continue
+            t = by[name]
+            lines += bullet(
+                f"{label}: keep takes {num(t['straight']['keep_weight'], 3)} of the weight on "
+                f"straight windows and {num(t['turning']['keep_weight'], 3)} on turning ones; "
+                f"the patterns alone reach {num(t['all']['patterns_only'], 1)}% "
+                f"(turning {num(t['turning']['patterns_only'], 1)}%) against keep alone's "
+                f"{num(t['all']['keep_only'], 1)}% ({num(t['turning']['keep_only'], 1)}%).")
+        lines += bullet(
+            "On SinD the pattern candidates alone already reach the set's accuracy: with the "
+            "constant-velocity prior mean they keep on where their data end. There the "
+            "behaviours change the mixture's NLL and "
+            "calibration, not its accuracy (the ablation's `-behaviours` rows above: the same "
+            "accuracy, a much higher NLL).")
+        return lines
+
+    out += note(reading) + [""]
     return out
 
 

@@ -81,3 +81,22 @@ def test_bad_input():
         NoveltyThreshold(threshold=np.nan, quantile=0.01, n_windows=3, median=0.0)
     with pytest.raises(ParameterError, match="positive integer"):
         NoveltyThreshold(threshold=0.0, quantile=0.01, n_windows=0, median=0.0)
+
+
+def test_support_from_the_source_stage_equals_predicting_the_last_sample(fitted_casnsc3,
+                                                                         small_dataset):
+    """predict_batch reads the support from the source stage's variances at each window's
+    last sample; predicting that sample again under every unitary pattern gives the same."""
+    from bayes_casnsc.casnsc.novelty import support_scores, window_scores
+
+    wins = [tr.window(tr.t[0] + 3.0) for tr in small_dataset.test[:6]]
+    observed, t_now = [w.observed for w in wins], [w.t_now for w in wins]
+    _, sup = window_scores(fitted_casnsc3, observed, small_dataset.scene, t_now)
+    with torch.inference_mode():
+        (_, _, _, uni), obs, _ = fitted_casnsc3._observe_sources(
+            observed, small_dataset.scene, t_now, torch.float64, "cpu", 64.0)
+        direct = support_scores(uni, obs.X[:, -1])
+    np.testing.assert_allclose(sup, direct, rtol=0, atol=1e-12)
+    assert np.all((sup <= 0) & (sup >= -1))
+    pred = fitted_casnsc3.predict_batch(observed, small_dataset.scene, t_now)
+    np.testing.assert_allclose(pred.support.numpy(), direct, rtol=0, atol=1e-12)
