@@ -13,13 +13,15 @@ corner frame (``frame="corner"``: the corners share atoms and transition counts)
 behaviours, turning left and right at constant speed (angle and time constant fitted on the
 training windows that turn); ``selected behaviour context``: the behaviour categorical's
 context (the corner's signals and curbs, or the observed motion only) chosen on its labelled
-windows by the one-standard-error rule (``behaviour_context="select"``). Every row
+windows by the one-standard-error rule (``behaviour_context="select"``); ``pattern
+agreement``: the behaviour categorical also reads the share of the patterns' weight that
+agrees with keeping on (``behaviour_agreement=True``). Every row
 fits with the estimator's
 defaults otherwise (``n_atoms="auto"``) and the same folds and seed. On the synthetic
 intersection, whose fits are 3-4 times slower, only ``CVM``, ``Oracle`` (the simulator's
 route probabilities: the best any predictor can reach), ``ASNSC-CV``, ``B-CASNSC-3``,
-``B-CASNSC-3 CV mean``, ``B-CASNSC-3 corner frame``, ``B-CASNSC-3 +turns`` and
-``B-CASNSC-3 selected behaviour context``.
+``B-CASNSC-3 CV mean``, ``B-CASNSC-3 corner frame``, ``B-CASNSC-3 +turns``,
+``B-CASNSC-3 selected behaviour context`` and ``B-CASNSC-3 pattern agreement``.
 
     python experiments/ablation.py [OUT_DIR] [--rows NAME,NAME]
 
@@ -73,11 +75,12 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
                                             **b3),
         "B-CASNSC-3 selected behaviour context": lambda: CASNSC(behaviour_context="select",
                                                                 **b3),
+        "B-CASNSC-3 pattern agreement": lambda: CASNSC(behaviour_agreement=True, **b3),
     }
     if SMOKE or synthetic_tracks is not None:  # 3-4x slower fits: the headline rows only
         keep = ("CVM", "ASNSC-CV", "B-CASNSC-3") + (() if SMOKE else (
             "B-CASNSC-3 CV mean", "B-CASNSC-3 corner frame", "B-CASNSC-3 +turns",
-            "B-CASNSC-3 selected behaviour context"))
+            "B-CASNSC-3 selected behaviour context", "B-CASNSC-3 pattern agreement"))
         rows = {k: rows[k] for k in keep}
         if synthetic_tracks is not None:
             rows = {"CVM": rows.pop("CVM"),

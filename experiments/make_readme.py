@@ -1440,8 +1440,31 @@ def sec_ablation(inp: dict) -> list[str]:
             "fits of the categorical). Not the default yet: switching it changes every "
             "B-CASNSC-3 result in this file, which were not all regenerated.")
 
+    def agreement() -> list[str]:
+        m = "B-CASNSC-3 pattern agreement"
+        parts = []
+        for name, where in every_ablation:
+            t = tabs.get(name)
+            parts.append(
+                f"{where} {num(val(t, m, 'accuracy_pct'), 1)}% (turning "
+                f"{num(val(t, m, 'accuracy_pct', 'turning'), 1)}%), NLL "
+                f"{num(val(t, m, 'nll'), 2)}, ECE {num(val(t, m, 'ece'), 3)} against "
+                f"{num(val(t, 'B-CASNSC-3', 'accuracy_pct'), 1)}% "
+                f"({num(val(t, 'B-CASNSC-3', 'accuracy_pct', 'turning'), 1)}%), "
+                f"{num(val(t, 'B-CASNSC-3', 'nll'), 2)}, "
+                f"{num(val(t, 'B-CASNSC-3', 'ece'), 3)}")
+        return bullet(
+            f"`{m}` (`behaviour_agreement=True`: the behaviour categorical also reads the "
+            "share of the pattern candidates' weight that points where keeping on does, "
+            "`bayes_casnsc/behaviours/features.py: pattern_agreement`, from the held-out "
+            "models' candidates weighted as the model weights its own; tried because of "
+            "[where the weight goes](#where-the-weight-goes) below): " + "; ".join(parts)
+            + ". On SinD it changes next to nothing (there the pattern candidates alone "
+            "score as keeping on does); on the synthetic intersection it costs accuracy, on "
+            "the turning cases most. Measured and left off.")
+
     out += (note(reading) + note(motion_only) + note(corner_frame) + note(turns)
-            + note(selected_context) + note(synthetic) + [""])
+            + note(selected_context) + note(agreement) + note(synthetic) + [""])
     out += para(
         "Lab note (2026-12-16). With the constant-velocity prior mean fixed, B-CASNSC-3 lost its "
         "former lead over CVM on the synthetic decision protocol (the `CV mean` row: the keep "

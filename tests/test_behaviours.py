@@ -381,3 +381,89 @@ def test_categorical_reads_the_patterns_scores():
     np.testing.assert_allclose(
         back.predict(xy, t, pattern_scores=np.tile([-1.0, 0.0], (len(xy), 1))).proba,
         on.proba, atol=1e-12)
+
+
+def test_pattern_agreement_has_known_answers():
+    from bayes_casnsc.behaviours.features import pattern_agreement
+
+    xy = np.stack([np.c_[np.arange(26) * 0.1, np.zeros(26)]] * 3)  # walking +x at 1 m/s
+    xy[2] = xy[2][-1]  # the third stands still
+    ends = np.array([[[7.5, 0.0], [2.5, 5.0], [7.5, 1.0], [0.0, 0.0]]] * 3)  # (P, J, 2)
+    w = np.array([[0.6, 0.3, 0.1, 0.0],  # 0 and 11 deg agree, 90 deg does not; padding 0
+                  [0.0, 0.0, 0.0, 0.0],  # no pattern weight: nothing disagrees
+                  [0.6, 0.3, 0.1, 0.0]])
+    np.testing.assert_allclose(pattern_agreement(xy, ends, w, DT), [0.7, 1.0, 1.0])
+    # unnormalised weights give the same share; a candidate that ends where it starts does
+    # not agree
+    np.testing.assert_allclose(pattern_agreement(xy[:1], ends[:1], 2 * w[:1], DT), [0.7])
+    still = ends[:1].copy()
+    still[0, 0] = xy[0, -1]
+    np.testing.assert_allclose(pattern_agreement(xy[:1], still, w[:1], DT), [0.1])
+
+
+def test_categorical_reads_the_patterns_agreement():
+    """With ``pattern_agreement=True`` keeping on loses weight where the patterns turn: here
+    patterns that foresee every turn and disagree with keeping on there (agreement 0), and
+    lie far off elsewhere (agreement 1, keeping on correct), so that the same kinematics
+    give a smaller ``p(keep)`` at low agreement."""
+    tracks = _tracks(6)
+
+    def candidates(cases):  # the true future for the turners, a path far off for the rest
+        return [c.window.future.xy[None] if str(c.track_id).startswith("turn")
+                else c.window.future.xy[None] + 50.0 for c in cases]
+
+    def agreement(cases):
+        return np.array([0.0 if str(c.track_id).startswith("turn") else 1.0 for c in cases])
+
+    bm = BehaviourModel(config=FAST, pattern_agreement=True).fit(
+        tracks, label_tracks=tracks, pattern_candidates=candidates, pattern_agreement=agreement)
+    assert bm.feature_names_[-1] == "pattern_agreement"
+    cases = training_windows(_tracks(2, seed=9), 2.5, 5.0, DT)
+    xy = np.stack([c.window.observed.xy for c in cases])
+    t = np.zeros(len(xy))
+    keep = bm.categories_.index("keep")
+    low = bm.predict(xy, t, pattern_agreement=np.zeros(len(xy))).proba[:, keep]
+    high = bm.predict(xy, t, pattern_agreement=np.ones(len(xy))).proba[:, keep]
+    assert high.mean() > low.mean() + 0.1
+    with pytest.raises(DataError, match="pattern_agreement"):
+        bm.predict(xy, t)
+    with pytest.raises(DataError, match="pattern_agreement"):
+        BehaviourModel(config=FAST).fit(tracks, label_tracks=tracks,
+                                        pattern_candidates=candidates,
+                                        pattern_agreement=agreement)
+    back = BehaviourModel.from_state(bm.to_state())
+    assert back.pattern_agreement and back.feature_names_ == bm.feature_names_
+    np.testing.assert_allclose(back.predict(xy, t, pattern_agreement=np.ones(len(xy))).proba[
+        :, keep], high, atol=1e-12)
+
+
+def test_the_estimator_reads_its_own_patterns_agreement(small_dataset, tmp_path):
+    from conftest import TEST_FIT
+
+    from bayes_casnsc import CASNSC
+    from bayes_casnsc.behaviours.features import pattern_agreement
+
+    ds = small_dataset
+    m = CASNSC(feature_set="casnsc3", transition_model="bayes", behaviour_agreement=True,
+               transition_config=FAST, **TEST_FIT).fit(ds.train, ds.scene)
+    bm = m.behaviour_model_
+    assert bm.pattern_agreement and bm.feature_names_[-1] == "pattern_agreement"
+    wins = [tr.window(tr.t[0] + 3.0) for tr in ds.test[:5]]
+    obs, tn = [w.observed for w in wins], [w.t_now for w in wins]
+    sets = m.predict_sets(obs, ds.scene, tn)
+    for s in sets:
+        np.testing.assert_allclose(s.weights.sum(), 1.0, atol=1e-9)
+    # the agreement it reads is that of its own pattern candidates, behaviours left out
+    plain = CASNSC.load(m.save(tmp_path / "a.pt"))
+    plain.behaviour_model_ = None
+    pats = plain.predict_batch(obs, ds.scene, tn)
+    xy = np.stack([o.xy[-26:] for o in obs])
+    a = pattern_agreement(xy, pats.paths[:, :, -1].numpy(), pats.weights.numpy(), m.dt)
+    want = bm.predict(xy, np.asarray(tn), ds.scene, pattern_agreement=a).proba[:, 0]
+    got = np.array([s.weights[list(s.atoms).index(-2)] for s in sets])
+    np.testing.assert_allclose(got, want, atol=1e-9)
+    loaded = CASNSC.load(tmp_path / "a.pt")
+    np.testing.assert_allclose(loaded.predict_sets(obs, ds.scene, tn)[0].weights,
+                               sets[0].weights, atol=1e-12)
+    with pytest.raises(ParameterError, match="no effect"):
+        CASNSC(behaviour_agreement=True)._validate_params()  # no behaviours with the counts

@@ -98,6 +98,10 @@ class BehaviourModel(Estimator):
         motion patterns explain the window (:data:`~.features.PATTERN_FEATURES`): given at
         fit for the label windows (by the patterns of a model that did not see them) and at
         predict
+    pattern_agreement : bool, the categorical also reads how much of the patterns' weight
+        agrees with keeping on (:func:`~.features.pattern_agreement`): given at fit for the
+        label windows (by a model that did not see them, with the weights the predictor will
+        give) and at predict
 
     Attributes (after :meth:`fit`)
     ------------------------------
@@ -125,8 +129,9 @@ class BehaviourModel(Estimator):
                  context: Sequence[str] = (), config: TransitionModelConfig | None = None,
                  dt: float = DEFAULT_DT, obs_s: float = DEFAULT_OBS_S,
                  horizon_s: float = DEFAULT_FUTURE_S, pattern_scores: bool = False,
-                 select_context: bool = False, seed: int = 0):
+                 select_context: bool = False, seed: int = 0, pattern_agreement: bool = False):
         self.behaviours = behaviours
+        self.pattern_agreement = pattern_agreement
         self.select_context = select_context
         self.seed = seed
         self.pattern_scores = pattern_scores
@@ -145,7 +150,8 @@ class BehaviourModel(Estimator):
 
     def fit(self, tracks: Any, scene: Scene | None = None, label_tracks: Any = None,
             pattern_candidates: Callable[[list], list] | None = None,
-            pattern_scores: Callable[[list], np.ndarray] | None = None) -> BehaviourModel:
+            pattern_scores: Callable[[list], np.ndarray] | None = None,
+            pattern_agreement: Callable[[list], np.ndarray] | None = None) -> BehaviourModel:
         """Fit the rollouts on every window of ``tracks``, then the categorical on labelled
         windows.
 
@@ -161,6 +167,9 @@ class BehaviourModel(Estimator):
         pattern_scores : callable ``cases -> (N, 2) array``, the same model's
             ``(pattern_ll, pattern_support)`` of the label windows (needed when the model's
             ``pattern_scores`` is true)
+        pattern_agreement : callable ``cases -> (N,) array``, the same model's
+            :func:`~.features.pattern_agreement` of the label windows (needed when the model's
+            ``pattern_agreement`` is true)
 
         Returns
         -------
@@ -180,6 +189,9 @@ class BehaviourModel(Estimator):
         if bool(self.pattern_scores) != (pattern_scores is not None):
             raise DataError("pattern_scores=True needs the pattern_scores callable at fit, and "
                             "the callable needs pattern_scores=True")
+        if bool(self.pattern_agreement) != (pattern_agreement is not None):
+            raise DataError("pattern_agreement=True needs the pattern_agreement callable at "
+                            "fit, and the callable needs pattern_agreement=True")
         cases = training_windows(as_trackset(tracks), self.obs_s, self.horizon_s, self.dt)
         if not cases:
             raise DataError(
@@ -223,6 +235,8 @@ class BehaviourModel(Estimator):
         if not use.any():
             raise DataError("no labelled window: no candidate is correct on any label window")
         scores = None if pattern_scores is None else np.asarray(pattern_scores(lab_cases))[use]
+        agree = (None if pattern_agreement is None
+                 else np.asarray(pattern_agreement(lab_cases), dtype=np.float64)[use])
         lab_cases = [c for c, u in zip(lab_cases, use) if u]
         labels, xy, t_now = labels[use], xy[use], t_now[use]
         signed = _turns(behaviours)
@@ -230,19 +244,20 @@ class BehaviourModel(Estimator):
         self.context_scores_ = {}
         if self.select_context and context:
             options = [(), context]
-            feats = [window_features(xy, t_now, self.dt, scene, o, scores, signed)
+            feats = [window_features(xy, t_now, self.dt, scene, o, scores, signed, agree)
                      for o in options]
             held = [held_out_log_scores(
-                X, labels, track, feature_names(o, bool(self.pattern_scores), signed),
+                X, labels, track, feature_names(o, bool(self.pattern_scores), signed,
+                                                agree is not None),
                 len(cats), self.config, CONTEXT_FOLDS, self.seed)
                 for o, X in zip(options, feats)]
             choice = choose_context(options, held, track)
             context, self.context_scores_ = choice.chosen, choice.scores
             X = feats[options.index(context)]
         else:
-            X = window_features(xy, t_now, self.dt, scene, context, scores, signed)
+            X = window_features(xy, t_now, self.dt, scene, context, scores, signed, agree)
         self.context_ = context
-        names = feature_names(context, bool(self.pattern_scores), signed)
+        names = feature_names(context, bool(self.pattern_scores), signed, agree is not None)
         self.categorical_, self.feature_mean_, self.feature_scale_ = fit_categorical(
             X, labels, track, names, len(cats), self.config)
         self.categories_ = cats
@@ -294,7 +309,8 @@ class BehaviourModel(Estimator):
         return (X - self.feature_mean_) / self.feature_scale_
 
     def predict(self, xy: np.ndarray, t_now: np.ndarray, scene: Scene | None = None,
-                pattern_scores: np.ndarray | None = None) -> BehaviourPrediction:
+                pattern_scores: np.ndarray | None = None,
+                pattern_agreement: np.ndarray | None = None) -> BehaviourPrediction:
         """The categories' probabilities and the behaviours' rollouts of ``P`` windows.
 
         Parameters
@@ -303,6 +319,8 @@ class BehaviourModel(Estimator):
         scene : Scene, when the model reads context
         pattern_scores : (P, 2) ``(pattern_ll, pattern_support)`` of the windows, when the
             model reads them
+        pattern_agreement : (P,) :func:`~.features.pattern_agreement` of the windows'
+            pattern candidates, when the model reads it
 
         Returns
         -------
@@ -314,9 +332,14 @@ class BehaviourModel(Estimator):
         if bool(self.pattern_scores) != (pattern_scores is not None):
             raise DataError(f"this behaviour model {'reads' if self.pattern_scores else 'does not read'}"
                             " the patterns' scores: pass pattern_scores (P, 2) exactly when it does")
+        if bool(self.pattern_agreement) != (pattern_agreement is not None):
+            raise DataError(f"this behaviour model "
+                            f"{'reads' if self.pattern_agreement else 'does not read'} the "
+                            "patterns' agreement: pass pattern_agreement (P,) exactly when it "
+                            "does")
         behaviours = self.categories_[:-1]
         X = window_features(xy, t_now, self.dt, scene, self.context_, pattern_scores,
-                            _turns(behaviours))
+                            _turns(behaviours), pattern_agreement)
         proba = self.categorical_.predict_proba(0, self._standardise(X))  # (P, C)
         spread = {"keep": self.keep_std_, "wait": self.wait_.std}
         if self.turn_ is not None:
@@ -337,6 +360,7 @@ class BehaviourModel(Estimator):
                 "context_chosen": list(self.context_),
                 "context_scores": {k: dict(v) for k, v in self.context_scores_.items()},
                 "pattern_scores": bool(self.pattern_scores),
+                "pattern_agreement": bool(self.pattern_agreement),
                 "dt": self.dt, "obs_s": self.obs_s, "horizon_s": self.horizon_s,
                 "categorical": self.categorical_.to_state(),
                 "feature_mean": self.feature_mean_.tolist(),
@@ -360,7 +384,8 @@ class BehaviourModel(Estimator):
                     horizon_s=state["horizon_s"],
                     pattern_scores=bool(state.get("pattern_scores", False)),
                     select_context=bool(state.get("select_context", False)),
-                    seed=int(state.get("seed", 0)))
+                    seed=int(state.get("seed", 0)),
+                    pattern_agreement=bool(state.get("pattern_agreement", False)))
         model.categorical_ = cat
         model.context_ = tuple(state.get("context_chosen", state["context"]))
         model.context_scores_ = {str(k): dict(v) for k, v in
@@ -377,7 +402,8 @@ class BehaviourModel(Estimator):
             int(turn[3]), int(turn[4]))
         model.categories_ = check_behaviours(model.behaviours) + (PATTERN,)
         model.feature_names_ = feature_names(
-            model.context_, model.pattern_scores, _turns(model.categories_))
+            model.context_, model.pattern_scores, _turns(model.categories_),
+            bool(model.pattern_agreement))
         model.label_counts_ = {str(k): int(v) for k, v in state["label_counts"]}
         model.n_windows_ = int(state["n_windows"])
         model.n_unlabelled_ = int(state["n_unlabelled"])

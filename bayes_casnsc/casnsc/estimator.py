@@ -26,6 +26,7 @@ import torch
 
 from ..base import Estimator
 from ..behaviours import BehaviourModel
+from ..behaviours.features import pattern_agreement
 from ..behaviours.labels import check_behaviours
 from ..data.pooling import is_pooled, training_data
 from ..data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, DEFAULT_OBS_S, Track, TrackSet
@@ -133,6 +134,12 @@ class CASNSC(Estimator):
         :mod:`~bayes_casnsc.behaviours.selection`) or a tuple of context groups of
         :func:`~bayes_casnsc.transitions.transition_context` (``()``: the observed motion
         only) beside the motion features of the behaviour categorical
+    behaviour_agreement : bool, the behaviour categorical also reads how much of the
+        patterns' weight agrees with keeping on
+        (:func:`~bayes_casnsc.behaviours.features.pattern_agreement`: at fit from the
+        held-out models' candidates weighted as this model weights them, at predict from its
+        own), so that keeping on can take less weight where the patterns expect a turn
+        (default False)
     held_out_folds : int, how the training tracks are held out for B-CASNSC's tempering and
         the behaviour labels: ``1`` (default) one model fitted on 80 % of them predicts the
         other 20 %; ``K >= 2`` K models cross-fitted so that every training track is
@@ -176,7 +183,7 @@ class CASNSC(Estimator):
                  marginalize_source: bool = False, prior_mean: str = "auto",
                  behaviours: Any = "auto", behaviour_context: Any = "auto",
                  held_out_folds: int = 1, seed: int = 0,
-                 progress: bool = False):
+                 progress: bool = False, behaviour_agreement: bool = False):
         self.feature_set = feature_set
         self.n_atoms = n_atoms
         self.lam = lam
@@ -201,6 +208,7 @@ class CASNSC(Estimator):
         self.prior_mean = prior_mean
         self.behaviours = behaviours
         self.behaviour_context = behaviour_context
+        self.behaviour_agreement = behaviour_agreement
         self.held_out_folds = held_out_folds
         self.seed = seed
         self.progress = progress
@@ -231,7 +239,8 @@ class CASNSC(Estimator):
         check_number("min_speed", self.min_speed, 0, strict=False)
         check_number("seed", self.seed, -1, integer=True, strict=True)
         check_number("held_out_folds", self.held_out_folds, 1, integer=True, strict=False)
-        for name in ("count_prior", "temper", "marginalize_source", "progress"):
+        for name in ("count_prior", "temper", "marginalize_source", "progress",
+                     "behaviour_agreement"):
             check_bool(name, getattr(self, name))
         check_choice("transition_model", self.transition_model, ("counts", "bayes"))
         check_choice("prior_mean", self.prior_mean, PRIOR_MEANS)
@@ -252,7 +261,7 @@ class CASNSC(Estimator):
         if self._behaviours:  # the behaviour categorical reads transition_config too
             idle = tuple(p for p in idle if p != "transition_config")
         else:
-            idle += ("behaviour_context",)
+            idle += ("behaviour_context", "behaviour_agreement")
         if not (self._behaviours or len(self._prior_options()) > 1
                 or (self.transition_model == "bayes" and self.temper)):
             idle += ("held_out_folds",)  # nothing is held out
@@ -354,7 +363,8 @@ class CASNSC(Estimator):
         held_out = held[self.prior_mean_]
         tempering = temperings[self.prior_mean_]
         if self._behaviours:
-            self.behaviour_model_ = self._fit_behaviours(fs, stage.tracks, scene, held_out)
+            self.behaviour_model_ = self._fit_behaviours(fs, stage.tracks, scene, held_out,
+                                                         tempering.temperature)
         self.temperature_ = tempering.temperature
         self.temperature_scores_ = tempering.temperature_scores
         self.std_scale_ = tempering.std_scale
@@ -413,7 +423,7 @@ class CASNSC(Estimator):
         if any(len(inner) < max(2, K) or not len(val) for inner, val in splits):
             return out
         over = {"progress": False, "behaviours": (), "behaviour_context": "auto",
-                "held_out_folds": 1}
+                "behaviour_agreement": False, "held_out_folds": 1}
         if self.transition_model == "bayes":
             over["temper"] = False
         else:
@@ -429,30 +439,59 @@ class CASNSC(Estimator):
                 transitions = model.transition_model_
         return out
 
-    def _fit_behaviours(self, fs, tracks, scene, held_out) -> BehaviourModel:
+    def _fit_behaviours(self, fs, tracks, scene, held_out, temperature: float
+                        ) -> BehaviourModel:
         """The behaviour categorical, labelled on the held-out tracks with the patterns of the
         model that did not see them (on every training window by the behaviours alone when
         there is no held-out model). It does not read the patterns' scores of the windows
         (``BehaviourModel(pattern_scores=True)``): measured, that changed nothing within a
-        recording and made the transfers worse (``experiments/README.md``)."""
+        recording and made the transfers worse (``experiments/README.md``). With
+        ``behaviour_agreement`` it reads the held-out candidates' agreement with keeping on,
+        their weights recomputed with this model's ``temperature`` (the held-out models are
+        not tempered), as :meth:`predict_batch` will weight its own."""
+        sets: dict[int, list] = {}
+
+        def held_out_sets(cases) -> list:
+            """Per case ``(paths (J, H, 2), weights (J,))`` of the model that did not see it
+            (computed once per list of cases)."""
+            if id(cases) not in sets:
+                out = [None] * len(cases)
+                for m, val in held_out:
+                    ids = set(val.ids)
+                    idx = [i for i, c in enumerate(cases) if c.track_id in ids]
+                    if not idx:
+                        continue
+                    b = m.predict_batch([cases[i].window.observed for i in idx], scene,
+                                        [cases[i].window.t_now for i in idx])
+                    w = torch.softmax(float(temperature) * b.log_likelihoods.nan_to_num(
+                        neginf=0.0) + b.log_prior, dim=1)  # (n, J)
+                    for r, i in enumerate(idx):
+                        keep = b.mask[r].numpy()
+                        out[i] = (b.paths[r].numpy()[keep], w[r].numpy()[keep])
+                sets[id(cases)] = out
+            return sets[id(cases)]
+
         def pattern_candidates(cases):
-            out = [None] * len(cases)
-            for m, val in held_out:
-                ids = set(val.ids)
-                idx = [i for i, c in enumerate(cases) if c.track_id in ids]
-                sets = m.predict_sets([cases[i].window.observed for i in idx], scene,
-                                      [cases[i].window.t_now for i in idx]) if idx else []
-                for i, ps in zip(idx, sets):
-                    out[i] = ps.paths
+            return [None if s_ is None else s_[0] for s_ in held_out_sets(cases)]
+
+        def agreement(cases):
+            out = np.ones(len(cases))
+            for i, (c, s_) in enumerate(zip(cases, held_out_sets(cases))):
+                if s_ is not None:
+                    out[i] = pattern_agreement(c.window.observed.xy[None], s_[0][None, :, -1],
+                                               s_[1][None], self.dt)[0]
             return out
 
+        agree = bool(self.behaviour_agreement) and bool(held_out)
         label_tracks = TrackSet([tr for _, val in held_out for tr in val]) if held_out else None
         return BehaviourModel(
             self._behaviours, self._behaviour_context(fs), self.transition_config,
             dt=self.dt, obs_s=self.obs_s, horizon_s=self.horizon_s,
-            select_context=self.behaviour_context == "select", seed=self.seed).fit(
+            select_context=self.behaviour_context == "select", seed=self.seed,
+            pattern_agreement=agree).fit(
                 tracks, scene, label_tracks=label_tracks,
-                pattern_candidates=pattern_candidates if held_out else None)
+                pattern_candidates=pattern_candidates if held_out else None,
+                pattern_agreement=agreement if agree else None)
 
     def learn_dictionary(self, tracks: Any, scene: Scene | None = None) -> DictionaryStage:
         """The first stage of :meth:`fit`: grid, dictionary and segmentation, no GPs.
@@ -651,8 +690,14 @@ class CASNSC(Estimator):
                           temperature=self.temperature_, std_scale=self.std_scale_, dt=self.dt,
                           H=H, timing=timing)
         if self.behaviour_model_ is not None:
-            pred = B.with_behaviours(pred, self.behaviour_model_.predict(obs.xy, obs.t_now, scene),
-                                     self.temperature_)
+            agree = None
+            if self.behaviour_model_.pattern_agreement:
+                agree = pattern_agreement(obs.xy, pred.paths[:, :, -1].cpu().numpy(),
+                                          pred.weights.cpu().numpy(), self.dt)  # (P,)
+            pred = B.with_behaviours(
+                pred, self.behaviour_model_.predict(obs.xy, obs.t_now, scene,
+                                                    pattern_agreement=agree),
+                self.temperature_)
             lap("behaviours_s")
         if self.novelty_ is not None:
             ell, sup = observation_scores(uni, ll_src, obs, var_last)  # (P,), (P,)
