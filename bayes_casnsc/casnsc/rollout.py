@@ -63,8 +63,10 @@ def next_direction(mean: torch.Tensor, direction: torch.Tensor,
     """
     if prior is not None:
         mean = mean + prior
-    nrm = mean.norm(dim=-1, keepdim=True)
-    return torch.where(nrm > MIN_MEAN_NORM, mean / nrm.clamp_min(1e-12), direction)
+    # (torch.linalg.vector_norm: Tensor.norm's Python wrapper costs as much as the norm here;
+    # a zero norm divides to inf/nan only in rows that torch.where then replaces)
+    nrm = torch.linalg.vector_norm(mean, dim=-1, keepdim=True)
+    return torch.where(nrm > MIN_MEAN_NORM, mean / nrm, direction)
 
 
 def positional_std(step: torch.Tensor, velocity_var: torch.Tensor) -> torch.Tensor:
