@@ -21,8 +21,8 @@ where pedestrians turn) and what the behaviours cost or gain against the pattern
 
 Writes ``OUT_DIR/behaviour_weights.json`` (copy it to ``experiments/figures/``;
 `make_readme.py` renders it). SinD from ``$BAYES_CASNSC_SIND`` or ``../shared/data/sind``
-beside the repository (skipped, and said so, without it). ``CI=1``: 60 synthetic tracks only,
-light fits, 2 folds, 8 cases per fold.
+beside the repository (skipped, and said so, without it). ``CI=1``: 40 synthetic tracks only,
+light fits, 2 folds, 6 cases per fold.
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ from turning_hypotheses import datasets  # the same data sets (a script beside t
 from bayes_casnsc import CASNSC
 from bayes_casnsc.behaviours.model import BEHAVIOUR_ATOMS
 from bayes_casnsc.evaluation import cross_validate
+from bayes_casnsc.evaluation import metrics as M
 from bayes_casnsc.evaluation.protocols import STRATA
 from bayes_casnsc.methods import QUICK
 
@@ -49,12 +50,11 @@ KIND_OF_ATOM = {a: b for b, a in BEHAVIOUR_ATOMS.items()}
 
 
 def candidate_hits(case, pred) -> np.ndarray:
-    """``(J,)`` bool: each candidate's end point within :data:`MAX_ANGLE` of the truth."""
-    p0 = case.window.observed.xy[-1]
-    truth = case.window.future.xy[-1] - p0
-    ends = np.asarray(pred.paths)[:, -1] - p0  # (J, 2)
-    cos = ends @ truth / np.maximum(np.linalg.norm(ends, axis=1) * np.linalg.norm(truth), 1e-12)
-    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))) < MAX_ANGLE
+    """``(J,)`` bool: each candidate alone scores the accuracy criterion (end point within
+    :data:`MAX_ANGLE` of the truth, degenerate cases as Table I counts them)."""
+    p0, fut = case.window.observed.xy[-1], case.window.future.xy
+    return np.array([M.classification_accuracy(path[None], [1.0], p0, fut, MAX_ANGLE) > 50.0
+                     for path in np.asarray(pred.paths)])
 
 
 def case_summary(case, pred) -> dict:
@@ -106,7 +106,7 @@ def run(name: str, tracks, scene, protocol: str) -> dict:
     cross_validate({"B-CASNSC-3": lambda: CASNSC(feature_set="casnsc3",
                                                  transition_model="bayes", **kw)},
                    tracks, scene, protocol=protocol, folds=2 if SMOKE else 5, seed=0,
-                   dataset=name, progress=not SMOKE, max_cases_per_fold=8 if SMOKE else None,
+                   dataset=name, progress=not SMOKE, max_cases_per_fold=6 if SMOKE else None,
                    on_fit=on_fit, on_prediction=on_prediction)
     return {"name": name, "protocol": protocol, "folds": fits, "strata": summarise(rows)}
 
@@ -115,7 +115,7 @@ def main(argv: list[str]) -> int:
     out = Path(argv[0]) if argv else REPO / "out" / "behaviour_weights"
     out.mkdir(parents=True, exist_ok=True)
     result = {"max_angle_deg": MAX_ANGLE, "method": "B-CASNSC-3", "datasets": []}
-    for name, protocol, tracks, scene in datasets(smoke_tracks=60, smoke_sind=False):
+    for name, protocol, tracks, scene in datasets(smoke_tracks=40, smoke_sind=False):
         entry = run(name, tracks, scene, protocol)
         result["datasets"].append(entry)
         for stratum, s in entry["strata"].items():

@@ -893,6 +893,17 @@ def sec_sind(inp: dict) -> list[str]:
     return out
 
 
+def strata_of(fig: dict) -> dict:
+    """``{data set name: {stratum: figures}}`` of a ``figures/`` note whose ``datasets`` list
+    has ``name`` and ``strata``; a missing data set or stratum raises :class:`Missing` (a
+    partial run, e.g. without SinD, leaves the notes that need it out)."""
+    class _Strata(dict):
+        def __missing__(self, key):
+            raise Missing(f"stratum or data set {key!r}")
+
+    return _Strata({d["name"]: _Strata(d["strata"]) for d in fig["datasets"]})
+
+
 def missing_figure(name: str) -> list[str]:
     """The paragraph that stands for a missing ``figures/`` note: what writes it."""
     return para(f"`figures/{name}` is missing: it is the {FIGURE_COMMANDS[name]}; copy it "
@@ -938,18 +949,19 @@ def turning_section(fig: dict | None) -> list[str]:
     out += md_table(header, body) + [""]
 
     def reading() -> list[str]:
-        by = {d["name"]: d["strata"] for d in fig["datasets"]}
+        by = strata_of(fig)
         lines = []
         for name, label in (("sind:6_22_NR_1", "Chongqing"),
                             ("sind:changchun_pudong_507_009", "Changchun")):
             t, s = by[name]["turning"], by[name]["straight"]
             lines += bullet(
                 f"{label}: CVM misses {t['windows'] - t['keep_right']} of its "
-                f"{t['windows']} turning windows ({t['tracks']} tracks). A crossing candidate "
-                f"would be right on {t['crossing']['right_keep_wrong']} of those and curb "
-                f"alignment on {t['curb_align']['right_keep_wrong']}; a crosswalk is within "
-                f"reach on {s['crossing']['offered']} straight windows, and weight on it loses "
-                f"on {s['crossing']['wrong_keep_right']} of them.")
+                f"{t['windows']} turning windows ({t['tracks']} tracks). A crosswalk is within "
+                f"reach on {t['crossing']['offered']} of the turning windows, and a crossing "
+                f"candidate would be right on {t['crossing']['right_keep_wrong']} of those CVM "
+                f"misses; curb alignment on {t['curb_align']['right_keep_wrong']}. A crosswalk "
+                f"is also within reach on {s['crossing']['offered']} straight windows, where "
+                f"weight on it loses on {s['crossing']['wrong_keep_right']}.")
         syn = by["synthetic"]["turning"]
         lines += bullet(
             f"The synthetic intersection, by contrast: crossing would be right on "
@@ -958,10 +970,10 @@ def turning_section(fig: dict | None) -> list[str]:
             "learned patterns find many of these routes (the turning stratum of the synthetic "
             "Table I).")
         lines += bullet(
-            "So the turning windows that CVM misses on SinD are mostly not pedestrians stepping "
-            "onto a crosswalk or straightening along a curb, and the map hypotheses tried "
-            "here could add only a handful of windows from a few tracks, each at a cost on "
-            "the straight windows. A turning win on these recordings has to come from "
+            "So most turning windows that CVM misses on SinD are not pedestrians stepping onto "
+            "a crosswalk within reach or straightening along a curb, and the map hypotheses "
+            "tried here could add only a handful of windows, each at a cost on the straight "
+            "windows. A turning win on these recordings has to come from "
             "candidates learned from more tracks that turn (more recordings), not from these "
             "hypotheses; with "
             + " and ".join(str(by[n]["turning"]["tracks"]) for n in
@@ -1528,24 +1540,29 @@ def behaviour_weights_section(fig: dict | None) -> list[str]:
     out += md_table(header, body) + [""]
 
     def reading() -> list[str]:
-        by = {d["name"]: d["strata"] for d in fig["datasets"]}
+        by = strata_of(fig)
         syn = by["synthetic"]
-        acc = {k: v["keep_accuracy"] + v["wait_accuracy"] + v["patterns_accuracy"]
-               for k, v in syn.items()}
+        acc = {k: syn[k]["keep_accuracy"] + syn[k]["wait_accuracy"]
+               + syn[k]["patterns_accuracy"] for k in ("all", "straight", "turning")}
         lines = bullet(
             "On the synthetic decision cases the behaviour categorical barely tells the strata "
             f"apart: keep takes {num(syn['straight']['keep_weight'], 3)} of the weight where "
             f"the pedestrian walks on and {num(syn['turning']['keep_weight'], 3)} where they "
-            "turn, so the weight it takes from the patterns on the turning cases is lost "
-            f"(accuracy {num(acc['all'], 1)}% against {num(syn['all']['patterns_only'], 1)}% "
-            "for the pattern candidates alone). Its features (the observed motion, the "
+            "turn. It gains where they walk on (the set's accuracy "
+            f"{num(acc['straight'], 1)}% against {num(syn['straight']['patterns_only'], 1)}% "
+            "for the pattern candidates alone) and loses more where they turn "
+            f"({num(acc['turning'], 1)}% against {num(syn['turning']['patterns_only'], 1)}%): "
+            f"{num(acc['all'], 1)}% against {num(syn['all']['patterns_only'], 1)}% over all "
+            "cases. Its features (the observed motion, the "
             "corner's signals and curb distances) do not say which way a pedestrian entering "
             "a corner will go; the patterns' transition model and GP likelihood do, and keep "
             "dilutes them.")
-        for name, label in (("sind:6_22_NR_1", "Chongqing"),
-                            ("sind:changchun_pudong_507_009", "Changchun")):
-            if name not in by:
-                continue
+        sind = [(n, label) for n, label in (("sind:6_22_NR_1", "Chongqing"),
+                                             ("sind:changchun_pudong_507_009", "Changchun"))
+                if n in dict.keys(by)]
+        if not sind:
+            return lines
+        for name, label in sind:
             t = by[name]
             lines += bullet(
                 f"{label}: keep takes {num(t['straight']['keep_weight'], 3)} of the weight on "

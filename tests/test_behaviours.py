@@ -448,7 +448,8 @@ def test_the_estimator_reads_its_own_patterns_agreement(small_dataset, tmp_path)
                transition_config=FAST, **TEST_FIT).fit(ds.train, ds.scene)
     bm = m.behaviour_model_
     assert bm.pattern_agreement and bm.feature_names_[-1] == "pattern_agreement"
-    wins = [tr.window(tr.t[0] + 3.0) for tr in ds.test[:5]]
+    wins = [tr.window(tr.t[0] + t0) for tr in ds.test[:6] for t0 in (3.0, 5.0)
+            if tr.t[0] + t0 <= tr.t[-1]]
     obs, tn = [w.observed for w in wins], [w.t_now for w in wins]
     sets = m.predict_sets(obs, ds.scene, tn)
     for s in sets:
@@ -459,6 +460,7 @@ def test_the_estimator_reads_its_own_patterns_agreement(small_dataset, tmp_path)
     pats = plain.predict_batch(obs, ds.scene, tn)
     xy = np.stack([o.xy[-26:] for o in obs])
     a = pattern_agreement(xy, pats.paths[:, :, -1].numpy(), pats.weights.numpy(), m.dt)
+    assert a.min() < a.max()  # the windows differ: the feature is not a constant
     want = bm.predict(xy, np.asarray(tn), ds.scene, pattern_agreement=a).proba[:, 0]
     got = np.array([s.weights[list(s.atoms).index(-2)] for s in sets])
     np.testing.assert_allclose(got, want, atol=1e-9)

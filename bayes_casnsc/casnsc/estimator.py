@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -31,7 +32,7 @@ from ..behaviours.labels import check_behaviours
 from ..data.pooling import is_pooled, training_data
 from ..data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, DEFAULT_OBS_S, Track, TrackSet
 from ..dictionary.frames import FRAMES
-from ..exceptions import ParameterError
+from ..exceptions import DataWarning, ParameterError
 from ..features import get_feature_set
 from ..patterns.bank import GPBank, GPEntries, entry_layout
 from ..prediction import BatchPrediction, PredictionSet
@@ -139,7 +140,8 @@ class CASNSC(Estimator):
         (:func:`~bayes_casnsc.behaviours.features.pattern_agreement`: at fit from the
         held-out models' candidates weighted as this model weights them, at predict from its
         own), so that keeping on can take less weight where the patterns expect a turn
-        (default False)
+        (default False; without held-out models, when the tracks are too few to hold any
+        out, it is left out with a warning)
     held_out_folds : int, how the training tracks are held out for B-CASNSC's tempering and
         the behaviour labels: ``1`` (default) one model fitted on 80 % of them predicts the
         other 20 %; ``K >= 2`` K models cross-fitted so that every training track is
@@ -449,12 +451,12 @@ class CASNSC(Estimator):
         ``behaviour_agreement`` it reads the held-out candidates' agreement with keeping on,
         their weights recomputed with this model's ``temperature`` (the held-out models are
         not tempered), as :meth:`predict_batch` will weight its own."""
-        sets: dict[int, list] = {}
+        last: list = [None, None]  # the list of cases last asked for, and its sets
 
         def held_out_sets(cases) -> list:
             """Per case ``(paths (J, H, 2), weights (J,))`` of the model that did not see it
-            (computed once per list of cases)."""
-            if id(cases) not in sets:
+            (computed once for the list of cases that both callables are given)."""
+            if last[0] is not cases:
                 out = [None] * len(cases)
                 for m, val in held_out:
                     ids = set(val.ids)
@@ -468,8 +470,8 @@ class CASNSC(Estimator):
                     for r, i in enumerate(idx):
                         keep = b.mask[r].numpy()
                         out[i] = (b.paths[r].numpy()[keep], w[r].numpy()[keep])
-                sets[id(cases)] = out
-            return sets[id(cases)]
+                last[:] = [cases, out]
+            return last[1]
 
         def pattern_candidates(cases):
             return [None if s_ is None else s_[0] for s_ in held_out_sets(cases)]
@@ -483,6 +485,11 @@ class CASNSC(Estimator):
             return out
 
         agree = bool(self.behaviour_agreement) and bool(held_out)
+        if self.behaviour_agreement and not held_out:
+            warnings.warn("behaviour_agreement=True reads the held-out models' candidates, "
+                          "and these training tracks were too few to hold any out: the "
+                          "behaviour categorical is fitted without the agreement",
+                          DataWarning, stacklevel=3)
         label_tracks = TrackSet([tr for _, val in held_out for tr in val]) if held_out else None
         return BehaviourModel(
             self._behaviours, self._behaviour_context(fs), self.transition_config,
@@ -691,7 +698,7 @@ class CASNSC(Estimator):
                           H=H, timing=timing)
         if self.behaviour_model_ is not None:
             agree = None
-            if self.behaviour_model_.pattern_agreement:
+            if getattr(self.behaviour_model_, "pattern_agreement", False):
                 agree = pattern_agreement(obs.xy, pred.paths[:, :, -1].cpu().numpy(),
                                           pred.weights.cpu().numpy(), self.dt)  # (P,)
             pred = B.with_behaviours(

@@ -260,12 +260,16 @@ class Novelty:
                    NoveltyThreshold.from_dict(d["support"]))
 
 
-def observation_scores(uni, ll_src: Any, obs, var_last: Any) -> tuple[np.ndarray, np.ndarray]:
+def observation_scores(uni, ll_src: Any, obs, var_last: Any = None
+                       ) -> tuple[np.ndarray, np.ndarray]:
     """``(ell, support)`` of a batch's observations, each ``(P,)``: from the source log
     likelihoods ``(P, K)``, the observation (:class:`~.batch.Observation`) and the unitary
     patterns' latent variances at its last samples ``var_last (Ku, P, 2)`` (both from
-    :func:`~.batch.source_log_likelihoods`)."""
+    :func:`~.batch.source_log_likelihoods`; without ``var_last`` the last samples are
+    predicted again, :func:`support_scores`)."""
     ell = best_source_ll_per_sample(np.asarray(ll_src.cpu()), obs.mask.sum(1).cpu().numpy())
+    if var_last is None:
+        return ell, support_scores(uni, obs.X[:, -1])
     return ell, support_from_variances(var_last, uni.outputscale)
 
 

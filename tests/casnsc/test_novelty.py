@@ -87,7 +87,7 @@ def test_support_from_the_source_stage_equals_predicting_the_last_sample(fitted_
                                                                          small_dataset):
     """predict_batch reads the support from the source stage's variances at each window's
     last sample; predicting that sample again under every unitary pattern gives the same."""
-    from bayes_casnsc.casnsc.novelty import support_scores, window_scores
+    from bayes_casnsc.casnsc.novelty import observation_scores, support_scores, window_scores
 
     wins = [tr.window(tr.t[0] + 3.0) for tr in small_dataset.test[:6]]
     observed, t_now = [w.observed for w in wins], [w.t_now for w in wins]
@@ -98,5 +98,9 @@ def test_support_from_the_source_stage_equals_predicting_the_last_sample(fitted_
         direct = support_scores(uni, obs.X[:, -1])
     np.testing.assert_allclose(sup, direct, rtol=0, atol=1e-12)
     assert np.all((sup <= 0) & (sup >= -1))
+    with torch.inference_mode():  # without the source stage's variances: predicted again
+        _, obs_, (ll, _) = fitted_casnsc3._observe_sources(
+            observed, small_dataset.scene, t_now, torch.float64, "cpu", 64.0)
+        np.testing.assert_allclose(observation_scores(uni, ll, obs_)[1], direct, atol=1e-12)
     pred = fitted_casnsc3.predict_batch(observed, small_dataset.scene, t_now)
     np.testing.assert_allclose(pred.support.numpy(), direct, rtol=0, atol=1e-12)
