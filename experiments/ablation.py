@@ -32,7 +32,8 @@ synthetic intersection (5-fold, decision protocol), and a Markdown summary. ``--
 (the other rows are kept as they are: same folds, seed and cases, so their paired
 differences against CVM still hold). Data root:
 ``$BAYES_CASNSC_SIND`` or ``../shared/data/sind``; without it (or lanelet2) the SinD part is
-skipped with a message. ``CI=1``: the synthetic part only, tiny, light fits, two folds.
+skipped with a message. ``CI=1``: the synthetic part only, tiny, light fits, two folds, the
+CVM and B-CASNSC-3 rows.
 """
 
 import json
@@ -78,9 +79,10 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
         "B-CASNSC-3 pattern agreement": lambda: CASNSC(behaviour_agreement=True, **b3),
     }
     if SMOKE or synthetic_tracks is not None:  # 3-4x slower fits: the headline rows only
-        keep = ("CVM", "ASNSC-CV", "B-CASNSC-3") + (() if SMOKE else (
-            "B-CASNSC-3 CV mean", "B-CASNSC-3 corner frame", "B-CASNSC-3 +turns",
-            "B-CASNSC-3 selected behaviour context", "B-CASNSC-3 pattern agreement"))
+        keep = ("CVM", "B-CASNSC-3") if SMOKE else (
+            "CVM", "ASNSC-CV", "B-CASNSC-3", "B-CASNSC-3 CV mean", "B-CASNSC-3 corner frame",
+            "B-CASNSC-3 +turns", "B-CASNSC-3 selected behaviour context",
+            "B-CASNSC-3 pattern agreement")
         rows = {k: rows[k] for k in keep}
         if synthetic_tracks is not None:
             rows = {"CVM": rows.pop("CVM"),

@@ -12,7 +12,7 @@ the same pair with the Bayesian transition model and its tempering (``B-CASNSC-3
 Writes ``OUT_DIR/prior_mean_<recording>_sliding.json`` (the Table I contract) and a Markdown
 summary. Data root: ``$BAYES_CASNSC_SIND`` or ``../shared/data/sind`` beside the repository;
 the script says so and exits 0 when the data or lanelet2 is missing. ``CI=1``: one
-recording, light fits, a few cases per fold.
+recording, light fits, two folds, a few cases per fold.
 """
 
 import json
@@ -60,7 +60,7 @@ def main(argv: list[str]) -> int:
     for rec_path in RECORDINGS[:1] if SMOKE else RECORDINGS:
         rec = load_recording(root / rec_path)
         res = cross_validate(methods(), rec.tracks, rec.scene, protocol="sliding",
-                             folds=3 if SMOKE else 5, seed=0, dataset=f"sind:{rec.name}",
+                             folds=2 if SMOKE else 5, seed=0, dataset=f"sind:{rec.name}",
                              progress=not SMOKE, max_cases_per_fold=20 if SMOKE else None)
         table = res.table()
         (out / f"prior_mean_{rec.name}_sliding.json").write_text(json.dumps(table, indent=1))
