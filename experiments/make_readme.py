@@ -1396,18 +1396,23 @@ def sec_ablation(inp: dict) -> list[str]:
     every_ablation = [(f"ablation_{rec}_sliding.json", CITY[rec]) for rec in RECORDINGS] + [
         ("ablation_synthetic_decision.json", "synthetic")]
 
-    def turns() -> list[str]:
-        m = "B-CASNSC-3 +turns"
+    def against_default(m: str, label: str = "") -> list[str]:
+        """Per ablation file: ``m``'s accuracy (turning), NLL and ECE against the default's."""
         parts = []
         for name, where in every_ablation:
             t = tabs.get(name)
-            parts.append(f"{where} accuracy {num(val(t, m, 'accuracy_pct'), 1)}% (turning "
+            parts.append(f"{where} {label}{num(val(t, m, 'accuracy_pct'), 1)}% (turning "
                          f"{num(val(t, m, 'accuracy_pct', 'turning'), 1)}%), NLL "
                          f"{num(val(t, m, 'nll'), 2)}, ECE {num(val(t, m, 'ece'), 3)} against "
                          f"{num(val(t, 'B-CASNSC-3', 'accuracy_pct'), 1)}% "
                          f"({num(val(t, 'B-CASNSC-3', 'accuracy_pct', 'turning'), 1)}%), "
                          f"{num(val(t, 'B-CASNSC-3', 'nll'), 2)}, "
                          f"{num(val(t, 'B-CASNSC-3', 'ece'), 3)}")
+        return parts
+
+    def turns() -> list[str]:
+        m = "B-CASNSC-3 +turns"
+        parts = against_default(m, "accuracy ")
         return bullet(
             f"`{m}` (`behaviours=(\"keep\", \"wait\", \"left\", \"right\")`: two more "
             "categories, turning left and right at constant speed, with the angle and time "
@@ -1454,17 +1459,7 @@ def sec_ablation(inp: dict) -> list[str]:
 
     def agreement() -> list[str]:
         m = "B-CASNSC-3 pattern agreement"
-        parts = []
-        for name, where in every_ablation:
-            t = tabs.get(name)
-            parts.append(
-                f"{where} {num(val(t, m, 'accuracy_pct'), 1)}% (turning "
-                f"{num(val(t, m, 'accuracy_pct', 'turning'), 1)}%), NLL "
-                f"{num(val(t, m, 'nll'), 2)}, ECE {num(val(t, m, 'ece'), 3)} against "
-                f"{num(val(t, 'B-CASNSC-3', 'accuracy_pct'), 1)}% "
-                f"({num(val(t, 'B-CASNSC-3', 'accuracy_pct', 'turning'), 1)}%), "
-                f"{num(val(t, 'B-CASNSC-3', 'nll'), 2)}, "
-                f"{num(val(t, 'B-CASNSC-3', 'ece'), 3)}")
+        parts = against_default(m)
         return bullet(
             f"`{m}` (`behaviour_agreement=True`: the behaviour categorical also reads the "
             "share of the pattern candidates' weight that points where keeping on does, "

@@ -39,7 +39,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import shapely
 from tqdm import tqdm
 
 from bayes_casnsc.data.spec import load_data_spec
@@ -64,17 +63,12 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def crosswalk_axes(scene) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The two ends ``(a, b)`` of each crosswalk's axis: the centre line of its minimum
-    rotated rectangle along the long side (across the road)."""
+    """The two ends ``(a, b)`` of each crosswalk's centre line across the road
+    (:meth:`~bayes_casnsc.scene.map.Crosswalk.crossing_axis`)."""
     out = []
     for cw in scene.map.crosswalks.values():
-        rect = np.asarray(shapely.Polygon(cw.polygon).minimum_rotated_rectangle.exterior.coords)
-        s1, s2 = rect[1] - rect[0], rect[2] - rect[1]
-        if np.linalg.norm(s1) >= np.linalg.norm(s2):  # long side s1: ends are mid of s2 sides
-            a, b = (rect[0] + rect[3]) / 2, (rect[1] + rect[2]) / 2
-        else:
-            a, b = (rect[0] + rect[1]) / 2, (rect[2] + rect[3]) / 2
-        out.append((a, b))
+        centre, direction, length = cw.crossing_axis()
+        out.append((centre - 0.5 * length * direction, centre + 0.5 * length * direction))
     return out
 
 

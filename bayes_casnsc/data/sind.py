@@ -431,15 +431,6 @@ def find_map_file(folder: str | os.PathLike) -> Path:
 
 
 # ---------------------------------------------------------------------------- association
-def _crossing_axis(polygon) -> tuple[np.ndarray, float]:
-    """Unit direction ``(2,)`` of a crosswalk's long side (across the road) and its length."""
-    rect = np.asarray(polygon.minimum_rotated_rectangle.exterior.coords)[:3]
-    sides = [rect[1] - rect[0], rect[2] - rect[1]]
-    long = max(sides, key=np.linalg.norm)
-    n = float(np.linalg.norm(long))
-    return long / n, n
-
-
 def crosswalk_entries(tracks: Any, scene_map: SceneMap, min_cross_fraction: float = 0.5,
                       sidewalk_tol: float = 2.0, advance_m: float = 1.0,
                       merge_gap_s: float = 1.0) -> dict[str, list[tuple[Any, float]]]:
@@ -467,7 +458,7 @@ def crosswalk_entries(tracks: Any, scene_map: SceneMap, min_cross_fraction: floa
         raise ValueError(f"scene map {scene_map.scene_id!r} has no corner zones")
     sidewalk = shapely.union_all(zones).buffer(sidewalk_tol)
     out: dict[str, list[tuple[Any, float]]] = {c: [] for c in scene_map.crosswalks}
-    axes = {cid: _crossing_axis(cw.shape) for cid, cw in scene_map.crosswalks.items()}
+    axes = {cid: cw.crossing_axis()[1:] for cid, cw in scene_map.crosswalks.items()}
     for tr in as_trackset(tracks):
         for cid, cw in scene_map.crosswalks.items():
             inside = shapely.contains_xy(cw.shape, tr.xy[:, 0], tr.xy[:, 1])  # (T,)

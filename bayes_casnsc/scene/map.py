@@ -74,6 +74,17 @@ class Crosswalk:
             raise ValueError(f"crosswalk {self.id!r}: polygon is degenerate or self-intersecting")
         object.__setattr__(self, "shape", poly)
 
+    def crossing_axis(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """``(centre (2,), direction (2,), length)``: the centre and the unit direction and
+        length of the long side (across the road) of the polygon's minimum rotated rectangle;
+        the crossing's centre line runs from ``centre - length/2 direction`` to ``centre +
+        length/2 direction``."""
+        box = self.shape.minimum_rotated_rectangle
+        rect = np.asarray(box.exterior.coords)[:3]
+        long = max([rect[1] - rect[0], rect[2] - rect[1]], key=np.linalg.norm)
+        n = float(np.linalg.norm(long))
+        return np.asarray(box.centroid.coords[0]), long / n, n
+
 
 @dataclass(frozen=True, eq=False)
 class Corner:
