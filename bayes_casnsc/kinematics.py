@@ -138,3 +138,35 @@ def observed_speed(speed: np.ndarray, moving: np.ndarray) -> np.ndarray:
     moving = np.asarray(moving, dtype=bool)
     n = moving.sum(-1)
     return np.where(n > 0, (speed * moving).sum(-1) / np.maximum(n, 1), speed.mean(-1))
+
+
+#: The rules of :func:`rollout_speed`.
+ROLLOUT_SPEEDS = ("mean", "chord")
+
+
+def rollout_speed(xy: np.ndarray, dt: float, speed: np.ndarray, moving: np.ndarray,
+                  rule: str = "mean") -> np.ndarray:
+    """The speed a pattern candidate is rolled out at.
+
+    ``"mean"`` (the paper's "observed speed"): :func:`observed_speed`, the mean speed of the
+    moving samples of the whole observation. ``"chord"``: ``|v|`` of
+    :func:`chord_velocity`, the constant-velocity model's speed over the last 0.5 s, so that
+    a pattern that reverts to keeping on (the constant-velocity prior mean) keeps on as the
+    constant-velocity model does; a pedestrian who slows down over the observation is
+    rolled out at the slower speed.
+
+    Parameters
+    ----------
+    xy : (..., T, 2) observed positions, uniform step ``dt``
+    speed, moving : (..., T) from :func:`unit_velocity` of ``xy``
+    rule : ``"mean"`` or ``"chord"``
+
+    Returns
+    -------
+    (...) array, m/s
+    """
+    if rule == "mean":
+        return observed_speed(speed, moving)
+    if rule == "chord":
+        return np.linalg.norm(chord_velocity(xy, dt), axis=-1)
+    raise ValueError(f"rollout speed rule must be one of {ROLLOUT_SPEEDS}, got {rule!r}")

@@ -11,9 +11,11 @@ categorical without the nearest corner's signals and curb distances
 (``behaviour_context=()``, as ASNSC-CV's); ``corner frame``: the dictionary learned in the
 corner frame (``frame="corner"``: the corners share atoms and transition counts); ``+turns``: two more
 behaviours, turning left and right at constant speed (angle and time constant fitted on the
-training windows that turn); ``selected behaviour context``: the behaviour categorical's
-context (the corner's signals and curbs, or the observed motion only) chosen on its labelled
-windows by the one-standard-error rule (``behaviour_context="select"``); ``pattern
+training windows that turn); ``corner behaviour context``: the behaviour categorical always
+reads the corner's signals and curbs (``behaviour_context=("signals", "curbs")``; the default
+reads them only where they predict held-out training tracks' labels); ``chord speed``: the
+pattern candidates rolled out at the constant-velocity model's speed over the last 0.5 s
+instead of the paper's mean observed speed (``rollout_speed="chord"``; SinD only); ``pattern
 agreement``: the behaviour categorical also reads the share of the patterns' weight that
 agrees with keeping on (``behaviour_agreement=True``). Every row
 fits with the estimator's
@@ -21,7 +23,7 @@ defaults otherwise (``n_atoms="auto"``) and the same folds and seed. On the synt
 intersection, whose fits are 3-4 times slower, only ``CVM``, ``Oracle`` (the simulator's
 route probabilities: the best any predictor can reach), ``ASNSC-CV``, ``B-CASNSC-3``,
 ``B-CASNSC-3 CV mean``, ``B-CASNSC-3 corner frame``, ``B-CASNSC-3 +turns``,
-``B-CASNSC-3 selected behaviour context`` and ``B-CASNSC-3 pattern agreement``.
+``B-CASNSC-3 corner behaviour context`` and ``B-CASNSC-3 pattern agreement``.
 
     python experiments/ablation.py [OUT_DIR] [--rows NAME,NAME]
 
@@ -50,6 +52,9 @@ from bayes_casnsc.methods import QUICK
 SMOKE = "CI" in os.environ
 REPO = Path(__file__).resolve().parents[1]
 RECORDINGS = ("Chongqing/6_22_NR_1", "Changchun/changchun_pudong_507_009")
+#: The estimator defaults a row was measured with (``defaults`` of each row, so that a
+#: merged file tells rows measured before a change of the defaults from those after it).
+DEFAULTS = "2026-12-17: behaviour_context chosen on the labelled windows"
 #: Worker processes of the cross-validation (the numbers do not depend on it).
 JOBS = int(os.environ.get("BAYES_CASNSC_JOBS", "2"))
 
@@ -74,14 +79,15 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
         "B-CASNSC-3 corner frame": lambda: CASNSC(frame="corner", **b3),
         "B-CASNSC-3 +turns": lambda: CASNSC(behaviours=("keep", "wait", "left", "right"),
                                             **b3),
-        "B-CASNSC-3 selected behaviour context": lambda: CASNSC(behaviour_context="select",
-                                                                **b3),
+        "B-CASNSC-3 corner behaviour context": lambda: CASNSC(
+            behaviour_context=("signals", "curbs"), **b3),
+        "B-CASNSC-3 chord speed": lambda: CASNSC(rollout_speed="chord", **b3),
         "B-CASNSC-3 pattern agreement": lambda: CASNSC(behaviour_agreement=True, **b3),
     }
     if SMOKE or synthetic_tracks is not None:  # 3-4x slower fits: the headline rows only
         keep = ("CVM", "B-CASNSC-3") if SMOKE else (
             "CVM", "ASNSC-CV", "B-CASNSC-3", "B-CASNSC-3 CV mean", "B-CASNSC-3 corner frame",
-            "B-CASNSC-3 +turns", "B-CASNSC-3 selected behaviour context",
+            "B-CASNSC-3 +turns", "B-CASNSC-3 corner behaviour context",
             "B-CASNSC-3 pattern agreement")
         rows = {k: rows[k] for k in keep}
         if synthetic_tracks is not None:
@@ -92,14 +98,16 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
 
 def _merged(table: dict, path: Path, order: list) -> dict:
     """``table``'s rows put into the table already at ``path`` (same data, folds, seed and
-    cases), in the row order ``order`` (rows it does not name last)."""
+    cases), in the row order ``order`` (rows it does not name last, rows ``order`` no longer
+    has dropped); the new rows are stamped with :data:`DEFAULTS`."""
     old = json.loads(path.read_text())
     for key in ("dataset", "protocol", "n_cases", "folds", "seed"):
         if old.get(key) != table.get(key):
             raise SystemExit(f"{path}: {key} {old.get(key)!r} differs from this run's "
                              f"{table.get(key)!r}; run every row instead of --rows")
-    new = {r["method"]: r for r in table["rows"]}
-    rows = [new.pop(r["method"], r) for r in old["rows"]] + list(new.values())
+    new = {r["method"]: dict(r, defaults=DEFAULTS) for r in table["rows"]}
+    rows = [new.pop(r["method"], r) for r in old["rows"] if r["method"] in order]
+    rows += list(new.values())
     rank = {name: i for i, name in enumerate(order)}
     return dict(old, rows=sorted(rows, key=lambda r: rank.get(r["method"], len(rank))))
 
@@ -118,6 +126,8 @@ def _run(name: str, tracks, scene, protocol: str, out: Path, only=None) -> str:
     path = out / f"ablation_{stem}_{protocol}.json"
     if only is not None and path.exists():
         table = _merged(table, path, order)
+    else:
+        table["rows"] = [dict(r, defaults=DEFAULTS) for r in table["rows"]]
     path.write_text(json.dumps(table, indent=1))
     return table_markdown(table)
 

@@ -478,10 +478,30 @@ def sec_files(inp: dict) -> list[str]:
     if others:
         out += ["Other files in `figures/`: " + ", ".join(
             f"[`{f}`]({FIGURES_LINK}/{f})" for f in others) + ".", ""]
+    earlier = [f for f in EARLIER_DEFAULTS if f in names or f in inp["figures"]]
+    if earlier:
+        out += para(
+            "Written before the estimator default of 2026-12-17 (the behaviour categorical's "
+            "context chosen on its labelled windows, `behaviour_context=\"auto\"`) and not "
+            "rerun since, so their B-CASNSC-3 rows have the corner's signals and curbs always "
+            "read by the behaviour categorical: "
+            + ", ".join(f"`{f}`" for f in earlier) + ". The ablation files mark each row "
+            "with the defaults it was measured with (`defaults`).")
     out += para(
         "Every command above also has a fast smoke configuration: the experiment scripts run a "
         "tiny version with `CI` set in the environment, and `reproduce`/`bench` take `--quick`.")
     return out
+
+
+#: Result files and figures whose B-CASNSC-3 (and ASNSC-CV) rows were measured with the
+#: defaults before 2026-12-17 (lab note: kept until they are rerun).
+EARLIER_DEFAULTS = (
+    "synthetic_table1.json", "synthetic_calibration_table1.json",
+    "synthetic_bcasnsc3_marginal_source_table1.json", "transfer_synthetic.json",
+    "pooled_6_22_NR_1_sliding.json", "pooled_changchun_pudong_507_009_sliding.json",
+    "prior_mean_6_22_NR_1_sliding.json", "prior_mean_changchun_pudong_507_009_sliding.json",
+    "behaviour_weights.json", "synthetic_calibration.json", "synthetic_calibration.md",
+    "sind_6_22_NR_1_decision.json", "sind_changchun_pudong_507_009_decision.json")
 
 
 def sec_overview(inp: dict) -> list[str]:
@@ -634,7 +654,21 @@ def sec_synthetic(inp: dict) -> list[str]:
             "(its std is scaled up by the NLL fit, so the 2-sigma union is large): the price of "
             "honest uncertainty.")
 
-    out += note(reading)
+    def earlier_defaults() -> list[str]:
+        t = inp["tables"].get("ablation_synthetic_decision.json")
+        b = row_of(t, "B-CASNSC-3")
+        if not b.get("defaults"):
+            return []
+        return para(
+            "This table was written before the default of "
+            f"{b['defaults'].split(':')[0]} (the behaviour categorical's context chosen on its "
+            "labelled windows); B-CASNSC-3 with the current defaults, on the "
+            "same folds, is in [the ablation](#synthetic-intersection-decision-protocol): "
+            f"{num(b['accuracy_pct'], 1)}% (turning "
+            f"{num(val(t, 'B-CASNSC-3', 'accuracy_pct', 'turning'), 1)}%), FDE "
+            f"{num(b['fde_m'], 2)} m, NLL {num(b['nll'], 2)}, ECE {num(b['ece'], 3)}.")
+
+    out += note(reading) + note(earlier_defaults)
     out += figure(inp, "synthetic_predictions.png", "Predictions on three synthetic test cases",
                   "Three test cases (rows) for each method (columns): curbs green, training "
                   "tracks grey, observed path pink, true future dashed blue, predicted "
@@ -1070,7 +1104,8 @@ def sec_sind_transfer(inp: dict) -> list[str]:
     out += para(
         "CASNSC-3 and B-CASNSC-3 predict from "
         "scene-relative features only (and B-CASNSC-3's behaviours from the pedestrian's own "
-        "motion and the nearest corner), so a model fitted on one intersection can be applied "
+        "motion, and the nearest corner where its training labels show that it predicts "
+        "them), so a model fitted on one intersection can be applied "
         "to the other: `python experiments/transfer_sind.py out/transfer_sind` (sliding "
         "protocol, every window of the target recording; `bayes-casnsc transfer` does the "
         "same for any two data specs).")
@@ -1275,6 +1310,14 @@ def paired_val(data: dict | None, method: str, key: str, stratum: str | None = N
     return p[key]
 
 
+#: Rows that the default's change of 2026-12-17 does not reach (the baseline, the bound, the
+#: paper's rows, and the rows whose behaviour categorical has no context to choose or a fixed
+#: one).
+UNCHANGED_BY_DEFAULTS = ("CVM", "Oracle", "ASNSC", "CASNSC-3", "ASNSC-CV",
+                         "B-CASNSC-3 -behaviours", "B-CASNSC-3 motion-only behaviours",
+                         "B-CASNSC-3 corner behaviour context")
+
+
 def sec_ablation(inp: dict) -> list[str]:
     out = ["## The project's model and its ablation", ""]
     out += para(
@@ -1283,10 +1326,13 @@ def sec_ablation(inp: dict) -> list[str]:
         "constant velocity or zero, by the one-standard-error rule on the held-out accuracy "
         "and then the mixture NLL, `bayes_casnsc/casnsc/selection.py`; `B-CASNSC-3 CV mean` "
         "fixes the constant-velocity mean, and the `-...` rows switch one component off from "
-        "it) and two behaviours beside the patterns, keeping on at constant velocity and decelerating to a stop, whose "
-        "probabilities come from a Pyro categorical over (keep, wait, pattern) conditioned on "
-        "the observed speed, acceleration and turn and the nearest corner's signals and curb "
-        "distances (`bayes_casnsc/behaviours/`). That categorical is fitted on the windows of "
+        "it) and two behaviours beside the patterns, keeping on at constant velocity and decelerating "
+        "to a stop, whose probabilities come from a Pyro categorical over (keep, wait, "
+        "pattern) conditioned on the observed speed, acceleration and turn and, where they "
+        "predict the labels of held-out training tracks better (the one-standard-error rule "
+        "on cross-fitted log scores, `bayes_casnsc/behaviours/selection.py`), the nearest "
+        "corner's signals and curb distances (`bayes_casnsc/behaviours/`). That categorical "
+        "is fitted on the windows of "
         "held-out training tracks, labelled with the evaluation's own correct-candidate rule "
         "over the behaviours and the patterns of a model that did not see the track. "
         "ASNSC-CV is ASNSC with the prior mean and keep-going (no map needed). The strata "
@@ -1340,31 +1386,31 @@ def sec_ablation(inp: dict) -> list[str]:
             f"{num(val(t, 'B-CASNSC-3 CV mean', 'ece'), 3)}), ASNSC-CV {a(t, 'ASNSC-CV')}%, "
             f"CVM {a(t, 'CVM')}%; the route oracle reaches {oracle}% on the same cases.")
 
+    def beside_default(m: str, keys: list[tuple[str, str, int, str]]
+                       ) -> tuple[list[str], list[str]]:
+        """``m``'s figures ``keys`` (label, key, digits, unit) against the default's and
+        CVM's FDE: within each SinD recording and across the two."""
+        def one(t: dict, where: str) -> str:
+            mine = ", ".join(f"{lab} {num(val(t, m, k), nd)}{u}" for lab, k, nd, u in keys)
+            base = ", ".join(f"{num(val(t, 'B-CASNSC-3', k), nd)}{u}" for _, k, nd, u in keys)
+            return (f"{where} {mine} against {base} (CVM FDE "
+                    f"{num(val(t, 'CVM', 'fde_m'), 3)} m)")
+        within = [one(tabs.get(f"ablation_{rec}_sliding.json"), CITY[rec])
+                  for rec in RECORDINGS]
+        across = [one(tabs.get(transfer_name(RECORDINGS[x], RECORDINGS[y])),
+                      f"{CITY[RECORDINGS[x]]} to {CITY[RECORDINGS[y]]}")
+                  for x, y in ((0, 1), (1, 0))]
+        return within, across
+
     def motion_only() -> list[str]:
         m = "B-CASNSC-3 motion-only behaviours"
-        within = []
-        for rec in RECORDINGS:
-            t = tabs.get(f"ablation_{rec}_sliding.json")
-            within.append(f"{CITY[rec]} FDE {num(val(t, m, 'fde_m'), 2)} m and ECE "
-                          f"{num(val(t, m, 'ece'), 3)} against "
-                          f"{num(val(t, 'B-CASNSC-3', 'fde_m'), 2)} m and "
-                          f"{num(val(t, 'B-CASNSC-3', 'ece'), 3)}")
-        across = []
-        for x, y in ((0, 1), (1, 0)):
-            t = tabs.get(transfer_name(RECORDINGS[x], RECORDINGS[y]))
-            across.append(f"{CITY[RECORDINGS[x]]} to {CITY[RECORDINGS[y]]} FDE "
-                          f"{num(val(t, m, 'fde_m'), 2)} m against "
-                          f"{num(val(t, 'B-CASNSC-3', 'fde_m'), 2)} m (CVM "
-                          f"{num(val(t, 'CVM', 'fde_m'), 2)} m), ECE {num(val(t, m, 'ece'), 3)} "
-                          f"against {num(val(t, 'B-CASNSC-3', 'ece'), 3)}")
+        within, across = beside_default(m, [("FDE", "fde_m", 3, " m"), ("ECE", "ece", 3, "")])
         return bullet(
             f"`{m}` (`behaviour_context=()`: the behaviour categorical reads the observed "
             "motion only, as ASNSC-CV's, not the nearest corner's signals and curb distances): "
             "within a recording it changes little (" + "; ".join(within) + "). Across the two "
-            "intersections (`python experiments/transfer_sind.py`) it is better where the "
-            "default is worst (" + "; ".join(across) + "). The default is left as it is: the "
-            "evidence comes from these two recordings' test windows; the `selected behaviour "
-            "context` row below chooses the context by a rule on training data instead.")
+            "intersections (`python experiments/transfer_sind.py`): " + "; ".join(across)
+            + ". The default reaches the same by a rule on its training data (below).")
 
     def corner_frame() -> list[str]:
         m = "B-CASNSC-3 corner frame"
@@ -1396,6 +1442,23 @@ def sec_ablation(inp: dict) -> list[str]:
     every_ablation = [(f"ablation_{rec}_sliding.json", CITY[rec]) for rec in RECORDINGS] + [
         ("ablation_synthetic_decision.json", "synthetic")]
 
+    def earlier() -> list[str]:
+        """The rows of each ablation file measured before its B-CASNSC-3 row's defaults."""
+        parts = []
+        for name, where in every_ablation:
+            t = tabs.get(name)
+            now = row_of(t, "B-CASNSC-3").get("defaults")
+            old = [r["method"] for r in t["rows"] if r.get("defaults") != now
+                   and r["method"] not in UNCHANGED_BY_DEFAULTS]
+            if now and old:
+                parts.append(f"{where}: " + ", ".join(f"`{m}`" for m in old))
+        if not parts:
+            return []
+        return bullet(
+            "Rows measured with the default before 2026-12-17 (the corner's context always "
+            "read by the behaviour categorical), not rerun since: " + "; ".join(parts) + ". They are comparable with "
+            "each other and with CVM (same folds and cases), not with the default's row.")
+
     def against_default(m: str, label: str = "") -> list[str]:
         """Per ablation file: ``m``'s accuracy (turning), NLL and ECE against the default's."""
         parts = []
@@ -1424,38 +1487,47 @@ def sec_ablation(inp: dict) -> list[str]:
             "corner's context the categorical does not tell when a turn comes. Measured and "
             "left off.")
 
-    def selected_context() -> list[str]:
-        m = "B-CASNSC-3 selected behaviour context"
+    def corner_context() -> list[str]:
+        m = "B-CASNSC-3 corner behaviour context"
         within = []
         for name, where in every_ablation:
             t = tabs.get(name)
             within.append(f"{where} {num(val(t, m, 'accuracy_pct'), 1)}% and FDE "
-                          f"{num(val(t, m, 'fde_m'), 2)} m against "
+                          f"{num(val(t, m, 'fde_m'), 2)} m against the default's "
                           f"{num(val(t, 'B-CASNSC-3', 'accuracy_pct'), 1)}% and "
                           f"{num(val(t, 'B-CASNSC-3', 'fde_m'), 2)} m")
-        across = []
-        for x, y in ((0, 1), (1, 0)):
-            t = tabs.get(transfer_name(RECORDINGS[x], RECORDINGS[y]))
-            across.append(f"{CITY[RECORDINGS[x]]} to {CITY[RECORDINGS[y]]} FDE "
-                          f"{num(val(t, m, 'fde_m'), 2)} m (default "
-                          f"{num(val(t, 'B-CASNSC-3', 'fde_m'), 2)} m, motion only "
-                          f"{num(val(t, 'B-CASNSC-3 motion-only behaviours', 'fde_m'), 2)} m, "
-                          f"CVM {num(val(t, 'CVM', 'fde_m'), 2)} m), turning "
-                          f"{num(val(t, m, 'accuracy_pct', 'turning'), 1)}% (CVM "
-                          f"{num(val(t, 'CVM', 'accuracy_pct', 'turning'), 1)}%)")
+        _, across = beside_default(m, [("FDE", "fde_m", 2, " m")])
         fit = num(mean_fit(tabs.get(f"ablation_{RECORDINGS[0]}_sliding.json"), m), 1)
         base = num(mean_fit(tabs.get(f"ablation_{RECORDINGS[0]}_sliding.json"),
                             "B-CASNSC-3"), 1)
         return bullet(
-            f"`{m}` (`behaviour_context=\"select\"`: the categorical's context, the corner's "
-            "signals and curbs or the observed motion only, chosen on its own labelled windows "
-            "by the one-standard-error rule on log scores cross-fitted over their tracks, "
-            "`bayes_casnsc/behaviours/selection.py`; a rule on training data only): within a "
-            "data set it matches the default (" + "; ".join(within) + "); across the two "
-            "intersections " + "; ".join(across) + f". Its mean fit per Chongqing fold took "
-            f"{fit} s against the default's {base} s (separate runs of the ablation; ten more "
-            "fits of the categorical). Not the default yet: switching it changes every "
-            "B-CASNSC-3 result in this file, which were not all regenerated.")
+            f"`{m}` (`behaviour_context=(\"signals\", \"curbs\")`: the categorical always "
+            "reads the nearest corner's signals and curb distances, the default before "
+            "2026-12-17; the default now reads them only where they predict the labels of "
+            "held-out training tracks by more than one standard error: fitted on either "
+            "whole recording, and on Chongqing's folds, it chose the motion only, its rows "
+            "there equal the `motion-only behaviours` rows): within a data set it changes "
+            "little ("
+            + "; ".join(within) + "); across the two intersections it is what went wrong ("
+            + "; ".join(across) + "). "
+            f"The choice costs little: the mean fit per Chongqing fold took {base} s against "
+            f"{fit} s for this row (separate runs of the ablation).")
+
+    def chord_speed() -> list[str]:
+        m = "B-CASNSC-3 chord speed"
+        within, across = beside_default(m, [("FDE", "fde_m", 3, " m"), ("NLL", "nll", 2, ""),
+                                            ("ECE", "ece", 3, "")])
+        return bullet(
+            f"`{m}` (`rollout_speed=\"chord\"`: the pattern candidates rolled out at the "
+            "constant-velocity model's speed over the last 0.5 s, as the keep behaviour is, "
+            "instead of the paper's mean speed of the observed moving samples; tried because "
+            "a pedestrian who slows down is rolled out too far by the mean): within a "
+            "recording " + "; ".join(within) + "; across the two intersections "
+            + "; ".join(across) + ". It changes the top candidate's FDE by about a centimetre "
+            "within a recording and helps where the patterns come from Changchun and predict "
+            "Chongqing, but the mixture NLL rises on Changchun's windows (within the "
+            "recording and as the target), where the patterns' other speed hedged a change "
+            "of pace. Measured and left as an option.")
 
     def agreement() -> list[str]:
         m = "B-CASNSC-3 pattern agreement"
@@ -1470,8 +1542,8 @@ def sec_ablation(inp: dict) -> list[str]:
             "score as keeping on does); on the synthetic intersection it costs accuracy, on "
             "the turning cases most. Measured and left off.")
 
-    out += (note(reading) + note(motion_only) + note(corner_frame) + note(turns)
-            + note(selected_context) + note(agreement) + note(synthetic) + [""])
+    out += (note(reading) + note(earlier) + note(motion_only) + note(corner_frame) + note(turns)
+            + note(corner_context) + note(chord_speed) + note(agreement) + note(synthetic) + [""])
     out += para(
         "Lab note (2026-12-16). With the constant-velocity prior mean fixed, B-CASNSC-3 lost its "
         "former lead over CVM on the synthetic decision protocol (the `CV mean` row: the keep "

@@ -52,11 +52,15 @@ def main(argv: list[str]) -> int:
     names = ("CVM", "CASNSC-3") if SMOKE else ("CVM", "ASNSC-CV", "CASNSC-3", "B-CASNSC-3")
     methods = {k: methods[k] for k in names}
     if not SMOKE:  # the behaviour categorical without the scene context, as ASNSC-CV's,
-        # and with the context chosen on its labelled windows
+        # always with it (the default chooses on its labelled windows), and the patterns
+        # rolled out at the constant-velocity model's speed
         methods["B-CASNSC-3 motion-only behaviours"] = lambda: CASNSC(
             feature_set="casnsc3", transition_model="bayes", behaviour_context=())
-        methods["B-CASNSC-3 selected behaviour context"] = lambda: CASNSC(
-            feature_set="casnsc3", transition_model="bayes", behaviour_context="select")
+        methods["B-CASNSC-3 corner behaviour context"] = lambda: CASNSC(
+            feature_set="casnsc3", transition_model="bayes",
+            behaviour_context=("signals", "curbs"))
+        methods["B-CASNSC-3 chord speed"] = lambda: CASNSC(
+            feature_set="casnsc3", transition_model="bayes", rollout_speed="chord")
     pairs = [(0, 1)] if SMOKE else [(0, 1), (1, 0)]
     md = []
     for a, b in pairs:

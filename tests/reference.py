@@ -17,7 +17,7 @@ from bayes_casnsc.casnsc.batch import observation_window
 from bayes_casnsc.casnsc.reference import observed_features
 from bayes_casnsc.casnsc.rollout import next_direction, positional_std
 from bayes_casnsc.features import get_feature_set
-from bayes_casnsc.kinematics import observed_speed, start_direction, unit_velocity
+from bayes_casnsc.kinematics import rollout_speed, start_direction, unit_velocity
 
 
 def rollout(model, gp, p0, speed: float, t_now: float, scene, init_dir):
@@ -64,7 +64,7 @@ def loop_predict(model, observed, scene, t_now):
     X, U = observed_features(model, tr, scene)
     k_hat = int(np.argmax(source_log_likelihoods(model, X, U)))
     _, speed, moving = unit_velocity(tr.xy, model.dt, model.min_speed)
-    v = float(observed_speed(speed, moving))
+    v = float(rollout_speed(tr.xy, model.dt, speed, moving, model.rollout_speed))
     d0 = start_direction(tr.xy)
     out = []
     for j in model.candidates(k_hat):

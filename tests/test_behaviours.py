@@ -279,11 +279,14 @@ def test_asnsc_cv_needs_no_map_and_round_trips(small_dataset, tmp_path):
         CASNSC(behaviours=("keep", "keep")).fit(small_dataset.train)
 
 
-def test_a_selected_behaviour_context_is_fitted_and_saved(small_dataset, tmp_path):
+@pytest.mark.parametrize("context", ["auto", "select"])
+def test_a_selected_behaviour_context_is_fitted_and_saved(small_dataset, tmp_path, context):
+    """The default (``"auto"``, also named ``"select"``) chooses the context on the labelled
+    windows."""
     from bayes_casnsc import CASNSC
 
     ds = small_dataset
-    m = CASNSC(feature_set="casnsc3", transition_model="bayes", behaviour_context="select",
+    m = CASNSC(feature_set="casnsc3", transition_model="bayes", behaviour_context=context,
                n_atoms=8, gp_iters=5, max_points_per_gp=40, dict_max_iter=20,
                transition_config=FAST).fit(ds.train[:50], ds.scene)
     b = m.behaviour_model_

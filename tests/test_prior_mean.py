@@ -7,7 +7,14 @@ from reference import assert_predict_matches_loop
 
 from bayes_casnsc import CASNSC, ParameterError, Track
 from bayes_casnsc.casnsc.reference import gpytorch_reference_predict
-from bayes_casnsc.kinematics import causal_heading, start_direction
+from bayes_casnsc.kinematics import (
+    causal_heading,
+    chord_velocity,
+    observed_speed,
+    rollout_speed,
+    start_direction,
+    unit_velocity,
+)
 
 SMALL = dict(n_atoms=12, gp_iters=20, max_points_per_gp=150, dict_max_iter=80)
 
@@ -58,3 +65,53 @@ def test_causal_heading_uses_no_later_sample():
 def test_unknown_prior_mean_is_refused(small_dataset):
     with pytest.raises(ParameterError, match="prior_mean must be one of"):
         CASNSC(prior_mean="cv").fit(small_dataset.train)
+
+
+def _slowing_walk_far_away():
+    """26 samples 1 km from the data, along one heading, slowing from 1.6 to 0.6 m/s."""
+    t = np.arange(26) * 0.1
+    d = np.array([np.cos(0.4), np.sin(0.4)])
+    s = 1.6 * t - 0.2 * t ** 2  # speed 1.6 - 0.4 t
+    return Track("slowing", t, np.array([1000.0, -800.0]) + s[:, None] * d), t
+
+
+def test_rollout_speed_rules_have_known_answers():
+    """``"chord"`` is the constant-velocity model's speed over the last 0.5 s, ``"mean"`` the
+    mean speed of the moving samples (the paper's)."""
+    tr, t = _slowing_walk_far_away()
+    _, speed, moving = unit_velocity(tr.xy, 0.1, 0.2)
+    chord = rollout_speed(tr.xy, 0.1, speed, moving, "chord")
+    np.testing.assert_allclose(chord, 1.6 - 0.4 * (2.5 + 2.0) / 2, atol=1e-12)  # 0.7 m/s
+    np.testing.assert_allclose(rollout_speed(tr.xy, 0.1, speed, moving, "mean"),
+                               observed_speed(speed, moving))
+    assert observed_speed(speed, moving) > 1.0 > chord
+    with pytest.raises(ValueError, match="rollout speed rule"):
+        rollout_speed(tr.xy, 0.1, speed, moving, "last")
+
+
+def test_the_chord_speed_makes_a_slowing_pedestrian_keep_on_as_cvm(cv_casnsc3, small_dataset,
+                                                                   tmp_path):
+    """Known answer away from the data: with ``rollout_speed="chord"`` every candidate is the
+    constant-velocity model's path; the default (``"mean"``, the paper's) rolls out at the
+    mean observed speed. The choice survives save and load."""
+    tr, t = _slowing_walk_far_away()
+    h = np.arange(1, 51)[:, None] * 0.1
+    _, speed, moving = unit_velocity(tr.xy, 0.1, cv_casnsc3.min_speed)
+    assert cv_casnsc3.rollout_speed == "mean"
+    slow = cv_casnsc3.predict(tr, small_dataset.scene, float(t[-1]))
+    step = float(observed_speed(speed, moving)) * 0.1
+    np.testing.assert_allclose(np.linalg.norm(np.diff(slow.paths[0], axis=0), axis=1), step,
+                               rtol=1e-9)
+    try:
+        chord = cv_casnsc3.set_params(rollout_speed="chord")
+        pred = chord.predict(tr, small_dataset.scene, float(t[-1]))
+        for path in pred.paths:
+            np.testing.assert_allclose(path, tr.xy[-1] + h * chord_velocity(tr.xy, 0.1),
+                                       atol=1e-6)
+        assert CASNSC.load(chord.save(tmp_path / "m.pt")).rollout_speed == "chord"
+        for win in decision_windows(small_dataset, 2):  # the reference follows the rule
+            assert_predict_matches_loop(chord, win, small_dataset.scene)
+    finally:
+        cv_casnsc3.set_params(rollout_speed="mean")
+    with pytest.raises(ParameterError, match="rollout_speed must be one of"):
+        CASNSC(rollout_speed="last").fit(small_dataset.train)

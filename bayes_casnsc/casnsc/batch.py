@@ -26,7 +26,7 @@ import torch
 from ..data.tracks import Track
 from ..exceptions import DataError, DataWarning, ParameterError
 from ..features import FeatureSet
-from ..kinematics import observed_speed, start_direction, unit_velocity
+from ..kinematics import rollout_speed, start_direction, unit_velocity
 from ..patterns.bank import GPEntries
 from ..patterns.data import velocity_targets
 from ..prediction import BatchPrediction
@@ -176,8 +176,9 @@ def _check_signal_span(scene, tn: np.ndarray) -> None:
 
 def observe(tracks: Sequence[Track], fs: FeatureSet, scene, t_now, *, dt: float, obs_s: float,
             min_speed: float, dtype: torch.dtype, device: torch.device,
-            heading_prior: bool = False) -> Observation:
-    """Stage 1: the observation windows of ``P`` tracks and everything read from them."""
+            heading_prior: bool = False, speed_rule: str = "mean") -> Observation:
+    """Stage 1: the observation windows of ``P`` tracks and everything read from them
+    (the rollouts' speed by ``speed_rule``, :func:`~bayes_casnsc.kinematics.rollout_speed`)."""
     obs = [observation_window(o, dt, obs_s) for o in tracks]
     if not obs:
         raise ParameterError("predict_batch needs at least one observed track")
@@ -195,7 +196,7 @@ def observe(tracks: Sequence[Track], fs: FeatureSet, scene, t_now, *, dt: float,
         xy=xy, t=ts, X=torch.as_tensor(X, **kw).reshape(P, n, -1),
         U=torch.as_tensor(U, **kw).reshape(P, n, 2),
         mask=torch.as_tensor(likelihood_mask(moving), device=device),
-        speed=observed_speed(speed, moving), start=start_direction(xy), t_now=tn)
+        speed=rollout_speed(xy, dt, speed, moving, speed_rule), start=start_direction(xy), t_now=tn)
 
 
 def source_log_likelihoods(uni: GPEntries, uni_k: Sequence[int], K: int, obs: Observation,

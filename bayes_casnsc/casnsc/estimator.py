@@ -34,6 +34,7 @@ from ..data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, DEFAULT_OBS_S, Track, Tr
 from ..dictionary.frames import FRAMES
 from ..exceptions import DataWarning, ParameterError
 from ..features import get_feature_set
+from ..kinematics import ROLLOUT_SPEEDS
 from ..patterns.bank import GPBank, GPEntries, entry_layout
 from ..prediction import BatchPrediction, PredictionSet
 from ..scene.scene import Scene
@@ -65,7 +66,7 @@ PRIOR_MEANS = ("auto", "zero", "constant_velocity")
 PROJECT_BEHAVIOURS = ("keep", "wait")
 #: The context groups of the behaviour categorical when the feature set reads the scene.
 BEHAVIOUR_CONTEXT = ("signals", "curbs")
-#: The named values of ``behaviour_context``.
+#: The named values of ``behaviour_context`` (the same choice: ``"select"`` names it).
 BEHAVIOUR_CONTEXT_CHOICES = ("auto", "select")
 
 
@@ -118,6 +119,14 @@ class CASNSC(Estimator):
         residuals from the heading a prediction would start from at each training sample
         (:func:`~bayes_casnsc.kinematics.causal_heading`), which leaves the GP algebra and
         the bank unchanged; used in source selection, candidate likelihoods and rollouts
+    rollout_speed : ``"mean"`` (default, the paper: the mean speed of the observed moving
+        samples) or ``"chord"`` (the constant-velocity model's speed over the last 0.5 s, as
+        the ``keep`` behaviour's): the speed the pattern candidates are rolled out at
+        (:func:`~bayes_casnsc.kinematics.rollout_speed`). Measured with the
+        constant-velocity mean, ``"chord"`` moved the top candidate's FDE by a few
+        centimetres either way within a SinD recording and raised the mixture NLL where
+        the paper's speed hedged a change of pace (``experiments/README.md``, the
+        ``chord speed`` rows), so it is not the default
     behaviours : ``"auto"`` (default: ``("keep", "wait")`` with ``transition_model="bayes"``,
         none with the counts) or a sequence of ``"keep"`` / ``"wait"`` / ``"left"`` /
         ``"right"``: candidates beside the patterns, keeping on at constant velocity,
@@ -125,16 +134,20 @@ class CASNSC(Estimator):
         and time constant fitted on the training windows that turn), with the
         probabilities of a Pyro categorical over ``(behaviours..., pattern)`` conditioned on
         the observed speed, acceleration and turn (and, for feature sets that read the
-        scene, the nearest corner's signals and curb distances), fitted on every window of
+        scene, the nearest corner's signals and curb distances where ``behaviour_context``
+        finds that they predict the labels), fitted on every window of
         the training tracks (:class:`~bayes_casnsc.behaviours.BehaviourModel`); the
         patterns' candidates share ``p(pattern)``
-    behaviour_context : ``"auto"`` (default: the nearest corner's signals and curb distances,
-        ``("signals", "curbs")``, for feature sets that read the scene; none otherwise),
-        ``"select"`` (those or the observed motion only, chosen on the labelled windows by
-        the one-standard-error rule on cross-fitted log scores,
-        :mod:`~bayes_casnsc.behaviours.selection`) or a tuple of context groups of
-        :func:`~bayes_casnsc.transitions.transition_context` (``()``: the observed motion
-        only) beside the motion features of the behaviour categorical
+    behaviour_context : ``"auto"`` (default) or ``"select"``: for feature sets that read the
+        scene, the nearest corner's signals and curb distances (``("signals", "curbs")``) or
+        the observed motion only, chosen on the labelled windows by the one-standard-error
+        rule on cross-fitted log scores (:mod:`~bayes_casnsc.behaviours.selection`), so that
+        the context enters only where it predicts held-out tracks' behaviours (read always,
+        it described the intersection it was fitted on and gave the wait behaviour weight on
+        another: ``experiments/README.md``, "Across the two SinD intersections"); the motion
+        only for the other feature sets. Or a tuple of context groups of
+        :func:`~bayes_casnsc.transitions.transition_context` read always (``()``: the
+        observed motion only) beside the motion features of the behaviour categorical
     behaviour_agreement : bool, the behaviour categorical also reads how much of the
         patterns' weight agrees with keeping on
         (:func:`~bayes_casnsc.behaviours.features.pattern_agreement`: at fit from the
@@ -183,7 +196,8 @@ class CASNSC(Estimator):
                  transition_features: tuple[str, ...] = ("signals",),
                  transition_config: Any = None, temper: bool = True,
                  marginalize_source: bool = False, prior_mean: str = "auto",
-                 behaviours: Any = "auto", behaviour_context: Any = "auto",
+                 rollout_speed: str = "mean", behaviours: Any = "auto",
+                 behaviour_context: Any = "auto",
                  held_out_folds: int = 1, seed: int = 0,
                  progress: bool = False, behaviour_agreement: bool = False):
         self.feature_set = feature_set
@@ -208,6 +222,7 @@ class CASNSC(Estimator):
         self.temper = temper
         self.marginalize_source = marginalize_source
         self.prior_mean = prior_mean
+        self.rollout_speed = rollout_speed
         self.behaviours = behaviours
         self.behaviour_context = behaviour_context
         self.behaviour_agreement = behaviour_agreement
@@ -246,6 +261,7 @@ class CASNSC(Estimator):
             check_bool(name, getattr(self, name))
         check_choice("transition_model", self.transition_model, ("counts", "bayes"))
         check_choice("prior_mean", self.prior_mean, PRIOR_MEANS)
+        check_choice("rollout_speed", self.rollout_speed, ROLLOUT_SPEEDS)
         check_choice("frame", self.frame, FRAMES)
         if not (isinstance(self.behaviours, str) and self.behaviours == "auto"):
             check_behaviours(self.behaviours)
@@ -494,7 +510,8 @@ class CASNSC(Estimator):
         return BehaviourModel(
             self._behaviours, self._behaviour_context(fs), self.transition_config,
             dt=self.dt, obs_s=self.obs_s, horizon_s=self.horizon_s,
-            select_context=self.behaviour_context == "select", seed=self.seed,
+            select_context=(isinstance(self.behaviour_context, str)
+                            and bool(self._behaviour_context(fs))), seed=self.seed,
             pattern_agreement=agree).fit(
                 tracks, scene, label_tracks=label_tracks,
                 pattern_candidates=pattern_candidates if held_out else None,
@@ -628,7 +645,7 @@ class CASNSC(Estimator):
         bank, _, uni_k, uni = state
         obs = B.observe(observed_tracks, fs, scene, t_now, dt=self.dt, obs_s=self.obs_s,
                         min_speed=self.min_speed, dtype=dtype, device=bank.device,
-                        heading_prior=self._heading_prior)
+                        heading_prior=self._heading_prior, speed_rule=self.rollout_speed)
         lap("observed_s")
         return state, obs, B.source_log_likelihoods(uni, uni_k, self.n_atoms_, obs, memory_mb)
 

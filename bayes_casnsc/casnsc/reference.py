@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from ..features import get_feature_set
-from ..kinematics import observed_speed, start_direction, unit_velocity
+from ..kinematics import rollout_speed, start_direction, unit_velocity
 from ..patterns.data import velocity_targets
 from ..patterns.gp import velocity_log_likelihood
 from ..prediction import PredictionSet
@@ -71,7 +71,7 @@ def gpytorch_reference_predict(model, observed, scene=None, t_now: float | None 
     post /= post.sum()
     cands = model.candidates(k_hat)
     _, speed, moving = unit_velocity(tr.xy, model.dt, model.min_speed)
-    step = float(observed_speed(speed, moving)) * model.dt
+    step = float(rollout_speed(tr.xy, model.dt, speed, moving, model.rollout_speed)) * model.dt
     H = int(round(model.horizon_s / model.dt))
     paths, stds, lls = [], [], []
     for j in cands:

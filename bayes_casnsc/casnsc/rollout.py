@@ -1,8 +1,9 @@
 """The rollout step rule of Algorithm 1 (line 13) and its batched form.
 
 From the last observed position ``p_0`` each candidate pattern is followed for ``H`` steps at
-the observed speed ``s`` (:func:`~bayes_casnsc.kinematics.observed_speed`), starting with the
-observed direction ``d_0`` (:func:`~bayes_casnsc.kinematics.start_direction`):
+the observed speed ``s`` (:func:`~bayes_casnsc.kinematics.rollout_speed`: the paper's mean
+speed of the observed moving samples, or the constant-velocity model's speed), starting with the observed direction ``d_0``
+(:func:`~bayes_casnsc.kinematics.start_direction`):
 
 .. math::
 
