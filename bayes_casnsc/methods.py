@@ -21,11 +21,20 @@ from typing import Any
 
 from .validation import check_bool, check_number
 
-__all__ = ["QUICK", "QUICK_ARD", "TABLE_FEATURE_SETS", "BAYES_PREFIX", "standard_methods"]
+__all__ = ["QUICK", "QUICK_ARD", "quick_transitions", "TABLE_FEATURE_SETS", "BAYES_PREFIX", "standard_methods"]
 
 #: CASNSC parameters of a quick run (read-only).
 QUICK: Mapping[str, int] = MappingProxyType(
     dict(gp_iters=20, max_points_per_gp=100, dict_max_iter=60, n_atoms=16))
+
+def quick_transitions():
+    """The Pyro models' inference settings of a quick run (the rows that fit one: the
+    transition model and the behaviour categorical): 300 SVI steps and 200 posterior draws
+    instead of 1000 and 500."""
+    from .transitions import TransitionModelConfig
+
+    return TransitionModelConfig(svi_steps=300, num_samples=200)
+
 
 #: CASNSC parameters of a quick ARD relevance report (four fits on the same tracks).
 QUICK_ARD: Mapping[str, int] = MappingProxyType(
@@ -47,7 +56,8 @@ def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool =
 
     Parameters
     ----------
-    quick : fit with :data:`QUICK` instead of the estimator's defaults
+    quick : fit with :data:`QUICK` (and the Pyro models with :func:`quick_transitions`)
+        instead of the estimator's defaults
     seed : seed of every CASNSC fit
     scene_available : without a scene, the rows whose feature set needs one are skipped
     progress : progress bars during the fits
@@ -84,6 +94,7 @@ def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool =
     for k, v in horizons.items():
         check_number(k, v)
     kw.update(horizons)
+    pyro_kw = {"transition_config": quick_transitions()} if quick else {}
     cvm_kw = {"horizon_s": horizons["horizon_s"]} if "horizon_s" in horizons else {}
     methods: dict[str, Callable[[], Any]] = {"CVM": lambda: ConstantVelocity(**cvm_kw)}
     if oracle_tracks is not None:
@@ -109,11 +120,11 @@ def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool =
         if fs_name == "asnsc":
             def make_cv():
                 return CASNSC(feature_set="asnsc", prior_mean="constant_velocity",
-                              behaviours=("keep",), **kw)
+                              behaviours=("keep",), **kw, **pyro_kw)
             methods[make_cv().method] = make_cv  # "ASNSC-CV"
         if fs_name == "casnsc3":
             bayes_row = BAYES_PREFIX + fs.method_name
     if bayes_row is not None:
         methods[bayes_row] = lambda: CASNSC(feature_set="casnsc3", transition_model="bayes",
-                                            **kw)
+                                            **kw, **pyro_kw)
     return methods, skipped

@@ -47,7 +47,7 @@ from bayes_casnsc import CASNSC, ConstantVelocity
 from bayes_casnsc.data.spec import load_data_spec
 from bayes_casnsc.data.synthetic import RouteOracle
 from bayes_casnsc.evaluation import cross_validate, table_markdown
-from bayes_casnsc.methods import QUICK
+from bayes_casnsc.methods import QUICK, quick_transitions
 
 SMOKE = "CI" in os.environ
 REPO = Path(__file__).resolve().parents[1]
@@ -63,7 +63,8 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
     """The rows by name; ``synthetic_tracks``: the simulated tracks (their ``Oracle`` row and
     the headline rows only)."""
     kw = dict(QUICK, seed=seed) if SMOKE else dict(seed=seed)
-    b3 = dict(feature_set="casnsc3", transition_model="bayes", **kw)
+    b3 = dict(feature_set="casnsc3", transition_model="bayes", **kw,
+              **(dict(transition_config=quick_transitions()) if SMOKE else {}))
     cv = dict(b3, prior_mean="constant_velocity")
     rows = {
         "CVM": ConstantVelocity,

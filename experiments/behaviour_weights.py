@@ -40,7 +40,7 @@ from bayes_casnsc.behaviours.model import BEHAVIOUR_ATOMS
 from bayes_casnsc.evaluation import cross_validate
 from bayes_casnsc.evaluation import metrics as M
 from bayes_casnsc.evaluation.protocols import STRATA
-from bayes_casnsc.methods import QUICK
+from bayes_casnsc.methods import QUICK, quick_transitions
 
 SMOKE = "CI" in os.environ
 REPO = Path(__file__).resolve().parents[1]
@@ -92,7 +92,7 @@ def summarise(rows: list[dict]) -> dict:
 
 
 def run(name: str, tracks, scene, protocol: str) -> dict:
-    kw = dict(QUICK, seed=0) if SMOKE else dict(seed=0)
+    kw = dict(QUICK, seed=0, transition_config=quick_transitions()) if SMOKE else dict(seed=0)
     rows: list[dict] = []
     fits: list = []
 

@@ -26,6 +26,7 @@ from pathlib import Path
 
 from bayes_casnsc import CASNSC, ConstantVelocity
 from bayes_casnsc.evaluation import cross_validate, table_markdown
+from bayes_casnsc.methods import quick_transitions
 
 SMOKE = "CI" in os.environ
 REPO = Path(__file__).resolve().parents[1]
@@ -40,7 +41,8 @@ SMOKE_FIT = dict(n_atoms=4, gp_iters=5, max_points_per_gp=30, dict_max_iter=20)
 
 def methods(seed: int = 0) -> dict:
     kw = dict(SMOKE_FIT, seed=seed) if SMOKE else dict(seed=seed)
-    b3 = dict(feature_set="casnsc3", transition_model="bayes", **kw)
+    b3 = dict(feature_set="casnsc3", transition_model="bayes", **kw,
+              **(dict(transition_config=quick_transitions()) if SMOKE else {}))
     rows = {"CVM": ConstantVelocity,
             "B-CASNSC-3": lambda: CASNSC(**b3),
             "B-CASNSC-3 corner frame": lambda: CASNSC(frame="corner", **b3)}

@@ -25,8 +25,10 @@ def test_standard_methods_rows_and_quick_sizes():
     assert est.seed == 3 and est.feature_set == "casnsc3"
     bayes = methods["B-CASNSC-3"]()
     assert bayes.transition_model == "bayes" and bayes.n_atoms == QUICK["n_atoms"]
+    assert bayes.transition_config.svi_steps == cv.transition_config.svi_steps == 300
     full = standard_methods(quick=False)[0]["ASNSC"]()
     assert full.n_atoms == type(full)().n_atoms  # the estimator's default
+    assert standard_methods(quick=False)[0]["B-CASNSC-3"]().transition_config is None
     with pytest.raises(TypeError):
         QUICK["n_atoms"] = 1  # read-only
 
