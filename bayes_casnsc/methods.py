@@ -21,11 +21,13 @@ from typing import Any
 
 from .validation import check_bool, check_number
 
-__all__ = ["QUICK", "QUICK_ARD", "quick_transitions", "TABLE_FEATURE_SETS", "BAYES_PREFIX", "standard_methods"]
+__all__ = ["QUICK", "QUICK_ARD", "quick_transitions", "TABLE_FEATURE_SETS", "BAYES_PREFIX",
+           "standard_methods"]
 
 #: CASNSC parameters of a quick run (read-only).
 QUICK: Mapping[str, int] = MappingProxyType(
     dict(gp_iters=20, max_points_per_gp=100, dict_max_iter=60, n_atoms=16))
+
 
 def quick_transitions():
     """The Pyro models' inference settings of a quick run (the rows that fit one: the

@@ -1455,8 +1455,9 @@ def sec_ablation(inp: dict) -> list[str]:
             return []
         return bullet(
             "Rows measured with the default before 2026-12-17 (the corner's context always "
-            "read by the behaviour categorical), not rerun since: " + "; ".join(parts) + ". They are comparable with "
-            "each other and with CVM (same folds and cases), not with the default's row.")
+            "read by the behaviour categorical), not rerun since: " + "; ".join(parts)
+            + ". They are comparable with each other and with CVM (same folds and cases), "
+            "not with the default's row.")
 
     def against_default(m: str, label: str = "") -> list[str]:
         """Per ablation file: ``m``'s accuracy (turning), NLL and ECE against the default's."""
@@ -1625,7 +1626,7 @@ def behaviour_weights_section(fig: dict | None) -> list[str]:
             "dilutes them.")
         sind = [(n, label) for n, label in (("sind:6_22_NR_1", "Chongqing"),
                                              ("sind:changchun_pudong_507_009", "Changchun"))
-                if n in dict.keys(by)]
+                if n in by]
         if not sind:
             return lines
         for name, label in sind:

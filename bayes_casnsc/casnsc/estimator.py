@@ -122,11 +122,8 @@ class CASNSC(Estimator):
     rollout_speed : ``"mean"`` (default, the paper: the mean speed of the observed moving
         samples) or ``"chord"`` (the constant-velocity model's speed over the last 0.5 s, as
         the ``keep`` behaviour's): the speed the pattern candidates are rolled out at
-        (:func:`~bayes_casnsc.kinematics.rollout_speed`). Measured with the
-        constant-velocity mean, ``"chord"`` moved the top candidate's FDE by a few
-        centimetres either way within a SinD recording and raised the mixture NLL where
-        the paper's speed hedged a change of pace (``experiments/README.md``, the
-        ``chord speed`` rows), so it is not the default
+        (:func:`~bayes_casnsc.kinematics.rollout_speed`; measured in
+        ``experiments/README.md``, the ``chord speed`` rows)
     behaviours : ``"auto"`` (default: ``("keep", "wait")`` with ``transition_model="bayes"``,
         none with the counts) or a sequence of ``"keep"`` / ``"wait"`` / ``"left"`` /
         ``"right"``: candidates beside the patterns, keeping on at constant velocity,
@@ -142,10 +139,9 @@ class CASNSC(Estimator):
         scene, the nearest corner's signals and curb distances (``("signals", "curbs")``) or
         the observed motion only, chosen on the labelled windows by the one-standard-error
         rule on cross-fitted log scores (:mod:`~bayes_casnsc.behaviours.selection`), so that
-        the context enters only where it predicts held-out tracks' behaviours (read always,
-        it described the intersection it was fitted on and gave the wait behaviour weight on
-        another: ``experiments/README.md``, "Across the two SinD intersections"); the motion
-        only for the other feature sets. Or a tuple of context groups of
+        the context enters only where it predicts held-out tracks' behaviours (the
+        ``corner behaviour context`` rows of ``experiments/README.md`` read it always); the
+        motion only for the other feature sets. Or a tuple of context groups of
         :func:`~bayes_casnsc.transitions.transition_context` read always (``()``: the
         observed motion only) beside the motion features of the behaviour categorical
     behaviour_agreement : bool, the behaviour categorical also reads how much of the
@@ -715,7 +711,7 @@ class CASNSC(Estimator):
                           H=H, timing=timing)
         if self.behaviour_model_ is not None:
             agree = None
-            if getattr(self.behaviour_model_, "pattern_agreement", False):
+            if self.behaviour_model_.pattern_agreement:
                 agree = pattern_agreement(obs.xy, pred.paths[:, :, -1].cpu().numpy(),
                                           pred.weights.cpu().numpy(), self.dt)  # (P,)
             pred = B.with_behaviours(
