@@ -357,7 +357,7 @@ def figure(inp: dict, name: str, alt: str, text: str) -> list[str]:
 COMMANDS = {
     "synthetic_table1.json": (
         "Table I on the synthetic intersection (decision protocol, every method)",
-        "bayes-casnsc reproduce --data synthetic --protocol decision --out out  "
+        "bayes-casnsc reproduce --data synthetic --protocol decision --jobs 2 --out out  "
         "# out/table1.json"),
     "synthetic_calibration_table1.json": (
         "the calibration run's Table I (CVM, ASNSC, CASNSC-3, B-CASNSC-3, same folds)",
@@ -496,7 +496,7 @@ def sec_files(inp: dict) -> list[str]:
 #: Result files and figures whose B-CASNSC-3 (and ASNSC-CV) rows were measured with the
 #: defaults before 2026-12-17 (lab note: kept until they are rerun).
 EARLIER_DEFAULTS = (
-    "synthetic_table1.json", "synthetic_calibration_table1.json",
+    "synthetic_calibration_table1.json",
     "synthetic_bcasnsc3_marginal_source_table1.json", "transfer_synthetic.json",
     "pooled_6_22_NR_1_sliding.json", "pooled_changchun_pudong_507_009_sliding.json",
     "prior_mean_6_22_NR_1_sliding.json", "prior_mean_changchun_pudong_507_009_sliding.json",

@@ -180,6 +180,28 @@ def test_seeded_fits_are_identical_and_do_not_leak(sim):
     assert not torch.equal(a.w_samples_, c.w_samples_)
 
 
+def test_svi_skips_pyros_checks_after_the_first_step_and_gets_the_same_numbers(sim,
+                                                                             monkeypatch):
+    """Pyro's argument validation runs on the first SVI step only; validating every step
+    (the reference: the switch made a no-op) gives bit-identical draws, and the caller's
+    validation setting is back after the fit."""
+    import contextlib
+
+    from pyro.infer.util import is_validation_enabled
+
+    from bayes_casnsc.transitions import inference
+
+    data, support = sim
+    cfg = TransitionModelConfig(svi_steps=40, num_samples=20, seed=2)
+    fast = BayesianTransitionModel(cfg).fit(data, support)
+    assert is_validation_enabled()
+    monkeypatch.setattr(inference.pyro, "validation_enabled",
+                        lambda flag: contextlib.nullcontext())
+    ref = BayesianTransitionModel(cfg).fit(data, support)
+    torch.testing.assert_close(fast.w_samples_, ref.w_samples_, rtol=0, atol=0)
+    assert fast.losses_ == ref.losses_
+
+
 def test_nuts_and_lowrank_paths_run_on_a_tiny_problem():
     data, support = simulated(n=60, seed=2)
     cfg = TransitionModelConfig(inference="nuts", nuts_warmup=40, nuts_samples=40, seed=1)

@@ -155,14 +155,17 @@ def _capped(cases: list[Case], cap: int | None, rng: np.random.Generator) -> lis
 
 def _fit_score_task(index: int, fold: int, name: str, factory, train: TrackSet,
                     train_scene: Scene | None, cases: Sequence[Case], scene: Scene | None,
-                    threads: int):
+                    threads: int, keep_model: bool):
     """One (fold, method) of a parallel run, in a worker: ``(index, records, fit time, model)``
-    (``index``: the task's place in the serial order)."""
+    (``index``: the task's place in the serial order; ``model`` None unless ``keep_model``:
+    a fitted model with its cached GP banks pickles to ~100 MB, and only the first fold's
+    models are kept)."""
     import torch
 
     torch.set_num_threads(int(threads))
     model, fit_s = _timed_fit(factory, train, train_scene)
-    return index, score_cases(model, name, fold, cases, scene), fit_s, model
+    records = score_cases(model, name, fold, cases, scene)
+    return index, records, fit_s, model if keep_model else None
 
 
 def _fold_training_data(train: TrackSet, scene: Scene | None,
@@ -258,11 +261,11 @@ def _parallel_folds(res: EvaluationResult, methods, tracks: TrackSet, scene, spl
     with config:
         out = Parallel(n_jobs=n_jobs, return_as="generator_unordered", batch_size=1)(
             delayed(_fit_score_task)(i, f, name, factory, train[0], train[1], cases, scene,
-                                     threads)
+                                     threads, f == 0)
             for i, (f, name, factory, train, cases) in ((i, tasks[i]) for i in order))
         for i, records, fit_s, model in tqdm(out, total=len(tasks), desc="CV",
                                              disable=not progress):
-            done[i] = (records, fit_s, model if tasks[i][0] == 0 else None)
+            done[i] = (records, fit_s, model)
     models: dict[str, Any] = {}
     for (f, name, _, train, cases), (records, fit_s, model) in zip(tasks, done):
         res.fit_time_s.setdefault(name, []).append(fit_s)

@@ -4,6 +4,8 @@
 ``gp``    gpytorch ExactGP pairs with ARD-RBF kernels, fitted in batches on centred inputs
           (:class:`InputTransform`); the cached posterior :class:`GPPosterior`; the
           velocity log likelihood (eq. 3)
+``mll``   the exact marginal likelihood of a batch of GPs and its gradient in closed form
+          (what the fit's Adam steps use)
 ``bank``  every pattern's cached posterior as padded tensors for the batched path, with exact
           or fast (low-rank) predictive variances
 ``lowrank`` the low-rank caches of ``A^{-1}`` of the fast variances (LOVE's Lanczos cache,
