@@ -17,13 +17,16 @@ reads them only where they predict held-out training tracks' labels); ``chord sp
 pattern candidates rolled out at the constant-velocity model's speed over the last 0.5 s
 instead of the paper's mean observed speed (``rollout_speed="chord"``; SinD only); ``pattern
 agreement``: the behaviour categorical also reads the share of the patterns' weight that
-agrees with keeping on (``behaviour_agreement=True``). Every row
+agrees with keeping on (``behaviour_agreement=True``); ``behaviours first``: the behaviour
+categorical's windows labelled with a correct behaviour before any pattern candidate
+(``behaviour_labels="behaviours first"``). Every row
 fits with the estimator's
 defaults otherwise (``n_atoms="auto"``) and the same folds and seed. On the synthetic
 intersection, whose fits are 3-4 times slower, only ``CVM``, ``Oracle`` (the simulator's
 route probabilities: the best any predictor can reach), ``ASNSC-CV``, ``B-CASNSC-3``,
 ``B-CASNSC-3 CV mean``, ``B-CASNSC-3 corner frame``, ``B-CASNSC-3 +turns``,
-``B-CASNSC-3 corner behaviour context`` and ``B-CASNSC-3 pattern agreement``.
+``B-CASNSC-3 corner behaviour context``, ``B-CASNSC-3 behaviours first`` and
+``B-CASNSC-3 pattern agreement``.
 
     python experiments/ablation.py [OUT_DIR] [--rows NAME,NAME]
 
@@ -83,13 +86,15 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
         "B-CASNSC-3 corner behaviour context": lambda: CASNSC(
             behaviour_context=("signals", "curbs"), **b3),
         "B-CASNSC-3 chord speed": lambda: CASNSC(rollout_speed="chord", **b3),
+        "B-CASNSC-3 behaviours first": lambda: CASNSC(behaviour_labels="behaviours first",
+                                                      **b3),
         "B-CASNSC-3 pattern agreement": lambda: CASNSC(behaviour_agreement=True, **b3),
     }
     if SMOKE or synthetic_tracks is not None:  # 3-4x slower fits: the headline rows only
         keep = ("CVM", "B-CASNSC-3") if SMOKE else (
             "CVM", "ASNSC-CV", "B-CASNSC-3", "B-CASNSC-3 CV mean", "B-CASNSC-3 corner frame",
             "B-CASNSC-3 +turns", "B-CASNSC-3 corner behaviour context",
-            "B-CASNSC-3 pattern agreement")
+            "B-CASNSC-3 behaviours first", "B-CASNSC-3 pattern agreement")
         rows = {k: rows[k] for k in keep}
         if synthetic_tracks is not None:
             rows = {"CVM": rows.pop("CVM"),

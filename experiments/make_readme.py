@@ -1529,6 +1529,31 @@ def sec_ablation(inp: dict) -> list[str]:
             "recording and as the target), where the patterns' other speed hedged a change "
             "of pace. Measured and left as an option.")
 
+    def behaviours_first() -> list[str]:
+        m = "B-CASNSC-3 behaviours first"
+        keys = [("FDE", "fde_m", 3, " m"), ("NLL", "nll", 2, ""), ("ECE", "ece", 3, "")]
+        across = []
+        for x, y in ((0, 1), (1, 0)):
+            t = tabs.get(transfer_name(RECORDINGS[x], RECORDINGS[y]))
+            mine = ", ".join(f"{lab} {num(val(t, m, k), nd)}{u}" for lab, k, nd, u in keys)
+            base = ", ".join(f"{num(val(t, 'B-CASNSC-3', k), nd)}{u}" for _, k, nd, u in keys)
+            across.append(f"{CITY[RECORDINGS[x]]} to {CITY[RECORDINGS[y]]} {mine} against "
+                          f"{base} (CVM FDE {num(val(t, 'CVM', 'fde_m'), 3)} m)")
+        return bullet(
+            f"`{m}` (`behaviour_labels=\"behaviours first\"`: a label window is labelled with "
+            "its closest correct behaviour whenever one is correct, and `pattern` only where no "
+            "behaviour is; tried because, with the constant-velocity prior mean, a pattern "
+            "candidate and keeping on often both head the right way, and the closest rule then "
+            "gives the weight to the pattern, rolled out at the mean observed speed instead of "
+            "CVM's), "
+            "across the two intersections: " + "; ".join(across) + ". The top candidate "
+            "becomes keeping on and its FDE is CVM's, but the calibration breaks: the "
+            "evaluation's correct candidate is the closest correct one, which on straight "
+            "windows is often a pattern candidate a few centimetres nearer than keeping on, so "
+            "a weight that follows this label is not the probability of being correct. The "
+            "default keeps the evaluation's rule. Measured across the intersections only "
+            "(`python experiments/transfer_sind.py`) and left as an option.")
+
     def agreement() -> list[str]:
         m = "B-CASNSC-3 pattern agreement"
         parts = against_default(m)
@@ -1543,7 +1568,8 @@ def sec_ablation(inp: dict) -> list[str]:
             "the turning cases most. Measured and left off.")
 
     out += (note(reading) + note(earlier) + note(motion_only) + note(corner_frame) + note(turns)
-            + note(corner_context) + note(chord_speed) + note(agreement) + note(synthetic) + [""])
+            + note(corner_context) + note(chord_speed) + note(behaviours_first)
+            + note(agreement) + note(synthetic) + [""])
     out += para(
         "Lab note (2026-12-16). With the constant-velocity prior mean fixed, B-CASNSC-3 lost its "
         "former lead over CVM on the synthetic decision protocol (the `CV mean` row: the keep "

@@ -61,6 +61,9 @@ def main(argv: list[str]) -> int:
             behaviour_context=("signals", "curbs"))
         methods["B-CASNSC-3 chord speed"] = lambda: CASNSC(
             feature_set="casnsc3", transition_model="bayes", rollout_speed="chord")
+        methods["B-CASNSC-3 behaviours first"] = lambda: CASNSC(
+            feature_set="casnsc3", transition_model="bayes",
+            behaviour_labels="behaviours first")
     pairs = [(0, 1)] if SMOKE else [(0, 1), (1, 0)]
     md = []
     for a, b in pairs:

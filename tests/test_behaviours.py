@@ -187,6 +187,37 @@ def test_labels_follow_the_ground_truth():
     assert np.all(lab_k[lab == 2] == 1)
 
 
+def test_behaviours_first_labels_a_correct_behaviour_before_a_closer_pattern():
+    """Against pattern candidates, ``"closest"`` takes the closest correct candidate of all and
+    ``"behaviours first"`` a correct behaviour whenever there is one; both give ``pattern``
+    where only a pattern heads the right way, and -1 where nothing does."""
+    tracks = _tracks(1)
+    cases = [c for c in training_windows(tracks, 2.5, 5.0, DT)
+             if str(c.track_id).startswith("straight")][:3]
+    xy = np.stack([c.window.observed.xy for c in cases])
+    from bayes_casnsc.kinematics import chord_velocity
+
+    p0, v = xy[:, -1], chord_velocity(xy, DT)
+    fut = np.stack([c.window.future.xy for c in cases])
+    keep = keep_paths(p0, v, 50, DT)
+    behaviours = np.stack([keep + [0.0, 0.6], keep], 1)  # "keep" 0.6 m off, and a copy
+    behaviours[:, 1] = 2 * p0[:, None] - keep  # the second heads backwards: never correct
+    exact = [f[None] for f in fut]  # a pattern candidate on the truth itself
+    backwards = [(2 * q[None, None] - f[None])[0] for q, f in zip(p0, fut)]
+    assert behaviour_labels(cases, behaviours, exact).tolist() == [2, 2, 2]
+    assert behaviour_labels(cases, behaviours, exact, "behaviours first").tolist() == [0, 0, 0]
+    wrong = behaviours.copy()
+    wrong[:, 0] = wrong[:, 1]  # no behaviour heads the right way
+    for rule in ("closest", "behaviours first"):
+        assert behaviour_labels(cases, wrong, exact, rule).tolist() == [2, 2, 2]
+        assert behaviour_labels(cases, wrong, [b[None] for b in backwards],
+                                rule).tolist() == [-1, -1, -1]
+    with pytest.raises(ValueError, match="rule must be"):
+        behaviour_labels(cases, behaviours, exact, "nearest")
+    with pytest.raises(ParameterError, match="label_rule"):
+        BehaviourModel(label_rule="nearest", config=FAST).fit(tracks)
+
+
 @pytest.fixture(scope="module")
 def fitted_behaviours():
     return BehaviourModel(config=FAST).fit(_tracks(8))

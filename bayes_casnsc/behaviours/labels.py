@@ -11,6 +11,12 @@ candidate is correct. So the categorical's probability of a behaviour is the pro
 it is the correct candidate, which is what the calibration metrics score. Without pattern
 candidates, ``pattern`` stands for "no behaviour heads the right way".
 
+That is the rule ``"closest"``. The rule ``"behaviours first"`` (:data:`LABEL_RULES`) labels a
+window with its closest correct behaviour whenever one is correct, and ``pattern`` only when
+no behaviour is but a pattern candidate is: the simplest hypothesis that explains the window
+(a pattern that reverts to keeping on, under the constant-velocity prior mean, is often a
+little closer than keeping on itself, and the closest rule then credits the pattern).
+
 The wait rollout's decay time is fitted on the windows whose stratum is ``stopping`` (true
 future mean speed below :data:`~bayes_casnsc.evaluation.protocols.STOP_SPEED`,
 :func:`~bayes_casnsc.evaluation.protocols.case_stratum`) before the labels are read.
@@ -29,7 +35,7 @@ from ..exceptions import DataError
 from ..validation import check_names
 
 __all__ = ["BEHAVIOURS", "PATTERN", "check_behaviours", "training_windows", "behaviour_labels",
-           "WINDOW_STEP_S"]
+           "WINDOW_STEP_S", "LABEL_RULES"]
 
 #: The behaviours that can be enabled, in output order.
 BEHAVIOURS = ("keep", "wait", "left", "right")
@@ -37,6 +43,8 @@ BEHAVIOURS = ("keep", "wait", "left", "right")
 PATTERN = "pattern"
 #: Step between training windows (s).
 WINDOW_STEP_S = 0.5
+#: The rules that label a window (see the module docstring).
+LABEL_RULES = ("closest", "behaviours first")
 
 
 def check_behaviours(behaviours: Sequence[str]) -> tuple[str, ...]:
@@ -53,7 +61,8 @@ def training_windows(tracks: TrackSet, obs_s: float, horizon_s: float, dt: float
 
 
 def behaviour_labels(cases: Sequence[Case], paths: np.ndarray,
-                     pattern_paths: Sequence[np.ndarray] | None = None) -> np.ndarray:
+                     pattern_paths: Sequence[np.ndarray] | None = None,
+                     rule: str = "closest") -> np.ndarray:
     """The label of each window: the index of its correct behaviour, ``B`` (pattern) or -1.
 
     The correct candidate (:func:`~bayes_casnsc.evaluation.metrics.correct_candidate`) is
@@ -67,6 +76,8 @@ def behaviour_labels(cases: Sequence[Case], paths: np.ndarray,
     cases : N windows
     paths : (N, B, H, 2), the rollouts of the ``B`` enabled behaviours
     pattern_paths : N arrays ``(J_n, H, 2)``, optional
+    rule : ``"closest"`` (the closest correct candidate of all) or ``"behaviours first"``
+        (a correct behaviour before any pattern; :data:`LABEL_RULES`)
 
     Returns
     -------
@@ -83,10 +94,18 @@ def behaviour_labels(cases: Sequence[Case], paths: np.ndarray,
             return np.zeros(N, dtype=np.int64)
         idx = np.asarray(M.correct_candidate(paths, np.ones((N, B)), p0, fut)).reshape(N)
         return np.where(idx >= 0, idx, B).astype(np.int64)
+    if rule not in LABEL_RULES:
+        raise ValueError(f"rule must be one of {LABEL_RULES}, got {rule!r}")
     if len(pattern_paths) != N:
         raise DataError(f"{N} windows but {len(pattern_paths)} sets of pattern candidates")
+    first = None
+    if rule == "behaviours first" and B:
+        first = np.asarray(M.correct_candidate(paths, np.ones((N, B)), p0, fut)).reshape(N)
     out = np.empty(N, dtype=np.int64)
     for n in range(N):
+        if first is not None and first[n] >= 0:
+            out[n] = first[n]
+            continue
         cand = np.concatenate([paths[n], np.asarray(pattern_paths[n], dtype=np.float64)])
         i = int(M.correct_candidate(cand, np.ones(len(cand)), p0[n], fut[n]))
         out[n] = -1 if i < 0 else min(i, B)

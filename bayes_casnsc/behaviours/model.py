@@ -31,9 +31,9 @@ from ..exceptions import DataError
 from ..kinematics import chord_velocity
 from ..scene.scene import Scene
 from ..transitions import BayesianTransitionModel, TransitionModelConfig
-from ..validation import check_instance, check_number
+from ..validation import check_choice, check_instance, check_number
 from .features import feature_names, window_features
-from .labels import PATTERN, behaviour_labels, check_behaviours, training_windows
+from .labels import LABEL_RULES, PATTERN, behaviour_labels, check_behaviours, training_windows
 from .rollouts import (
     TurnProfile,
     WaitProfile,
@@ -102,6 +102,8 @@ class BehaviourModel(Estimator):
         agrees with keeping on (:func:`~.features.pattern_agreement`): given at fit for the
         label windows (by a model that did not see them, with the weights the predictor will
         give) and at predict
+    label_rule : how a label window is labelled against the held-out pattern candidates,
+        ``"closest"`` (default) or ``"behaviours first"`` (:data:`~.labels.LABEL_RULES`)
 
     Attributes (after :meth:`fit`)
     ------------------------------
@@ -129,8 +131,10 @@ class BehaviourModel(Estimator):
                  context: Sequence[str] = (), config: TransitionModelConfig | None = None,
                  dt: float = DEFAULT_DT, obs_s: float = DEFAULT_OBS_S,
                  horizon_s: float = DEFAULT_FUTURE_S, pattern_scores: bool = False,
-                 select_context: bool = False, seed: int = 0, pattern_agreement: bool = False):
+                 select_context: bool = False, seed: int = 0, pattern_agreement: bool = False,
+                 label_rule: str = "closest"):
         self.behaviours = behaviours
+        self.label_rule = label_rule
         self.pattern_agreement = pattern_agreement
         self.select_context = select_context
         self.seed = seed
@@ -179,6 +183,7 @@ class BehaviourModel(Estimator):
         for name in ("dt", "obs_s", "horizon_s"):
             check_number(name, getattr(self, name))
         check_instance("config", self.config, TransitionModelConfig, allow_none=True)
+        check_choice("label_rule", self.label_rule, LABEL_RULES)
         context = tuple(self.context)
         if context and scene is None:
             raise DataError(f"the behaviour context {context} needs a scene; pass one or "
@@ -226,7 +231,7 @@ class BehaviourModel(Estimator):
             xy = np.stack([c.window.observed.xy for c in lab_cases])
             t_now = np.array([c.window.t_now for c in lab_cases])
             labels = behaviour_labels(lab_cases, self._rollouts(xy, behaviours, tau, turn),
-                                      pattern_candidates(lab_cases))
+                                      pattern_candidates(lab_cases), self.label_rule)
             self.label_source_ = "held-out patterns"
         else:
             self.label_source_ = "behaviours only"

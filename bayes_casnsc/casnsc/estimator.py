@@ -28,7 +28,7 @@ import torch
 from ..base import Estimator
 from ..behaviours import BehaviourModel
 from ..behaviours.features import pattern_agreement
-from ..behaviours.labels import check_behaviours
+from ..behaviours.labels import LABEL_RULES, check_behaviours
 from ..data.pooling import is_pooled, training_data
 from ..data.tracks import DEFAULT_DT, DEFAULT_FUTURE_S, DEFAULT_OBS_S, Track, TrackSet
 from ..dictionary.frames import FRAMES
@@ -151,6 +151,10 @@ class CASNSC(Estimator):
         own), so that keeping on can take less weight where the patterns expect a turn
         (default False; without held-out models, when the tracks are too few to hold any
         out, it is left out with a warning)
+    behaviour_labels : how the behaviour categorical's windows are labelled against the
+        held-out patterns' candidates (:mod:`~bayes_casnsc.behaviours.labels`): ``"closest"``
+        (default: the closest correct candidate, as the evaluation's correct candidate) or
+        ``"behaviours first"`` (a correct behaviour before any pattern)
     held_out_folds : int, how the training tracks are held out for B-CASNSC's tempering and
         the behaviour labels: ``1`` (default) one model fitted on 80 % of them predicts the
         other 20 %; ``K >= 2`` K models cross-fitted so that every training track is
@@ -195,7 +199,8 @@ class CASNSC(Estimator):
                  rollout_speed: str = "mean", behaviours: Any = "auto",
                  behaviour_context: Any = "auto",
                  held_out_folds: int = 1, seed: int = 0,
-                 progress: bool = False, behaviour_agreement: bool = False):
+                 progress: bool = False, behaviour_agreement: bool = False,
+                 behaviour_labels: str = "closest"):
         self.feature_set = feature_set
         self.n_atoms = n_atoms
         self.lam = lam
@@ -222,6 +227,7 @@ class CASNSC(Estimator):
         self.behaviours = behaviours
         self.behaviour_context = behaviour_context
         self.behaviour_agreement = behaviour_agreement
+        self.behaviour_labels = behaviour_labels
         self.held_out_folds = held_out_folds
         self.seed = seed
         self.progress = progress
@@ -258,6 +264,7 @@ class CASNSC(Estimator):
         check_choice("transition_model", self.transition_model, ("counts", "bayes"))
         check_choice("prior_mean", self.prior_mean, PRIOR_MEANS)
         check_choice("rollout_speed", self.rollout_speed, ROLLOUT_SPEEDS)
+        check_choice("behaviour_labels", self.behaviour_labels, LABEL_RULES)
         check_choice("frame", self.frame, FRAMES)
         if not (isinstance(self.behaviours, str) and self.behaviours == "auto"):
             check_behaviours(self.behaviours)
@@ -275,7 +282,7 @@ class CASNSC(Estimator):
         if self._behaviours:  # the behaviour categorical reads transition_config too
             idle = tuple(p for p in idle if p != "transition_config")
         else:
-            idle += ("behaviour_context", "behaviour_agreement")
+            idle += ("behaviour_context", "behaviour_agreement", "behaviour_labels")
         if not (self._behaviours or len(self._prior_options()) > 1
                 or (self.transition_model == "bayes" and self.temper)):
             idle += ("held_out_folds",)  # nothing is held out
@@ -437,7 +444,7 @@ class CASNSC(Estimator):
         if any(len(inner) < max(2, K) or not len(val) for inner, val in splits):
             return out
         over = {"progress": False, "behaviours": (), "behaviour_context": "auto",
-                "behaviour_agreement": False, "held_out_folds": 1}
+                "behaviour_agreement": False, "behaviour_labels": "closest", "held_out_folds": 1}
         if self.transition_model == "bayes":
             over["temper"] = False
         else:
@@ -508,7 +515,7 @@ class CASNSC(Estimator):
             dt=self.dt, obs_s=self.obs_s, horizon_s=self.horizon_s,
             select_context=(isinstance(self.behaviour_context, str)
                             and bool(self._behaviour_context(fs))), seed=self.seed,
-            pattern_agreement=agree).fit(
+            pattern_agreement=agree, label_rule=self.behaviour_labels).fit(
                 tracks, scene, label_tracks=label_tracks,
                 pattern_candidates=pattern_candidates if held_out else None,
                 pattern_agreement=agreement if agree else None)
