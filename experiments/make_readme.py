@@ -1886,7 +1886,29 @@ def sec_bench(inp: dict) -> list[str]:
         out += reading()
     except (KeyError, TypeError, AttributeError):
         pass
+    out += fit_note(inp)
     return out
+
+
+def fit_note(inp: dict) -> list[str]:
+    """Lab note on the fit time (2026-12-17), the Table I wall time read from its file."""
+    t1 = inp["tables"].get("synthetic_table1.json") or {}
+    wall = t1.get("wall_time_s")
+    text = (
+        "Fit time (lab note, 2026-12-17). A GP fit's Adam steps take the marginal likelihood's "
+        "gradient in closed form (`bayes_casnsc/patterns/mll.py`, Rasmussen & Williams eq. "
+        "5.9: one Cholesky factor and one inverse per step) instead of autograd through "
+        "gpytorch's `ExactMarginalLogLikelihood` and the Cholesky factor: the same gradient "
+        "and the same fitted hyper-parameters to rounding (`tests/patterns/test_mll.py`; "
+        "`GPConfig(gradient=\"autograd\")` keeps the stock path). Pyro checks the "
+        "arguments of the first SVI step only (the same draws, bit for bit: "
+        "`tests/test_transition_model.py`), and the parallel cross-validation sends back "
+        "only the first fold's fitted models (a fitted CASNSC-3 pickles to about 160 MB).")
+    if _is_num(wall):
+        text += (" The synthetic Table I with `--jobs 2` took 1097 s before these changes and "
+                 f"{num(wall, 0)} s after (`synthetic_table1.json`; every row but B-CASNSC-3, "
+                 "whose default changed in between, is the same to 4e-12 relative).")
+    return para(text)
 
 
 def sec_others(inp: dict) -> list[str]:

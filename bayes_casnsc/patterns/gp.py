@@ -88,7 +88,7 @@ class GPConfig:
     noise_floor : float, lower bound of the noise variance
     min_lengthscale : float, lower bound used when initialising length scales
     gradient : ``"closed"`` (default): the marginal likelihood's gradient in closed form
-        (:mod:`~bayes_casnsc.patterns.mll`, 3.4 times faster, the same gradient to rounding);
+        (:mod:`~bayes_casnsc.patterns.mll`: faster, the same gradient to rounding);
         ``"autograd"``: autograd through gpytorch's ``ExactMarginalLogLikelihood``
     """
 

@@ -27,11 +27,10 @@ so that, with ``M = W * K_f`` (elementwise; computed without forming ``W`` or ``
         \sum_{ab} M_{ab} (z_{ai} - z_{bi})^2
         = \frac{1}{n l_i^3}\Big(\sum_a z_{ai}^2 (M 1)_a - (z^\top M z)_{ii}\Big).
 
-Why by hand: autograd through the Cholesky factor is the cost of a GP fit (its backward pass
-took 3.4 times the forward pass of the whole loss on the fit's batches of ``(16, 2, 200,
-200)`` kernels); the closed form needs one factorisation and one inverse,
-``O(n^3)`` in all, and gives the same gradient to rounding (``tests/patterns/test_mll.py``
-compares it with autograd through gpytorch's own marginal likelihood). The kernel matrix is
+Why by hand: autograd through the Cholesky factor is most of the cost of a GP fit; the closed
+form needs one factorisation and one inverse, ``O(n^3)`` in all, and gives the same gradient
+to rounding (``tests/patterns/test_mll.py`` compares it with autograd through gpytorch's own
+marginal likelihood; the fit times are in ``experiments/README.md``, "Fit time"). The kernel matrix is
 gpytorch's (the model's ``covar_module``), and the Cholesky factorisation is gpytorch's
 ``psd_safe_cholesky`` with its jitter schedule, as in the stock loss.
 """

@@ -90,7 +90,7 @@ def fit_svi(args: ModelArgs, config: TransitionModelConfig) -> tuple[dict, dict]
         svi = SVI(pyro_model, guide,
                   ClippedAdam({"lr": float(config.svi_lr), "clip_norm": 10.0}), Trace_ELBO())
         # the first step runs with Pyro's argument validation (a bad model input fails there),
-        # the rest without: the checks repeat on the same tensors every step, cost 40% of
+        # the rest without: the checks repeat on the same tensors every step, cost much of
         # an SVI fit and change no number
         losses = [float(svi.step(*args)) for _ in range(min(1, int(config.svi_steps)))]
         with pyro.validation_enabled(False):
