@@ -1905,7 +1905,8 @@ def fit_note(inp: dict) -> list[str]:
         "`tests/test_transition_model.py`), and the parallel cross-validation sends back "
         "only the first fold's fitted models (a fitted CASNSC-3 pickles to about 160 MB).")
     if _is_num(wall):
-        text += (" The synthetic Table I with `--jobs 2` took 1097 s before these changes and "
+        text += (" The synthetic Table I with `--jobs 2` took 1097 s before these changes (the "
+                 "file as of commit b826d83) and "
                  f"{num(wall, 0)} s after (`synthetic_table1.json`; every row but B-CASNSC-3, "
                  "whose default changed in between, is the same to 4e-12 relative).")
     return para(text)

@@ -503,3 +503,28 @@ def test_the_estimator_reads_its_own_patterns_agreement(small_dataset, tmp_path)
                                sets[0].weights, atol=1e-12)
     with pytest.raises(ParameterError, match="no effect"):
         CASNSC(behaviour_agreement=True)._validate_params()  # no behaviours with the counts
+
+
+def test_the_estimator_passes_its_label_rule_on(small_dataset, fitted_bcasnsc3):
+    """``behaviour_labels`` reaches the behaviour categorical; "behaviours first" can only move
+    labels from ``pattern`` to a behaviour (the same windows, the same held-out candidates)."""
+    from conftest import TEST_FIT
+
+    from bayes_casnsc import CASNSC
+    from bayes_casnsc.transitions import TransitionModelConfig
+
+    first = CASNSC(feature_set="casnsc3", transition_model="bayes", **TEST_FIT,
+                   transition_config=TransitionModelConfig(svi_steps=400, num_samples=200),
+                   behaviour_labels="behaviours first").fit(small_dataset.train,
+                                                            small_dataset.scene)
+    a, b = fitted_bcasnsc3.behaviour_model_, first.behaviour_model_
+    assert (a.label_rule, b.label_rule) == ("closest", "behaviours first")
+    assert b.n_windows_ == a.n_windows_ and b.label_counts_ != a.label_counts_
+    assert b.label_counts_["pattern"] < a.label_counts_["pattern"]
+    assert b.label_counts_["keep"] + b.label_counts_["wait"] > (
+        a.label_counts_["keep"] + a.label_counts_["wait"])
+    with pytest.raises(ParameterError, match="behaviour_labels"):
+        CASNSC(transition_model="bayes", behaviour_labels="nearest")._validate_params()
+    with pytest.raises(ParameterError, match="no effect"):
+        CASNSC(behaviour_labels="behaviours first")._validate_params()  # counts: no behaviours
+

@@ -190,16 +190,47 @@ def test_svi_skips_pyros_checks_after_the_first_step_and_gets_the_same_numbers(s
     from pyro.infer.util import is_validation_enabled
 
     from bayes_casnsc.transitions import inference
+    from bayes_casnsc.transitions.model import pyro_model
 
     data, support = sim
     cfg = TransitionModelConfig(svi_steps=40, num_samples=20, seed=2)
+    seen = []  # validation on at each call of the model
+
+    def model(*args):
+        seen.append(is_validation_enabled())
+        return pyro_model(*args)
+
+    monkeypatch.setattr(inference, "pyro_model", model)
     fast = BayesianTransitionModel(cfg).fit(data, support)
     assert is_validation_enabled()
+    # the guide's set-up and the first step validated, the other 39 steps not
+    assert seen[:2] == [True, True] and seen[2:] == [False] * 39
     monkeypatch.setattr(inference.pyro, "validation_enabled",
                         lambda flag: contextlib.nullcontext())
     ref = BayesianTransitionModel(cfg).fit(data, support)
     torch.testing.assert_close(fast.w_samples_, ref.w_samples_, rtol=0, atol=0)
     assert fast.losses_ == ref.losses_
+    assert seen.count(True) == 2 + 41  # the reference validated all of its calls
+
+
+def test_a_diverged_svi_fit_is_an_error(sim, monkeypatch):
+    """A non-finite ELBO loss (what the unvalidated steps would not stop) fails the fit with
+    a message that names the step and the learning rate."""
+    from bayes_casnsc.transitions import inference
+
+    class Diverging(inference.SVI):
+        calls = 0
+
+        def step(self, *args, **kwargs):
+            Diverging.calls += 1
+            loss = super().step(*args, **kwargs)
+            return float("nan") if Diverging.calls == 7 else loss
+
+    monkeypatch.setattr(inference, "SVI", Diverging)
+    data, support = sim
+    with pytest.raises(FloatingPointError, match="step 7 of 20.*svi_lr"):
+        BayesianTransitionModel(TransitionModelConfig(svi_steps=20, num_samples=10)).fit(
+            data, support)
 
 
 def test_nuts_and_lowrank_paths_run_on_a_tiny_problem():

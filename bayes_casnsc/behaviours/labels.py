@@ -83,6 +83,8 @@ def behaviour_labels(cases: Sequence[Case], paths: np.ndarray,
     -------
     (N,) int array in ``[-1, B]``
     """
+    if rule not in LABEL_RULES:
+        raise ValueError(f"rule must be one of {LABEL_RULES}, got {rule!r}")
     paths = np.asarray(paths, dtype=np.float64)
     N, B = paths.shape[:2]
     if N == 0:
@@ -94,8 +96,6 @@ def behaviour_labels(cases: Sequence[Case], paths: np.ndarray,
             return np.zeros(N, dtype=np.int64)
         idx = np.asarray(M.correct_candidate(paths, np.ones((N, B)), p0, fut)).reshape(N)
         return np.where(idx >= 0, idx, B).astype(np.int64)
-    if rule not in LABEL_RULES:
-        raise ValueError(f"rule must be one of {LABEL_RULES}, got {rule!r}")
     if len(pattern_paths) != N:
         raise DataError(f"{N} windows but {len(pattern_paths)} sets of pattern candidates")
     first = None

@@ -509,6 +509,11 @@ class CASNSC(Estimator):
                           "and these training tracks were too few to hold any out: the "
                           "behaviour categorical is fitted without the agreement",
                           DataWarning, stacklevel=3)
+        if self.behaviour_labels != "closest" and not held_out:
+            warnings.warn(f"behaviour_labels={self.behaviour_labels!r} labels windows against "
+                          "the held-out models' candidates, and these training tracks were too "
+                          "few to hold any out: the windows are labelled by the behaviours "
+                          "alone", DataWarning, stacklevel=3)
         label_tracks = TrackSet([tr for _, val in held_out for tr in val]) if held_out else None
         return BehaviourModel(
             self._behaviours, self._behaviour_context(fs), self.transition_config,

@@ -158,8 +158,8 @@ def _fit_score_task(index: int, fold: int, name: str, factory, train: TrackSet,
                     threads: int, keep_model: bool):
     """One (fold, method) of a parallel run, in a worker: ``(index, records, fit time, model)``
     (``index``: the task's place in the serial order; ``model`` None unless ``keep_model``:
-    a fitted model with its cached GP banks pickles to ~100 MB, and only the first fold's
-    models are kept)."""
+    a fitted CASNSC-3 of the synthetic Table I pickles to about 160 MB, and only the
+    first fold's models are kept)."""
     import torch
 
     torch.set_num_threads(int(threads))

@@ -51,6 +51,12 @@ def neg_mll_and_grad(Z: torch.Tensor, Y: torch.Tensor, Kf: torch.Tensor,
     """The loss ``-sum L`` over a batch of GPs and its gradient with respect to the
     hyper-parameters' values (not their raw, constrained parameters).
 
+    The inputs must not require gradients (the fit calls it under ``torch.no_grad()``; it
+    works in place on its own temporaries). The stock loss factorises ``K`` by Cholesky up to
+    gpytorch's ``max_cholesky_size`` (800 points) and turns to iterative solvers above it;
+    this one stays exact, so the two agree to rounding up to 800 points per GP (the fit's
+    default cap is 200).
+
     Parameters
     ----------
     Z : (..., n, d) kernel inputs (broadcastable against the batch of ``Kf``)

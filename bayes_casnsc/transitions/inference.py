@@ -22,6 +22,7 @@ Pyro parameter-store scope (the global store is untouched and fits never share p
 
 from __future__ import annotations
 
+import math
 import random
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -90,11 +91,19 @@ def fit_svi(args: ModelArgs, config: TransitionModelConfig) -> tuple[dict, dict]
         svi = SVI(pyro_model, guide,
                   ClippedAdam({"lr": float(config.svi_lr), "clip_norm": 10.0}), Trace_ELBO())
         # the first step runs with Pyro's argument validation (a bad model input fails there),
-        # the rest without: the checks repeat on the same tensors every step, cost much of
-        # an SVI fit and change no number
+        # the rest without: the checks cost much of an SVI fit and change no number. What they
+        # would catch later (a guide parameter turned non-finite) shows in the loss, checked
+        # below. (The switch is process-wide: a thread running beside this fit runs
+        # unvalidated meanwhile, with the same numbers.)
         losses = [float(svi.step(*args)) for _ in range(min(1, int(config.svi_steps)))]
         with pyro.validation_enabled(False):
             losses += [float(svi.step(*args)) for _ in range(int(config.svi_steps) - 1)]
+        bad = [i for i, v in enumerate(losses) if not math.isfinite(v)]
+        if bad:
+            raise FloatingPointError(
+                f"SVI diverged: the ELBO loss is {losses[bad[0]]} at step {bad[0] + 1} of "
+                f"{len(losses)}; lower svi_lr (now {config.svi_lr}) or check the features "
+                "for extreme values")
         with torch.no_grad():
             pred = Predictive(guide, num_samples=int(config.num_samples),
                               return_sites=("zeta", "z", "tau_f"))

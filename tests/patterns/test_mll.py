@@ -98,7 +98,9 @@ def test_closed_form_and_autograd_fit_the_same_gps():
 
 def test_a_singular_kernel_gets_gpytorchs_jitter():
     """Every point twice and no noise: the factorisation fails without jitter, and
-    gpytorch's ``psd_safe_cholesky`` adds its jitter in both paths (the same loss)."""
+    gpytorch's ``psd_safe_cholesky`` adds its jitter in both paths (the same loss). The
+    gradients are not compared here: at a kernel jittered to eigenvalues of 1e-8 they are
+    differences of terms near 1e16, and neither path gets them to better than O(1)."""
     model, lik = _model(duplicate=True, noise_floor=0.0)
     lik.noise = torch.full((3, 2, 1), 1e-30, dtype=torch.float64)
     x = model.train_inputs[0]
