@@ -1385,21 +1385,25 @@ def sec_ablation(inp: dict) -> list[str]:
             f"{num(val(t, 'B-CASNSC-3 CV mean', 'ece'), 3)}), ASNSC-CV {a(t, 'ASNSC-CV')}%, "
             f"CVM {a(t, 'CVM')}%; the route oracle reaches {oracle}% on the same cases.")
 
+    def one(m: str, keys: list[tuple[str, str, int, str]], t: dict, where: str) -> str:
+        """``m``'s figures ``keys`` (label, key, digits, unit) in table ``t`` against the
+        default's and CVM's FDE."""
+        mine = ", ".join(f"{lab} {num(val(t, m, k), nd)}{u}" for lab, k, nd, u in keys)
+        base = ", ".join(f"{num(val(t, 'B-CASNSC-3', k), nd)}{u}" for _, k, nd, u in keys)
+        return f"{where} {mine} against {base} (CVM FDE {num(val(t, 'CVM', 'fde_m'), 3)} m)"
+
+    def across_default(m: str, keys: list[tuple[str, str, int, str]]) -> list[str]:
+        """:func:`one` for each direction of the transfer between the two recordings."""
+        return [one(m, keys, tabs.get(transfer_name(RECORDINGS[x], RECORDINGS[y])),
+                    f"{CITY[RECORDINGS[x]]} to {CITY[RECORDINGS[y]]}")
+                for x, y in ((0, 1), (1, 0))]
+
     def beside_default(m: str, keys: list[tuple[str, str, int, str]]
                        ) -> tuple[list[str], list[str]]:
-        """``m``'s figures ``keys`` (label, key, digits, unit) against the default's and
-        CVM's FDE: within each SinD recording and across the two."""
-        def one(t: dict, where: str) -> str:
-            mine = ", ".join(f"{lab} {num(val(t, m, k), nd)}{u}" for lab, k, nd, u in keys)
-            base = ", ".join(f"{num(val(t, 'B-CASNSC-3', k), nd)}{u}" for _, k, nd, u in keys)
-            return (f"{where} {mine} against {base} (CVM FDE "
-                    f"{num(val(t, 'CVM', 'fde_m'), 3)} m)")
-        within = [one(tabs.get(f"ablation_{rec}_sliding.json"), CITY[rec])
+        """:func:`one` within each SinD recording, and across the two."""
+        within = [one(m, keys, tabs.get(f"ablation_{rec}_sliding.json"), CITY[rec])
                   for rec in RECORDINGS]
-        across = [one(tabs.get(transfer_name(RECORDINGS[x], RECORDINGS[y])),
-                      f"{CITY[RECORDINGS[x]]} to {CITY[RECORDINGS[y]]}")
-                  for x, y in ((0, 1), (1, 0))]
-        return within, across
+        return within, across_default(m, keys)
 
     def motion_only() -> list[str]:
         m = "B-CASNSC-3 motion-only behaviours"
@@ -1531,14 +1535,8 @@ def sec_ablation(inp: dict) -> list[str]:
 
     def behaviours_first() -> list[str]:
         m = "B-CASNSC-3 behaviours first"
-        keys = [("FDE", "fde_m", 3, " m"), ("NLL", "nll", 2, ""), ("ECE", "ece", 3, "")]
-        across = []
-        for x, y in ((0, 1), (1, 0)):
-            t = tabs.get(transfer_name(RECORDINGS[x], RECORDINGS[y]))
-            mine = ", ".join(f"{lab} {num(val(t, m, k), nd)}{u}" for lab, k, nd, u in keys)
-            base = ", ".join(f"{num(val(t, 'B-CASNSC-3', k), nd)}{u}" for _, k, nd, u in keys)
-            across.append(f"{CITY[RECORDINGS[x]]} to {CITY[RECORDINGS[y]]} {mine} against "
-                          f"{base} (CVM FDE {num(val(t, 'CVM', 'fde_m'), 3)} m)")
+        across = across_default(m, [("FDE", "fde_m", 3, " m"), ("NLL", "nll", 2, ""),
+                                    ("ECE", "ece", 3, "")])
         return bullet(
             f"`{m}` (`behaviour_labels=\"behaviours first\"`: a label window is labelled with "
             "its closest correct behaviour whenever one is correct, and `pattern` only where no "

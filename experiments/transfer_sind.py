@@ -14,6 +14,7 @@ script says so and exits 0 when the data or lanelet2 is missing. ``CI=1``: one d
 light fits.
 """
 
+import functools
 import json
 import os
 import sys
@@ -51,19 +52,17 @@ def main(argv: list[str]) -> int:
     # its keep-going behaviour carries over
     names = ("CVM", "CASNSC-3") if SMOKE else ("CVM", "ASNSC-CV", "CASNSC-3", "B-CASNSC-3")
     methods = {k: methods[k] for k in names}
-    if not SMOKE:  # the behaviour categorical without the scene context, as ASNSC-CV's,
-        # always with it (the default chooses on its labelled windows), and the patterns
-        # rolled out at the constant-velocity model's speed
-        methods["B-CASNSC-3 motion-only behaviours"] = lambda: CASNSC(
-            feature_set="casnsc3", transition_model="bayes", behaviour_context=())
-        methods["B-CASNSC-3 corner behaviour context"] = lambda: CASNSC(
-            feature_set="casnsc3", transition_model="bayes",
-            behaviour_context=("signals", "curbs"))
-        methods["B-CASNSC-3 chord speed"] = lambda: CASNSC(
-            feature_set="casnsc3", transition_model="bayes", rollout_speed="chord")
-        methods["B-CASNSC-3 behaviours first"] = lambda: CASNSC(
-            feature_set="casnsc3", transition_model="bayes",
-            behaviour_labels="behaviours first")
+    if not SMOKE:  # B-CASNSC-3 with one option changed (the ablation's rows of these names):
+        # the behaviour categorical without the scene context (as ASNSC-CV's) or always with
+        # it (the default chooses on its labelled windows), the patterns rolled out at the
+        # constant-velocity model's speed, the label windows labelled behaviours first
+        variants = {"motion-only behaviours": dict(behaviour_context=()),
+                    "corner behaviour context": dict(behaviour_context=("signals", "curbs")),
+                    "chord speed": dict(rollout_speed="chord"),
+                    "behaviours first": dict(behaviour_labels="behaviours first")}
+        for name, over in variants.items():
+            methods[f"B-CASNSC-3 {name}"] = functools.partial(
+                CASNSC, feature_set="casnsc3", transition_model="bayes", **over)
     pairs = [(0, 1)] if SMOKE else [(0, 1), (1, 0)]
     md = []
     for a, b in pairs:

@@ -57,6 +57,9 @@ __all__ = ["CASNSC"]
 #: reads: setting one away from its default in the other mode is an error.
 _BAYES_ONLY = ("transition_features", "transition_config", "temper", "marginalize_source")
 _COUNTS_ONLY = ("count_prior",)
+#: Parameters read only by the behaviour categorical: idle without behaviours, and reset to
+#: their defaults in the inner models (which fit none).
+_BEHAVIOURS_ONLY = ("behaviour_context", "behaviour_agreement", "behaviour_labels")
 #: Row-name suffix of ASNSC with the constant-velocity prior mean and behaviours.
 CV_SUFFIX = "-CV"
 #: The GP patterns' prior means (``"auto"``: constant velocity with the Bayesian transition
@@ -282,7 +285,7 @@ class CASNSC(Estimator):
         if self._behaviours:  # the behaviour categorical reads transition_config too
             idle = tuple(p for p in idle if p != "transition_config")
         else:
-            idle += ("behaviour_context", "behaviour_agreement", "behaviour_labels")
+            idle += _BEHAVIOURS_ONLY
         if not (self._behaviours or len(self._prior_options()) > 1
                 or (self.transition_model == "bayes" and self.temper)):
             idle += ("held_out_folds",)  # nothing is held out
@@ -443,8 +446,9 @@ class CASNSC(Estimator):
         out: dict[str, list] = {p: [] for p in priors}
         if any(len(inner) < max(2, K) or not len(val) for inner, val in splits):
             return out
-        over = {"progress": False, "behaviours": (), "behaviour_context": "auto",
-                "behaviour_agreement": False, "behaviour_labels": "closest", "held_out_folds": 1}
+        defaults = self._param_defaults()
+        over = {"progress": False, "behaviours": (), "held_out_folds": 1,
+                **{p: defaults[p] for p in _BEHAVIOURS_ONLY}}
         if self.transition_model == "bayes":
             over["temper"] = False
         else:

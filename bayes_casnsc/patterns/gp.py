@@ -101,7 +101,7 @@ class GPConfig:
     gradient: str = "closed"
 
     def __post_init__(self) -> None:
-        if self.gradient not in ("closed", "autograd"):
+        if self.gradient not in _STEPS:
             raise ValueError(f"gradient must be 'closed' or 'autograd', got {self.gradient!r}")
         if self.max_points < 2:
             raise ValueError(f"max_points must be >= 2, got {self.max_points}")
@@ -405,6 +405,10 @@ def _closed_form_step(model: VelocityGP, lik) -> None:
     torch.autograd.backward([ls, os_, noise], [g_ls[..., None, :], g_os, g_noise[..., None]])
 
 
+#: The gradient step of each ``GPConfig.gradient``.
+_STEPS = {"closed": _closed_form_step, "autograd": _autograd_step}
+
+
 def _fit_group(X: torch.Tensor, Y: torch.Tensor, init_ls: torch.Tensor,
                config: GPConfig) -> list[GPPosterior]:
     """Fit ``B`` GP pairs of equal size together: ``X (B, n, d)``, ``Y (B, 2, n)``; each
@@ -421,7 +425,7 @@ def _fit_group(X: torch.Tensor, Y: torch.Tensor, init_ls: torch.Tensor,
         model.train()
         lik.train()
         opt = torch.optim.Adam(model.parameters(), lr=config.lr)
-        step = _closed_form_step if config.gradient == "closed" else _autograd_step
+        step = _STEPS[config.gradient]
         try:
             for _ in range(config.n_iter):
                 opt.zero_grad()
