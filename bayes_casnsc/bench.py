@@ -13,6 +13,10 @@ Everything is measured in one process on the same fitted model and the same inpu
   gpytorch models (:func:`~bayes_casnsc.casnsc.reference.gpytorch_reference_predict`) over
   the median of the fast path, on the same single cases (``..._batched``: over the
   per-pedestrian time of the largest batch); ``max_abs_diff_vs_gpytorch_m`` checks they agree;
+* ``rollout_engine_ms``: the rollout stage alone
+  (:func:`~bayes_casnsc.casnsc.rollout.rollout_entries`) of a fixed set of candidate rows,
+  on numpy and on torch, per number of rows (median ms per call): where the two cross is
+  :data:`~bayes_casnsc.casnsc.rollout.NUMPY_MAX_ROWS`;
 * ``fit_s``: :meth:`CASNSC.fit` per feature set on the default synthetic dataset (218
   training tracks); ``fit_s_scaling``: CASNSC-3 fits on 1x, 4x and 16x as many tracks, and
   their ratio to 1x;
@@ -81,15 +85,16 @@ class _Sizes:
     fv_windows: int
     fv_ranks: tuple[int, ...]
     fv_batch: int
+    engine_rows: tuple[int, ...]
 
     @classmethod
     def of(cls, quick: bool) -> _Sizes:
         if quick:
             return cls(60, 20, (1, 8, 32), ("casnsc3",), 30, (1, 2, 4), 2,
-                       40, 2, ("CVM", "ASNSC"), 10, 32, (16, 96), 32)
+                       40, 2, ("CVM", "ASNSC"), 10, 32, (16, 96), 32, (4, 8))
         return cls(218, 55, (1, 64, 1024), ("asnsc", "casnsc1", "casnsc2", "casnsc3"), 218,
                    (1, 4, 16), 5, 120, 3, ("CVM", "ASNSC", "CASNSC-3", "B-CASNSC-3"), None,
-                   200, (8, 16, 32, 64, 96, 128), 256)
+                   200, (8, 16, 32, 64, 96, 128), 256, (4, 16, 32, 64, 96, 128, 256))
 
 
 def _decision_windows(tracks, limit: int):
@@ -181,6 +186,46 @@ def _batch_figures(model, cases, scene, batch_sizes, tdt, device) -> dict[str, A
         model.predict_batch(obs, scene, tn, device=device, dtype=torch.float32)
         out["predict_batch_ms_per_ped_float32"] = {str(P): 1e3 * (time.perf_counter() - t0) / P}
     return out
+
+
+def _engine_figures(model, cases, scene, rows: Sequence[int]) -> dict[str, Any]:
+    """Median ms of one rollout of ``r`` candidate rows on each engine: entries of four rows
+    (the bank's GPs in turn), one pedestrian per row (sliding windows in turn)."""
+    from .casnsc import batch as B
+    from .casnsc.rollout import rollout_entries
+    from .features import get_feature_set
+
+    fs = get_feature_set(model.feature_set)
+    bank = model.gp_bank()
+    H = int(round(model.horizon_s / model.dt))
+    out: dict[str, Any] = {}
+    for r in rows:
+        c = min(4, r)
+        E = -(-r // c)
+        sel = [cases[i % len(cases)].window for i in range(E * c)]
+        obs = B.observe([w.observed for w in sel], fs, scene, [w.t_now for w in sel],
+                        dt=model.dt, obs_s=model.obs_s, min_speed=model.min_speed,
+                        dtype=torch.float64, device=torch.device("cpu"),
+                        heading_prior=model._heading_prior, speed_rule=model.rollout_speed)
+        ped = np.arange(E * c).reshape(E, c)
+        kw = dict(dtype=torch.float64)
+        args = (bank.subset(np.arange(E) % bank.G, gather=False),
+                fs.batch_program(scene, obs.t_now, torch.float64, "cpu"),
+                torch.as_tensor(obs.xy[:, -1][ped], **kw), torch.as_tensor(ped),
+                torch.as_tensor(obs.speed[ped], **kw), torch.as_tensor(obs.start[ped], **kw),
+                H, model.dt)
+        fig = {}
+        with torch.inference_mode():
+            for engine in ("numpy", "torch"):
+                rollout_entries(*args, heading_prior=model._heading_prior, engine=engine)
+                times = []
+                for _ in range(max(3, 60 // r)):
+                    t0 = time.perf_counter()
+                    rollout_entries(*args, heading_prior=model._heading_prior, engine=engine)
+                    times.append(time.perf_counter() - t0)
+                fig[engine] = 1e3 * float(np.median(times))
+        out[str(E * c)] = fig
+    return {"rollout_engine_ms": out}
 
 
 def _reference_figures(model, wins, scene, batch_ms_per_ped: float) -> dict[str, Any]:
@@ -456,6 +501,7 @@ def run_benchmark(quick: bool = False, seed: int = 0, device: str = "cpu",
     bar.update(1)
     out.update(_reference_figures(model, wins[:sz.n_ref], ds.scene,
                                   out["predict_batch_ms_per_ped"][str(sz.batch_sizes[-1])]))
+    out.update(_engine_figures(model, sliding_cases(ds.test), ds.scene, sz.engine_rows))
     bar.update(1)
     fv_wins = [c.window for c in sliding_cases(ds.test)[:sz.fv_windows]]
     fv = out["fast_variance"] = fast_variance_figures(model, fv_wins, ds.scene, sz.fv_ranks,

@@ -19,8 +19,10 @@ def test_bench_quick_reports_all_figures(tmp_path, capsys):
                 "predict_batch_stages_ms_per_ped", "max_abs_diff_vs_gpytorch_m",
                 "reproduce_quick_s", "fast_variance", "predict_single_ms_fast",
                 "predict_batch_ms_per_ped_fast", "predict_batch_stages_ms_per_ped_fast",
-                "fast_var_max_path_err_m", "fast_var_max_weight_err"):
+                "fast_var_max_path_err_m", "fast_var_max_weight_err", "rollout_engine_ms"):
         assert key in res
+    assert set(res["rollout_engine_ms"]) == {"4", "8"}
+    assert all(set(v) == {"numpy", "torch"} for v in res["rollout_engine_ms"].values())
     assert set(res["predict_batch_ms_per_ped"]) == {"1", "8", "32"}
     assert set(res["fit_s_scaling"]) == {"1x", "2x", "4x"}
     cv = res["reproduce_quick_s"]
@@ -38,7 +40,8 @@ def test_bench_quick_reports_all_figures(tmp_path, capsys):
                res["gpytorch_loop_ms"], res["bank_build_s"], res["fit_s_scaling_ratio"],
                res["predict_single_ms_fast"], *res["predict_batch_ms_per_ped_fast"].values(),
                *res["predict_batch_ms_per_ped"].values(), *res["fit_s"].values(),
-               *res["fit_s_scaling"].values(), *res["reproduce_quick_s"].values()]
+               *res["fit_s_scaling"].values(), *res["reproduce_quick_s"].values(),
+               *(t for v in res["rollout_engine_ms"].values() for t in v.values())]
     assert all(np.isfinite(v) and v > 0 for v in timings)
     assert json.loads(capsys.readouterr().out)["quick"] is True
 

@@ -152,7 +152,8 @@ def test_casnsc3_predictions_follow_a_rigid_motion_of_the_scene(small_dataset):
 
 @pytest.mark.parametrize("name", ["asnsc", "casnsc1", "casnsc2", "casnsc3"])
 def test_batch_program_equals_numpy_features(name, small_dataset):
-    """The torch programs of the rollout give the numpy features and frames exactly."""
+    """The programs of the rollout give the numpy features and frames exactly, on tensors
+    and on numpy arrays."""
     import torch
 
     scene = small_dataset.scene
@@ -162,11 +163,16 @@ def test_batch_program_equals_numpy_features(name, small_dataset):
     xy = np.c_[rng.uniform(xmin, xmax, 40), rng.uniform(ymin, ymax, 40)]
     t_now = np.array([3.0, 31.0, 47.5])  # three pedestrians, different signal phases
     ped = rng.integers(0, 3, 40)
-    X, R = fs.batch(scene, t_now, torch.float64, "cpu")(torch.from_numpy(xy),
-                                                         torch.from_numpy(ped))
+    program = fs.batch(scene, t_now, torch.float64, "cpu")
+    assert program.arrays  # array-generic: the rollout may run it on numpy
+    X, R = program(torch.from_numpy(xy), torch.from_numpy(ped))
+    Xn, Rn = program(xy, ped)  # numpy in, numpy out
+    assert isinstance(Xn, np.ndarray)
     np.testing.assert_allclose(X.numpy(), fs(xy, t_now[ped], scene), atol=1e-12)
+    np.testing.assert_allclose(Xn, X.numpy(), atol=1e-12)
     R_ref = fs.rotations(xy, scene)
     if R_ref is None:
-        assert R is None
+        assert R is None and Rn is None
     else:
         np.testing.assert_allclose(R.numpy(), R_ref, atol=1e-12)
+        np.testing.assert_allclose(Rn, R_ref, atol=1e-12)

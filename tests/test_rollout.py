@@ -95,6 +95,69 @@ def test_custom_feature_set_without_batch_program(small_dataset):
     assert get_feature_set("test_shifted_xy").batch is None
 
 
+@pytest.mark.parametrize("fixture", ["fitted_asnsc", "fitted_casnsc3"])
+@pytest.mark.parametrize("heading_prior", [False, True])
+def test_numpy_engine_equals_torch_engine(fixture, heading_prior, request, small_dataset):
+    """The rollout loop is one code on two namespaces: numpy (few rows on a CPU) and torch
+    give the same paths and std (1e-10 m), rows of several pedestrians per entry included,
+    and a row whose GP mean is zero keeps its direction on both."""
+    from bayes_casnsc.casnsc import batch as B
+    from bayes_casnsc.casnsc.rollout import rollout_entries
+
+    model = request.getfixturevalue(fixture)
+    wins = decision_windows(small_dataset, 6)
+    fs = get_feature_set(model.feature_set)
+    obs = B.observe([w.observed for w in wins], fs, small_dataset.scene,
+                    [w.t_now for w in wins], dt=model.dt, obs_s=model.obs_s,
+                    min_speed=model.min_speed, dtype=torch.float64, device="cpu")
+    bank = model.gp_bank()
+    ent = bank.subset([0, 1, bank.G - 1])
+    ped = np.array([[0, 1], [2, 3], [4, 5]])
+    kw = dict(dtype=torch.float64)
+    start = torch.as_tensor(obs.start[ped], **kw)
+    speed = torch.as_tensor(obs.speed[ped], **kw)
+    program = fs.batch_program(small_dataset.scene, obs.t_now, torch.float64, "cpu")
+    args = (ent, program, torch.as_tensor(obs.xy[:, -1][ped], **kw), torch.as_tensor(ped),
+            speed, start, 50, model.dt)
+    with torch.inference_mode():
+        out = {e: rollout_entries(*args, heading_prior=heading_prior, engine=e)
+               for e in ("torch", "numpy", "auto")}
+    for e in ("numpy", "auto"):
+        assert out[e][0].dtype == torch.float64 and out[e][0].shape == (3, 2, 50, 2)
+        np.testing.assert_allclose(out[e][0].numpy(), out["torch"][0].numpy(), atol=1e-10)
+        np.testing.assert_allclose(out[e][1].numpy(), out["torch"][1].numpy(), atol=1e-10)
+    # far from every training point the mean is 0: without the prior the direction is kept
+    far = torch.full((3, 2, 2), 1e4, **kw)
+    with torch.inference_mode():
+        for e in ("torch", "numpy"):
+            paths, _ = rollout_entries(ent, program, far, torch.as_tensor(ped), speed, start,
+                                       3, model.dt, engine=e)
+            steps = paths.diff(dim=2)  # (3, 2, 2, 2)
+            np.testing.assert_allclose(
+                steps.numpy(), (start * (speed * model.dt)[..., None])[:, :, None]
+                .expand(3, 2, 2, 2).numpy(), atol=1e-9)
+
+
+def test_rollout_engine_choice(fitted_casnsc3, small_dataset):
+    from bayes_casnsc.casnsc.rollout import NUMPY_MAX_ROWS, rollout_entries, uses_numpy
+
+    fs = get_feature_set("casnsc3")
+    program = fs.batch_program(small_dataset.scene, np.array([1.0]), torch.float64, "cpu")
+    cpu = torch.device("cpu")
+    assert uses_numpy(program, NUMPY_MAX_ROWS, cpu)
+    assert not uses_numpy(program, NUMPY_MAX_ROWS + 1, cpu)
+    assert not uses_numpy(program, 1, torch.device("cuda"))
+    assert not uses_numpy(lambda xy, ped: (xy, None), 1, cpu)  # a custom torch-only program
+    ent = fitted_casnsc3.gp_bank().subset([0])
+    one = torch.zeros(1, 1, 2, dtype=torch.float64)
+    ped = torch.zeros(1, 1, dtype=torch.long)
+    with pytest.raises(ValueError, match="array-generic"):
+        rollout_entries(ent, lambda xy, p: (xy, None), one, ped, one[..., 0], one, 2, 0.1,
+                        engine="numpy")
+    with pytest.raises(ValueError, match="engine must be"):
+        rollout_entries(ent, program, one, ped, one[..., 0], one, 2, 0.1, engine="jax")
+
+
 def test_entry_layout():
     gp = np.array([3, 1, 3, 3, 1, 7])
     entry_gp, slot = entry_layout(gp, max_rows=2)

@@ -708,7 +708,7 @@ class CASNSC(Estimator):
         rows = candidate_rows(sources, self.candidates, gidx)
         rows = rows.with_log_prior(self._row_log_prior(rows, obs, scene))
         entry_gp, slot = entry_layout(rows.gp)  # (E,), (E, c)
-        ent = bank.subset(entry_gp)
+        ent = bank.subset(entry_gp, gather=False)
         sped = rows.ped[np.where(slot >= 0, slot, 0)]  # (E, c) pedestrian of each slot
         ped_t = torch.as_tensor(sped, device=bank.device)
         valid = torch.as_tensor(slot >= 0, device=bank.device)

@@ -36,20 +36,28 @@ applies it to every candidate of every pedestrian at once, and the step-by-step 
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
+from ..arrays import as_numpy, namespace, norm_last
+from ..exceptions import ParameterError
 from ..patterns.bank import GPEntries
 
 __all__ = ["next_direction", "positional_std", "rollout_step", "rollout_entries",
-           "MIN_MEAN_NORM"]
+           "uses_numpy", "MIN_MEAN_NORM", "NUMPY_MAX_ROWS"]
 
 #: Below this norm the predicted mean velocity carries no heading: keep the last direction.
 MIN_MEAN_NORM = 1e-6
+#: Rows up to which a CPU rollout runs on numpy (:func:`uses_numpy`), where its smaller
+#: per-operation cost outweighs torch's two-thread arithmetic (measured:
+#: ``experiments/README.md``, "Single-prediction latency").
+NUMPY_MAX_ROWS = 96
 
 
-def next_direction(mean: torch.Tensor, direction: torch.Tensor,
-                   prior: torch.Tensor | None = None) -> torch.Tensor:
+def next_direction(mean, direction, prior=None):
     """The heading of the next step: ``mu / |mu|``, or ``direction`` where ``|mu| <= 1e-6``.
+
+    Array-generic (tensors, or numpy arrays: :mod:`bayes_casnsc.arrays`).
 
     Parameters
     ----------
@@ -64,10 +72,9 @@ def next_direction(mean: torch.Tensor, direction: torch.Tensor,
     """
     if prior is not None:
         mean = mean + prior
-    # (torch.linalg.vector_norm: Tensor.norm's Python wrapper costs as much as the norm here;
-    # a zero norm divides to inf/nan only in rows that torch.where then replaces)
-    nrm = torch.linalg.vector_norm(mean, dim=-1, keepdim=True)
-    return torch.where(nrm > MIN_MEAN_NORM, mean / nrm, direction)
+    # (a zero norm divides to inf/nan only in rows that where() then replaces)
+    nrm = norm_last(mean)
+    return namespace(mean).where(nrm > MIN_MEAN_NORM, mean / nrm, direction)
 
 
 def positional_std(step: torch.Tensor, velocity_var: torch.Tensor) -> torch.Tensor:
@@ -86,11 +93,12 @@ def positional_std(step: torch.Tensor, velocity_var: torch.Tensor) -> torch.Tens
     return ((step ** 2)[..., None] * velocity_var).cumsum(-1).sqrt()
 
 
-def rollout_step(entries: GPEntries, program, p: torch.Tensor, flat_ped: torch.Tensor,
-                 ones: torch.Tensor, direction: torch.Tensor, prior: torch.Tensor | None
-                 ) -> tuple[torch.Tensor, torch.Tensor]:
+def rollout_step(entries: GPEntries, program, p, flat_ped, ones, direction, prior):
     """One step of the rule for every row: the features at ``p``, the GP mean rotated back to
     the world frame and the next direction (:func:`next_direction`).
+
+    Array-generic: all arguments tensors, or all numpy arrays with an array-generic
+    ``program`` (:func:`uses_numpy`).
 
     Parameters
     ----------
@@ -113,16 +121,28 @@ def rollout_step(entries: GPEntries, program, p: torch.Tensor, flat_ped: torch.T
     return next_direction(mean, direction, prior), X
 
 
+def uses_numpy(program, rows: int, device: torch.device) -> bool:
+    """Whether a rollout of ``rows`` rows runs on numpy: on a CPU, with an array-generic
+    program (``program.arrays``), for at most :data:`NUMPY_MAX_ROWS` rows."""
+    return (device.type == "cpu" and getattr(program, "arrays", False)
+            and rows <= NUMPY_MAX_ROWS)
+
+
 def rollout_entries(entries: GPEntries, program, p0: torch.Tensor, ped: torch.Tensor,
                     speed: torch.Tensor, init_dir: torch.Tensor, H: int, dt: float,
-                    memory_mb: float = 64.0, heading_prior: bool = False
-                    ) -> tuple[torch.Tensor, torch.Tensor]:
+                    memory_mb: float = 64.0, heading_prior: bool = False,
+                    engine: str = "auto") -> tuple[torch.Tensor, torch.Tensor]:
     """Roll every entry row out for ``H`` steps (the step rule, batched).
 
     The positions depend on the GP means only, so the loop over steps evaluates means
     (``O(N d)`` per row and step) and keeps the features of every step; the latent
     variances of all steps follow in one matrix product per chunk of entries afterwards
     (the same numbers as evaluating them step by step, at matrix-matrix speed).
+
+    The loop is the same code on numpy and on torch (:mod:`bayes_casnsc.arrays`); with
+    ``engine="auto"`` it runs on numpy where :func:`uses_numpy` says so (few rows on a CPU:
+    a step is some 25 small operations, each a third of the cost on numpy), on torch
+    otherwise.
 
     Parameters
     ----------
@@ -135,34 +155,56 @@ def rollout_entries(entries: GPEntries, program, p0: torch.Tensor, ped: torch.Te
     memory_mb : budget of the variance products
     heading_prior : the GP means are residuals from ``init_dir`` (the constant-velocity
         prior mean): ``mu = init_dir + R^T f``
+    engine : ``"auto"``, ``"torch"`` or ``"numpy"`` (numpy needs a CPU bank and an
+        array-generic program)
 
     Returns
     -------
     paths : (E, c, H, 2) and std : (E, c, H)
     """
     E, c = ped.shape
-    q = torch.zeros_like(p0)  # displacement from p0 (see the module docstring)
-    p = p0
-    direction = init_dir
-    step = speed * dt  # (E, c)
-    step3 = step[..., None]  # (E, c, 1)
-    flat_ped = ped.reshape(-1)
-    ones = torch.ones(E, c, 1, dtype=p.dtype, device=p.device)
-    prior = init_dir if heading_prior else None
-    steps, xs = [], []  # per step: positions (E, c, 2) and features (E, c, d), stacked once
-    for _ in range(H):
-        direction, X = rollout_step(entries, program, p, flat_ped, ones, direction, prior)
-        xs.append(X)
-        q = torch.addcmul(q, step3, direction)
-        p = p0 + q
-        steps.append(p)
-    paths = torch.stack(steps, 2)  # (E, c, H, 2)
-    feats = torch.stack(xs, 2)  # (E, c, H, d)
-    var = torch.empty(E, c, H, dtype=p.dtype, device=p.device)
+    if engine == "auto":
+        engine = "numpy" if uses_numpy(program, E * c, p0.device) else "torch"
+    if engine == "numpy":
+        if not uses_numpy(program, 0, p0.device):
+            raise ParameterError("engine='numpy' needs a CPU bank and an array-generic "
+                                 "feature program (program.arrays)")
+        with np.errstate(divide="ignore", invalid="ignore"):  # see next_direction
+            paths, feats = _loop(entries, program, *(as_numpy(t) for t in (p0, ped, speed,
+                                                                            init_dir)),
+                                 H, dt, heading_prior)
+        paths, feats = torch.from_numpy(paths), torch.from_numpy(feats)
+    elif engine == "torch":
+        paths, feats = _loop(entries, program, p0, ped, speed, init_dir, H, dt, heading_prior)
+    else:
+        raise ParameterError(f"engine must be 'auto', 'torch' or 'numpy', got {engine!r}")
+    var = torch.empty(E, c, H, dtype=paths.dtype, device=paths.device)
     n_chunk = entries.rows_per_chunk(c * H, memory_mb)
     for a in range(0, E, n_chunk):
         sub = entries[a:a + n_chunk]
         e = len(sub)
         _, v = sub.predict(feats[a:a + e].reshape(e, c * H, -1))  # (e, c*H, 2)
         var[a:a + e] = v.reshape(e, c, H, 2).mean(-1) + sub.noise.mean(-1)[:, None, None]
-    return paths, positional_std(step, var)
+    return paths, positional_std(speed * dt, var)
+
+
+def _loop(entries, program, p0, ped, speed, init_dir, H: int, dt: float, heading_prior: bool):
+    """The ``H`` steps of :func:`rollout_entries`, on the namespace of its arrays: paths
+    ``(E, c, H, 2)`` and the features of every step ``(E, c, H, d)``."""
+    xp = namespace(p0)
+    E, c = ped.shape
+    q = p0 * 0  # displacement from p0 (see the module docstring)
+    p = p0
+    direction = init_dir
+    step3 = (speed * dt)[..., None]  # (E, c, 1)
+    flat_ped = ped.reshape(-1)
+    ones = p0[..., :1] * 0 + 1  # (E, c, 1)
+    prior = init_dir if heading_prior else None
+    steps, xs = [], []  # per step: positions (E, c, 2) and features (E, c, d), stacked once
+    for _ in range(H):
+        direction, X = rollout_step(entries, program, p, flat_ped, ones, direction, prior)
+        xs.append(X)
+        q = q + step3 * direction
+        p = p0 + q
+        steps.append(p)
+    return xp.stack(steps, 2), xp.stack(xs, 2)

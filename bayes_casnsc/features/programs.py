@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from ..arrays import as_numpy, namespace, rows_at
 from ..scene.scene import Scene
 from .sets import _need_corners, _rotation_rows, corner_signal_levels, traffic_light_feature
 
@@ -38,38 +39,62 @@ def _numpy_tables(scene: Scene, t_now: np.ndarray) -> dict:
             "pts_sq": (pts ** 2).sum(-1)}  # pts_sq (C,)
 
 
+def _both(tab: dict, device) -> dict:
+    """``{torch: tab, numpy: numpy views of tab}`` (the numpy side only on a CPU device):
+    a program takes its tables from its input's namespace (:mod:`bayes_casnsc.arrays`)."""
+    out = {torch: tab}
+    if torch.device(device).type == "cpu":
+        out[np] = {k: as_numpy(v) for k, v in tab.items()}
+    return out
+
+
 def _nearest(tab: dict, xy):
     """Nearest corner of each row, as in :meth:`SceneMap.nearest_corner`: ``(M,)``."""
     d2 = tab["pts_sq"][None, :] - 2.0 * xy @ tab["pts"].T  # (M, C), |xy|^2 is common
     return d2.argmin(-1)
 
 
+def _generic(program):
+    """Mark a program as array-generic: it takes numpy arrays as well as tensors (and
+    returns the same kind), so the rollout may run it on numpy (``program.arrays``)."""
+    program.arrays = True
+    return program
+
+
 def batch_asnsc(scene, t_now, dtype, device):
-    return lambda xy, ped: (xy, None)
+    return _generic(lambda xy, ped: (xy, None))
 
 
 def batch_casnsc1(scene, t_now, dtype, device):
-    tab = _torch_tables(scene, t_now, "casnsc1", dtype, device)
+    tabs = _both(_torch_tables(scene, t_now, "casnsc1", dtype, device), device)
 
     def program(xy, ped):
+        xp = namespace(xy)
+        tab = tabs[xp]
         ci = _nearest(tab, xy)
-        return torch.cat([xy, tab["tr"][ped, ci][:, None]], -1), None
+        return xp.concatenate([xy, tab["tr"][ped, ci][:, None]], -1), None
 
-    return program
+    return _generic(program)
 
 
 def batch_casnsc2(scene, t_now, dtype, device):
     tab = _torch_tables(scene, t_now, "casnsc2", dtype, device)
-    centre = tab["pts"].mean(0)
-    R = torch.as_tensor(_rotation_rows(np.array([scene.map.orientation]))[0], dtype=dtype,
-                        device=device)  # (2, 2)
+    tab["centre"] = tab["pts"].mean(0)
+    tab["R"] = torch.as_tensor(_rotation_rows(np.array([scene.map.orientation]))[0],
+                               dtype=dtype, device=device)  # (2, 2)
+    tab["RT"] = tab["R"].T.contiguous()
+    tabs = _both(tab, device)
 
     def program(xy, ped):
+        xp = namespace(xy)
+        tab = tabs[xp]
         ci = _nearest(tab, xy)
-        X = torch.cat([(xy - centre) @ R.T, tab["tr"][ped, ci][:, None]], -1)
-        return X, R.expand(xy.shape[0], 2, 2)
+        X = xp.concatenate([(xy - tab["centre"]) @ tab["RT"], tab["tr"][ped, ci][:, None]], -1)
+        R = tab["R"][None]
+        return X, (np.broadcast_to(R, (xy.shape[0], 2, 2)) if xp is np
+                   else R.expand(xy.shape[0], 2, 2))
 
-    return program
+    return _generic(program)
 
 
 def batch_casnsc3(scene, t_now, dtype, device):
@@ -85,16 +110,17 @@ def batch_casnsc3(scene, t_now, dtype, device):
     bias[:, :, 2] = tab["tr"]
     bias[:, :, 3] = tab["pts_sq"]
     kw = dict(dtype=dtype, device=device)
-    W = torch.as_tensor(W.reshape(2, 4 * C), **kw)
-    bias = torch.as_tensor(bias.reshape(P, 4 * C), **kw)
-    rot = torch.as_tensor(tab["rot"], **kw)
+    tabs = _both({"W": torch.as_tensor(W.reshape(2, 4 * C), **kw),
+                  "bias": torch.as_tensor(bias.reshape(P, 4 * C), **kw),
+                  "rot": torch.as_tensor(tab["rot"], **kw)}, device)
     single = P == 1
 
     def program(xy, ped):
-        Y = torch.addmm(bias if single else bias.index_select(0, ped), xy, W)
-        Y = Y.view(-1, C, 4)  # (M, C, 4)
-        ci = Y[:, :, 3].argmin(-1, keepdim=True)  # (M, 1) nearest corner, as SceneMap's
-        X = Y.gather(1, ci[:, :, None].expand(-1, 1, 4))[:, 0, :3]  # (M, 3): c_l, c_r, tr
-        return X, rot.index_select(0, ci[:, 0])
+        tab = tabs[namespace(xy)]
+        Y = xy @ tab["W"] + (tab["bias"] if single else tab["bias"][ped])
+        Y = Y.reshape(-1, C, 4)  # (M, C, 4)
+        ci = Y[:, :, 3].argmin(-1)  # (M,) nearest corner, as SceneMap's
+        X = rows_at(Y, ci)[:, :3]  # (M, 3): c_l, c_r, tr
+        return X, tab["rot"][ci]
 
-    return program
+    return _generic(program)

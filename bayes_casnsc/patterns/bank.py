@@ -60,6 +60,7 @@ from types import MappingProxyType
 import numpy as np
 import torch
 
+from ..arrays import as_numpy, exp_clamped_, namespace
 from .gp import GPPosterior, velocity_log_likelihood
 from .lowrank import (
     LOW_RANK_SCHEMES,
@@ -182,12 +183,15 @@ class GPBank:
         self.shift = torch.stack([p.transform.shift for p in posteriors]).to(**kw)
         self.inv_scale = torch.stack([1.0 / p.transform.scale for p in posteriors]).to(**kw)
 
-    def subset(self, index: Sequence[int] | torch.Tensor) -> GPEntries:
-        """Parameters of the GPs ``index : (E,)`` (gathered copies), for the entry layout."""
+    def subset(self, index: Sequence[int] | torch.Tensor, gather: bool = True) -> GPEntries:
+        """Parameters of the GPs ``index : (E,)`` for the entry layout: gathered copies, but
+        ``C`` read in place without ``gather`` (see :class:`GPEntries`)."""
         idx = torch.as_tensor(index, dtype=torch.long, device=self.device)
-        t = [x.index_select(0, idx) for x in (self.B, self.C, self.inv_ls, self.outputscale,
-                                              self.noise, self.shift, self.inv_scale)]
-        return GPEntries(*t, None if self.deflation is None else
+        small = [x.index_select(0, idx) for x in (self.inv_ls, self.outputscale, self.noise,
+                                                  self.shift, self.inv_scale)]
+        C, gp = (self.C.index_select(0, idx), None) if gather else (self.C, idx)
+        return GPEntries(self.B.index_select(0, idx), C, gp, *small,
+                         None if self.deflation is None else
                          self.deflation.index_select(0, idx))
 
     def predict(self, g: int, X: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -199,10 +203,19 @@ class GPBank:
 
 @dataclass(frozen=True)
 class GPEntries:
-    """GP parameters of ``E`` entries (one GP each): see :class:`GPBank`."""
+    """GP parameters of ``E`` entries (one GP each): see :class:`GPBank`.
+
+    The small per-entry tensors are gathered copies. The large ``C`` is gathered too
+    (``gp`` None: entries built once and kept, as the unitary patterns of the source stage),
+    or stays the bank's own tensor, read through each entry's index ``gp`` (entries built
+    per prediction: on a CPU one product per entry over a view of the bank's ``C`` is
+    faster than gathering it first, at every batch size measured: ``experiments/README.md``,
+    "Single-prediction latency").
+    """
 
     B: torch.Tensor  # (E, 2, 2d+1, N)
-    C: torch.Tensor  # (E, 2, N, N+1): [alpha, L^-T]; fast: (E, 2, N, r+1) [alpha, W]
+    C: torch.Tensor  # (E or G, 2, N, N+1): [alpha, L^-T]; fast: (., 2, N, r+1) [alpha, W]
+    gp: torch.Tensor | None  # (E,) long: the GP of each entry in the bank's C, or None
     inv_ls: torch.Tensor  # (E, 2, d)
     outputscale: torch.Tensor  # (E, 2)
     noise: torch.Tensor  # (E, 2)
@@ -213,13 +226,29 @@ class GPEntries:
     def __post_init__(self) -> None:
         # alpha as its own contiguous tensor: a product with the strided view C[..., :1]
         # would copy all of C at every rollout step
-        object.__setattr__(self, "alpha", self.C[..., :1].contiguous())  # (E, 2, N, 1)
+        alpha = self.C[..., :1]
+        object.__setattr__(self, "alpha", alpha.contiguous() if self.gp is None
+                           else alpha.index_select(0, self.gp))  # (E, 2, N, 1)
         object.__setattr__(self, "_unit_scale", bool((self.inv_scale == 1).all()))
 
     def __getitem__(self, sl: slice) -> GPEntries:
-        return GPEntries(self.B[sl], self.C[sl], self.inv_ls[sl], self.outputscale[sl],
+        C, gp = (self.C[sl], None) if self.gp is None else (self.C, self.gp[sl])
+        return GPEntries(self.B[sl], C, gp, self.inv_ls[sl], self.outputscale[sl],
                          self.noise[sl], self.shift[sl], self.inv_scale[sl],
                          None if self.deflation is None else self.deflation[sl])
+
+    def _times_C(self, k: torch.Tensor) -> torch.Tensor:
+        """``k[e] @ C_e`` for every entry: ``k (E, 2, m, N)`` -> ``(E, 2, m, w)``: one batched
+        product of a gathered ``C``; with ``gp``, on a CPU one product per entry over the
+        bank's ``C`` (no gathered copy), elsewhere a batched product of ``C[gp]``."""
+        if self.gp is None:
+            return k @ self.C
+        if k.device.type != "cpu":
+            return k @ self.C.index_select(0, self.gp)
+        out = k.new_empty(k.shape[:-1] + (self.C.shape[-1],))
+        for e, g in enumerate(self.gp.tolist()):
+            torch.matmul(k[e], self.C[g], out=out[e])
+        return out
 
     def __len__(self) -> int:
         return int(self.B.shape[0])
@@ -233,14 +262,20 @@ class GPEntries:
         z = self._kernel_inputs(X, ones)[:, None] @ self.B  # (E, 2, m, N)
         return z.clamp_min_(_CLAMP).exp_()
 
-    def _kernel_inputs(self, X: torch.Tensor, ones: torch.Tensor | None) -> torch.Tensor:
-        """``[z, 1, z^2]`` of ``X (E, m, d)`` in each entry's transform: ``(E, m, 2d+1)``."""
-        X = X - self.shift[:, None, :]
+    def _kernel_inputs(self, X, ones=None):
+        """``[z, 1, z^2]`` of ``X (E, m, d)`` in each entry's transform: ``(E, m, 2d+1)``.
+
+        ``X`` a tensor, or a numpy array on a CPU bank (then numpy throughout)."""
+        xp = namespace(X)
+        shift, inv_scale = (self.shift, self.inv_scale) if xp is torch else self._numpy[:2]
+        X = X - shift[:, None, :]
         if not self._unit_scale:
-            X = X * self.inv_scale[:, None, :]
+            X = X * inv_scale[:, None, :]
         if ones is None:
-            ones = torch.ones(X.shape[:-1] + (1,), dtype=X.dtype, device=X.device)
-        return torch.cat([X, ones, X * X], -1)
+            ones = xp.ones(X.shape[:-1] + (1,), dtype=X.dtype)
+            if xp is torch:
+                ones = ones.to(X.device)
+        return xp.concatenate([X, ones, X * X], -1)
 
     @cached_property
     def _mean_layout(self) -> tuple[torch.Tensor, torch.Tensor]:
@@ -254,14 +289,21 @@ class GPEntries:
         A2[:, :N, 0], A2[:, N:, 1] = self.alpha[:, 0, :, 0], self.alpha[:, 1, :, 0]
         return B2, A2
 
-    def mean(self, X: torch.Tensor, ones: torch.Tensor | None = None) -> torch.Tensor:
+    @cached_property
+    def _numpy(self) -> tuple[np.ndarray, ...]:
+        """``shift``, ``inv_scale`` and :attr:`_mean_layout` as numpy views (CPU only)."""
+        return tuple(as_numpy(t) for t in (self.shift, self.inv_scale, *self._mean_layout))
+
+    def mean(self, X, ones=None):
         """Posterior mean at ``X (E, m, d)``: ``(E, m, 2)`` (``O(N d)`` per point).
 
         The same kernel as :meth:`kernel`, laid out ``(E, m, 2N)`` (:attr:`_mean_layout`).
+        ``X`` a tensor, or a numpy array on a CPU bank (the result is then numpy: the
+        rollout's small-batch path, :mod:`bayes_casnsc.arrays`).
         """
-        B2, A2 = self._mean_layout
-        z = torch.bmm(self._kernel_inputs(X, ones), B2)  # (E, m, 2N)
-        return torch.bmm(z.clamp_min_(_CLAMP).exp_(), A2)  # (E, m, 2)
+        B2, A2 = self._mean_layout if namespace(X) is torch else self._numpy[2:]
+        z = self._kernel_inputs(X, ones) @ B2  # (E, m, 2N)
+        return exp_clamped_(z, _CLAMP) @ A2  # (E, m, 2)
 
     def predict(self, X: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Mean and latent variance at ``X : (E, m, d)`` (entry ``e`` under its GP).
@@ -272,7 +314,7 @@ class GPEntries:
         ``sigma_f^2 - c |k|^2 + |W^T k|^2`` (deflated eigendecomposition).
         """
         k = self.kernel(X)  # (E, 2, m, N)
-        out = k @ self.C  # (E, 2, m, w+1)
+        out = self._times_C(k)  # (E, 2, m, w+1)
         mean = out[..., 0]
         # vector_norm: one pass without the (E, 2, m, w) temporary of square()
         q = torch.linalg.vector_norm(out[..., 1:], dim=-1).square_()

@@ -173,6 +173,24 @@ def test_entries_carry_the_cache():
     assert fast.subset([0]).rows_per_chunk(100, 8.0) > exact.subset([0]).rows_per_chunk(100, 8.0)
 
 
+@pytest.mark.parametrize("variance", ["exact", "fast"])
+def test_entries_without_gathered_cache_are_the_same(variance):
+    """``subset(..., gather=False)`` reads the bank's ``C`` in place (one product per entry):
+    the same means, variances and log likelihoods as the gathered entries, sliced too."""
+    posts = [posterior(200, 0), posterior(120, 1), posterior(60, 2)]
+    kw = {"rank": 32} if variance == "fast" else {}
+    bank = GPBank(posts, variance=variance, **kw)
+    idx = [2, 0, 1, 0]
+    a, b = bank.subset(idx), bank.subset(idx, gather=False)
+    assert a.gp is None and b.C is bank.C and b.gp.tolist() == idx
+    X = torch.stack([queries(posts[g])[:15] for g in idx])
+    for x, y in ((a, b), (a[1:3], b[1:3])):
+        Xs = X[1:3] if len(x) == 2 else X
+        for u, v in zip(x.predict(Xs), y.predict(Xs)):
+            torch.testing.assert_close(u, v, rtol=1e-13, atol=1e-15)
+        torch.testing.assert_close(x.alpha, y.alpha, rtol=0, atol=0)
+
+
 def test_float32_defaults_to_the_truncated_cache():
     post = posterior()
     bank = GPBank([post], dtype=torch.float32, variance="fast")
