@@ -15,12 +15,21 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-__all__ = ["namespace", "rows_at", "norm_last", "exp_clamped_", "as_numpy"]
+__all__ = ["namespace", "take_rows", "rows_at", "norm_last", "add_product",
+           "exp_clamped_", "as_numpy"]
 
 
 def namespace(x):
     """``numpy`` for a numpy array, ``torch`` for a tensor."""
     return np if isinstance(x, np.ndarray) else torch
+
+
+def take_rows(x, index):
+    """``x[index]`` along the first axis (torch's ``index_select``, cheaper than its fancy
+    indexing)."""
+    if isinstance(x, np.ndarray):
+        return x[index]
+    return x.index_select(0, index)
 
 
 def rows_at(x, index):
@@ -37,6 +46,13 @@ def norm_last(x):
     if isinstance(x, np.ndarray):
         return np.sqrt((x * x).sum(-1, keepdims=True))
     return torch.linalg.vector_norm(x, dim=-1, keepdim=True)
+
+
+def add_product(q, a, x):
+    """``q + a * x`` (torch's fused ``addcmul``)."""
+    if isinstance(q, np.ndarray):
+        return q + a * x
+    return torch.addcmul(q, a, x)
 
 
 def exp_clamped_(z, lo: float):

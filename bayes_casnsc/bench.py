@@ -4,6 +4,7 @@ Everything is measured in one process on the same fitted model and the same inpu
 
 * ``predict_single_ms``: median wall time of :meth:`CASNSC.predict` over single decision
   cases (after a warm-up); ``predict_single_ms_fast`` with fast variances;
+  ``predict_single_stages_ms`` the median of each stage over the same calls (a profile);
 * ``predict_batch_ms_per_ped``: :meth:`CASNSC.predict_batch` on batches of 1, 64 and 1024
   observed sliding-protocol windows (cycled from the test tracks), wall time per pedestrian;
   ``predict_batch_stages_ms_per_ped`` splits the largest batch into its stages (a profile);
@@ -16,7 +17,7 @@ Everything is measured in one process on the same fitted model and the same inpu
 * ``rollout_engine_ms``: the rollout stage alone
   (:func:`~bayes_casnsc.casnsc.rollout.rollout_entries`) of a fixed set of candidate rows,
   on numpy and on torch, per number of rows (median ms per call): where the two cross is
-  :data:`~bayes_casnsc.casnsc.rollout.NUMPY_MAX_ROWS`;
+  :data:`~bayes_casnsc.casnsc.rollout.NUMPY_MAX_ROWS` (``rollout_numpy_max_rows``);
 * ``fit_s``: :meth:`CASNSC.fit` per feature set on the default synthetic dataset (218
   training tracks); ``fit_s_scaling``: CASNSC-3 fits on 1x, 4x and 16x as many tracks, and
   their ratio to 1x;
@@ -142,20 +143,25 @@ def _bank_figures(model, tdt, device) -> dict[str, Any]:
             "max_points_per_gp": int(max(gp.n for gp in model.gps_.values()))}
 
 
-def _single_ms(model, wins, scene, variance: str = "exact") -> float:
+def _single_figures(model, wins, scene, variance: str = "exact") -> tuple[float, dict]:
     """Median wall time (ms) of single predictions, after a warm-up on the first three:
-    :meth:`CASNSC.predict` (its batch of one, unpacked), with ``variance``."""
+    :meth:`CASNSC.predict` (its batch of one, unpacked), with ``variance``; and the median of
+    each stage of :meth:`CASNSC.predict_batch`'s own ``timing`` over the same calls (ms)."""
     def one(w):
-        return model.predict_sets([w.observed], scene, [w.t_now], variance=variance)[0]
+        b = model.predict_batch([w.observed], scene, [w.t_now], variance=variance)
+        return b.prediction_set(0, model.method), b.timing
 
     for w in wins[:3]:
         one(w)
-    single = []
+    single, stages = [], {}
     for w in wins:
         t0 = time.perf_counter()
-        one(w)
+        _, timing = one(w)
         single.append(time.perf_counter() - t0)
-    return 1e3 * float(np.median(single))
+        for k, v in timing.items():
+            stages.setdefault(k, []).append(v)
+    return 1e3 * float(np.median(single)), {k: 1e3 * float(np.median(v))
+                                            for k, v in stages.items()}
 
 
 def _batch_figures(model, cases, scene, batch_sizes, tdt, device) -> dict[str, Any]:
@@ -192,7 +198,7 @@ def _engine_figures(model, cases, scene, rows: Sequence[int]) -> dict[str, Any]:
     """Median ms of one rollout of ``r`` candidate rows on each engine: entries of four rows
     (the bank's GPs in turn), one pedestrian per row (sliding windows in turn)."""
     from .casnsc import batch as B
-    from .casnsc.rollout import rollout_entries
+    from .casnsc.rollout import NUMPY_MAX_ROWS, rollout_entries
     from .features import get_feature_set
 
     fs = get_feature_set(model.feature_set)
@@ -225,7 +231,7 @@ def _engine_figures(model, cases, scene, rows: Sequence[int]) -> dict[str, Any]:
                     times.append(time.perf_counter() - t0)
                 fig[engine] = 1e3 * float(np.median(times))
         out[str(E * c)] = fig
-    return {"rollout_engine_ms": out}
+    return {"rollout_engine_ms": out, "rollout_numpy_max_rows": NUMPY_MAX_ROWS}
 
 
 def _reference_figures(model, wins, scene, batch_ms_per_ped: float) -> dict[str, Any]:
@@ -493,8 +499,9 @@ def run_benchmark(quick: bool = False, seed: int = 0, device: str = "cpu",
     model = models["casnsc3"]
     out.update(_bank_figures(model, tdt, device))
     wins = _decision_windows(ds.test, 30)
-    out["predict_single_ms"] = _single_ms(model, wins, ds.scene)
-    out["predict_single_ms_fast"] = _single_ms(model, wins, ds.scene, "fast")
+    out["predict_single_ms"], out["predict_single_stages_ms"] = _single_figures(
+        model, wins, ds.scene)
+    out["predict_single_ms_fast"], _ = _single_figures(model, wins, ds.scene, "fast")
     bar.update(1)
     out.update(_batch_figures(model, sliding_cases(ds.test), ds.scene, sz.batch_sizes, tdt,
                               device))

@@ -15,7 +15,9 @@ training windows that turn); ``corner behaviour context``: the behaviour categor
 reads the corner's signals and curbs (``behaviour_context=("signals", "curbs")``; the default
 reads them only where they predict held-out training tracks' labels); ``chord speed``: the
 pattern candidates rolled out at the constant-velocity model's speed over the last 0.5 s
-instead of the paper's mean observed speed (``rollout_speed="chord"``; SinD only); ``pattern
+instead of the paper's mean observed speed (``rollout_speed="chord"``; SinD only); ``chord
+speed spread``: the same, with the constant-velocity model's speed error on the training
+windows added to the pattern candidates' std (``speed_spread=True``; SinD only); ``pattern
 agreement``: the behaviour categorical also reads the share of the patterns' weight that
 agrees with keeping on (``behaviour_agreement=True``); ``behaviours first``: the behaviour
 categorical's windows labelled with a correct behaviour before any pattern candidate
@@ -86,6 +88,8 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
         "B-CASNSC-3 corner behaviour context": lambda: CASNSC(
             behaviour_context=("signals", "curbs"), **b3),
         "B-CASNSC-3 chord speed": lambda: CASNSC(rollout_speed="chord", **b3),
+        "B-CASNSC-3 chord speed spread": lambda: CASNSC(rollout_speed="chord",
+                                                        speed_spread=True, **b3),
         "B-CASNSC-3 behaviours first": lambda: CASNSC(behaviour_labels="behaviours first",
                                                       **b3),
         "B-CASNSC-3 pattern agreement": lambda: CASNSC(behaviour_agreement=True, **b3),

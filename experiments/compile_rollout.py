@@ -5,7 +5,8 @@ steps, each a few dozen small torch operations whose dispatch cost outweighs the
 This script measures, on the benchmark's model (CASNSC-3 on the default synthetic data) and
 single decision windows, the rollout of every candidate of one pedestrian:
 
-* ``eager``: :func:`~bayes_casnsc.casnsc.rollout.rollout_entries` as the estimator runs it;
+* ``eager``: :func:`~bayes_casnsc.casnsc.rollout.rollout_entries` on its torch engine (the
+  estimator runs a rollout this small on numpy, the ``rollout_engine_ms`` figure of the bench);
 * ``compiled_function``: ``torch.compile(rollout_entries, dynamic=True)``;
 * ``compiled_step``: one step of the loop (features, GP mean, step rule) compiled, the loop in
   Python;
@@ -109,8 +110,8 @@ def measure(model, windows, scene, H: int, reps: int) -> dict:
     dt, hp = model.dt, model._heading_prior
     inputs = [_rollout_inputs(model, w, scene) for w in windows]
 
-    def eager(args):
-        return rollout_entries(*args, H, dt, heading_prior=hp)[0]
+    def eager(args):  # the torch engine: the code each compiled variant traces
+        return rollout_entries(*args, H, dt, heading_prior=hp, engine="torch")[0]
 
     variants = {
         "eager": None,
@@ -121,7 +122,7 @@ def measure(model, windows, scene, H: int, reps: int) -> dict:
     calls = {
         "eager": eager,
         "compiled_function": lambda a: variants["compiled_function"](
-            *a, H, dt, heading_prior=hp)[0],
+            *a, H, dt, heading_prior=hp, engine="torch")[0],
         "compiled_step": lambda a: _paths(variants["compiled_step"], *a, H, dt, hp),
         "compiled_loop": lambda a: variants["compiled_loop"](_step, *a, H, dt, hp),
     }

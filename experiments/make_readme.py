@@ -500,8 +500,7 @@ EARLIER_DEFAULTS = (
     "synthetic_bcasnsc3_marginal_source_table1.json", "transfer_synthetic.json",
     "pooled_6_22_NR_1_sliding.json", "pooled_changchun_pudong_507_009_sliding.json",
     "prior_mean_6_22_NR_1_sliding.json", "prior_mean_changchun_pudong_507_009_sliding.json",
-    "behaviour_weights.json", "synthetic_calibration.json", "synthetic_calibration.md",
-    "sind_6_22_NR_1_decision.json", "sind_changchun_pudong_507_009_decision.json")
+    "behaviour_weights.json", "synthetic_calibration.json", "synthetic_calibration.md")
 
 
 def sec_overview(inp: dict) -> list[str]:
@@ -1533,6 +1532,31 @@ def sec_ablation(inp: dict) -> list[str]:
             "recording and as the target), where the patterns' other speed hedged a change "
             "of pace. Measured and left as an option.")
 
+    def chord_spread() -> list[str]:
+        m = "B-CASNSC-3 chord speed spread"
+        keys = [("FDE", "fde_m", 4, " m"), ("NLL", "nll", 2, ""), ("ECE", "ece", 3, "")]
+        within, across = beside_default(m, keys)
+        cvm = []
+        for rec in RECORDINGS:
+            t = tabs.get(f"ablation_{rec}_sliding.json")
+            cvm.append(f"{CITY[rec]} {num(val(t, 'CVM', 'fde_m'), 4)} m, NLL "
+                       f"{num(val(t, 'CVM', 'nll'), 2)}")
+        return bullet(
+            f"`{m}` (`rollout_speed=\"chord\", speed_spread=True`: the chord speed, and the "
+            "pattern candidates' positional std adds in quadrature the constant-velocity "
+            "model's along-track error per step on the training windows that do not stop, "
+            "`bayes_casnsc/casnsc/fitting.py: fit_speed_spread`, so that a pattern that keeps "
+            "CVM's speed also carries its speed error; tried because the chord speed's NLL "
+            "rose where the patterns' other speed had hedged a change of pace): within a "
+            "recording " + "; ".join(within) + " (CVM to four decimals: " + "; ".join(cvm)
+            + "); across the "
+            "two intersections " + "; ".join(across) + ". On Chongqing it is the one row whose "
+            "top-candidate FDE is at or below CVM's with a lower NLL than the default's. But "
+            "the spread is the training intersection's: learned on Chongqing and applied to "
+            "Changchun, whose pedestrians keep their pace more, it widens every pattern "
+            "candidate beyond what the target needs and the NLL rises above CVM's. Measured "
+            "and left as an option.")
+
     def behaviours_first() -> list[str]:
         m = "B-CASNSC-3 behaviours first"
         across = across_default(m, [("FDE", "fde_m", 3, " m"), ("NLL", "nll", 2, ""),
@@ -1566,7 +1590,8 @@ def sec_ablation(inp: dict) -> list[str]:
             "the turning cases most. Measured and left off.")
 
     out += (note(reading) + note(earlier) + note(motion_only) + note(corner_frame) + note(turns)
-            + note(corner_context) + note(chord_speed) + note(behaviours_first)
+            + note(corner_context) + note(chord_speed) + note(chord_spread)
+            + note(behaviours_first)
             + note(agreement) + note(synthetic) + [""])
     out += para(
         "Lab note (2026-12-16). With the constant-velocity prior mean fixed, B-CASNSC-3 lost its "
@@ -1711,7 +1736,11 @@ BENCH_DESCRIPTIONS = {
                                "difference (m)",
     "fast_var_max_weight_err": "fast against exact variances at the default rank: largest "
                                "weight difference",
+    "rollout_numpy_max_rows": "rows up to which a CPU rollout runs on numpy",
 }
+
+#: Bench keys with a table of their own (not in the key/value table).
+BENCH_OWN_TABLES = ("fast_variance", "rollout_engine_ms", "predict_single_stages_ms")
 
 # (key, subkey, comparison, target, text of the target); targets are requirements, not results
 BENCH_TARGETS = [
@@ -1771,6 +1800,64 @@ def fast_variance_table(fv: Any) -> list[str]:
     return out
 
 
+#: The stages of ``predict_batch``'s ``timing``, in order, with their meaning.
+SINGLE_STAGES = (
+    ("observed_s", "observation windows, velocities and features"),
+    ("source_s", "source likelihoods: every observed sample under every unitary pattern"),
+    ("candidates_s", "candidate rows, their prior and their likelihoods"),
+    ("rollout_s", "feature program, the H rollout steps and the variances along them"),
+    ("behaviours_s", "the behaviour candidates (B-CASNSC only)"),
+    ("total_s", "the whole call"),
+)
+
+
+def latency_tables(bench: dict) -> list[str]:
+    """"Single-prediction latency": the stage profile of one prediction and the rollout's
+    numpy and torch engines by number of rows."""
+    stages, engine = bench.get("predict_single_stages_ms"), bench.get("rollout_engine_ms")
+    if not isinstance(stages, dict) and not isinstance(engine, dict):
+        return []
+    out = ["### Single-prediction latency", ""]
+    if isinstance(stages, dict):
+        out += para(
+            "The stages of one prediction (median over the bench's single decision windows, "
+            f"`predict_single_stages_ms`; the whole `predict` call took "
+            f"{num(bench['predict_single_ms'], 2)} ms).")
+        out += md_table(["stage", "ms", "what it does"],
+                        [[f"`{k}`", num(stages[k], 2), text] for k, text in SINGLE_STAGES
+                         if _is_num(stages.get(k))]) + [""]
+    if isinstance(engine, dict):
+        body = []
+        for r in sorted(engine, key=_sub_key):
+            f = engine[r]
+            body.append([r, num(f["numpy"], 2), num(f["torch"], 2),
+                         num(f["torch"] / f["numpy"], 2)])
+        cut = bench.get("rollout_numpy_max_rows")
+        out += para(
+            "The rollout loop is one array-generic code (`bayes_casnsc/arrays.py`) run on numpy "
+            "or on torch. A step is some 25 small array operations; numpy's cost per operation "
+            "is a fraction of torch's eager dispatch, while torch runs the arithmetic of many "
+            "rows on two threads. `rollout_engine_ms` times the rollout stage alone on both, "
+            "for the same rows (entries of four rows of the bench model); a CPU rollout runs "
+            f"on numpy up to {cut} rows (`NUMPY_MAX_ROWS`), where the two cross.")
+        out += md_table(["rows", "numpy ms", "torch ms", "torch / numpy"], body) + [""]
+    if isinstance(stages, dict) and all(_is_num(stages.get(k)) for k in
+                                        ("source_s", "rollout_s", "total_s")):
+        out += para(
+            "What bounds a single prediction: the source stage is one product per unitary "
+            "pattern of its observed samples' kernel row with `[alpha, L^-T]` (the exact "
+            f"predictive variances, `O(N^2)` per sample with `N = {bench['max_points_per_gp']}`"
+            "), near this CPU's arithmetic limit; the rollout is H sequential steps whose "
+            "cost is the number of array operations, not their arithmetic; the rest is the "
+            "orchestration of a batch of one (observation, candidate rows, assembly). With "
+            f"the source at {num(stages['source_s'], 2)} ms and the rollout at "
+            f"{num(stages['rollout_s'], 2)} ms of {num(stages['total_s'], 2)} ms, the 5 ms "
+            "target would need the rollout's steps compiled into one kernel (a compiled "
+            "unrolled loop, below, or a hand-written native one) as well as less "
+            "orchestration.")
+    return out
+
+
 def compile_table(fig: Any, single_ms: Any = None) -> list[str]:
     """``figures/compile_rollout.json``: torch.compile of the rollout of one pedestrian."""
     if not isinstance(fig, dict) or "eager" not in fig:
@@ -1781,7 +1868,9 @@ def compile_table(fig: Any, single_ms: Any = None) -> list[str]:
         f"one pedestrian's candidates, H = {fig['H']} steps, {fig['n_windows']} decision "
         f"windows of the bench model, torch {fig['torch']}, {fig['threads']} threads, backend "
         f"`{fig.get('backend', 'inductor')}`. Compile time is cold (an empty inductor cache) and "
-        "includes the recompilation on a later window's shapes.")
+        "includes the recompilation on a later window's shapes. The file predates the "
+        "rollout's numpy engine: its `eager` row is the torch engine, and each compiled "
+        "variant traces the torch code.")
     body = []
     for name in ("eager", "compiled_function", "compiled_step", "compiled_loop"):
         f = fig.get(name)
@@ -1825,8 +1914,8 @@ def sec_bench(inp: dict) -> list[str]:
         return out + para("`results/bench.json` is missing; run the command above.")
     body = []
     for key in sorted(bench):
-        if key == "fast_variance":
-            continue  # its own table below
+        if key in BENCH_OWN_TABLES:
+            continue  # their own tables below
         v = bench[key]
         desc = BENCH_DESCRIPTIONS.get(key, "")
         if isinstance(v, dict):
@@ -1852,6 +1941,7 @@ def sec_bench(inp: dict) -> list[str]:
         out += md_table(["measure", "measured", "target", ""], targets) + [""]
 
     out += fast_variance_table(bench.get("fast_variance"))
+    out += latency_tables(bench)
     out += compile_table(inp.get("compile"), bench.get("predict_single_ms"))
 
     def reading() -> list[str]:
@@ -1870,9 +1960,8 @@ def sec_bench(inp: dict) -> list[str]:
             f"measured here, the benchmark ran on `{bench['device']}`) or a cheaper variance "
             "(inducing-point or low-rank GPs with a few dozen points: a change of the model, "
             "not of the implementation; an exact low-rank truncation with a 1e-4 error bound "
-            "only halved the cost). A single prediction is bounded by per-operation overhead "
-            "instead: 50 sequential rollout steps of about 20 small torch operations each, plus "
-            "the source likelihoods.")
+            "only halved the cost). A single prediction is bounded differently (see "
+            "\"Single-prediction latency\" above).")
         if _is_num(f32):
             text += (f" float32 is no faster on this CPU ({num(f32, 1)} ms per pedestrian at "
                      "1024).")

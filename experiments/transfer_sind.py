@@ -55,10 +55,12 @@ def main(argv: list[str]) -> int:
     if not SMOKE:  # B-CASNSC-3 with one option changed (the ablation's rows of these names):
         # the behaviour categorical without the scene context (as ASNSC-CV's) or always with
         # it (the default chooses on its labelled windows), the patterns rolled out at the
-        # constant-velocity model's speed, the label windows labelled behaviours first
+        # constant-velocity model's speed (and its speed error in the std), the label windows
+        # labelled behaviours first
         variants = {"motion-only behaviours": dict(behaviour_context=()),
                     "corner behaviour context": dict(behaviour_context=("signals", "curbs")),
                     "chord speed": dict(rollout_speed="chord"),
+                    "chord speed spread": dict(rollout_speed="chord", speed_spread=True),
                     "behaviours first": dict(behaviour_labels="behaviours first")}
         for name, over in variants.items():
             methods[f"B-CASNSC-3 {name}"] = functools.partial(

@@ -31,7 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["keep_paths", "wait_paths", "turn_paths", "residual_std", "WaitProfile",
+__all__ = ["keep_paths", "wait_paths", "turn_paths", "residual_std", "along_track_std",
+           "WaitProfile",
            "fit_wait_profile", "TurnProfile", "fit_turn_profile", "TAU_GRID", "DEFAULT_TAU",
            "TURN_ANGLE_GRID", "TURN_TAU_GRID", "DEFAULT_TURN", "MIN_STD", "MIN_WINDOWS"]
 
@@ -95,6 +96,26 @@ def residual_std(paths: np.ndarray, futures: np.ndarray, fallback: np.ndarray | 
                 else np.maximum(np.asarray(fallback, dtype=np.float64), MIN_STD))
     r2 = np.sum((futures - paths) ** 2, axis=-1)  # (N, H)
     return np.maximum(np.sqrt(r2.mean(0) / 2.0), MIN_STD)
+
+
+def along_track_std(paths: np.ndarray, futures: np.ndarray, directions: np.ndarray
+                    ) -> np.ndarray:
+    r"""Per-step RMS of the residual's along-track part, per axis: ``(H,)``,
+
+    .. math:: \sigma_h = \sqrt{\tfrac{1}{2N} \textstyle\sum_n ((f_{nh} - x_{nh}) \cdot u_n)^2}
+
+    (per axis as :func:`residual_std`: an isotropic std with this along-track variance).
+    ``paths, futures : (N, H, 2)``, ``directions : (N, 2)`` unit headings ``u_n`` (rows of
+    zero are left out); below :data:`MIN_WINDOWS` windows zeros are returned (no spread
+    is measured).
+    """
+    d = np.asarray(directions, dtype=np.float64)
+    use = np.linalg.norm(d, axis=-1) > 0.5
+    if use.sum() < MIN_WINDOWS:
+        return np.zeros(np.asarray(futures).shape[1])
+    r = np.asarray(futures, dtype=np.float64)[use] - np.asarray(paths, dtype=np.float64)[use]
+    along = np.einsum("nhi,ni->nh", r, d[use])  # (N, H)
+    return np.sqrt((along ** 2).mean(0) / 2.0)
 
 
 @dataclass(frozen=True)

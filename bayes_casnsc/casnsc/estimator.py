@@ -43,11 +43,17 @@ from ..transitions.counts import candidate_set
 from ..validation import check_bool, check_choice, check_instance, check_number
 from . import batch as B
 from .candidates import bayes_row_log_prior, candidate_rows, count_row_log_prior, source_sets
-from .fitting import DictionaryStage, fit_patterns, fit_transition_model, learn_dictionary
+from .fitting import (
+    DictionaryStage,
+    fit_patterns,
+    fit_speed_spread,
+    fit_transition_model,
+    learn_dictionary,
+)
 from .novelty import fit_model_novelty, observation_scores
 from .persistence import load_model, save_model
 from .provenance import check_scene, model_provenance
-from .rollout import rollout_entries
+from .rollout import rollout_entries, with_speed_spread
 from .selection import Selection, choose_prior_mean, held_out_scores
 from .tempering import Tempering, fit_tempering, inner_split
 
@@ -127,6 +133,13 @@ class CASNSC(Estimator):
         the ``keep`` behaviour's): the speed the pattern candidates are rolled out at
         (:func:`~bayes_casnsc.kinematics.rollout_speed`; measured in
         ``experiments/README.md``, the ``chord speed`` rows)
+    speed_spread : bool, default False. The pattern candidates' positional std also holds
+        the constant-velocity model's speed error: ``std_h = s sqrt(sigma_GP,h^2 +
+        sigma_v,h^2)``, with ``sigma_v`` the along-track RMS residual of constant velocity on
+        the training windows that do not stop
+        (:func:`~bayes_casnsc.casnsc.fitting.fit_speed_spread`; ``speed_std_``), ``s`` the std
+        factor. Meant with ``rollout_speed="chord"``, where the patterns keep that model's
+        speed and so its error
     behaviours : ``"auto"`` (default: ``("keep", "wait")`` with ``transition_model="bayes"``,
         none with the counts) or a sequence of ``"keep"`` / ``"wait"`` / ``"left"`` /
         ``"right"``: candidates beside the patterns, keeping on at constant velocity,
@@ -181,6 +194,8 @@ class CASNSC(Estimator):
     temperature_scores_ : dict ``beta -> mean Brier`` on the inner split (Bayesian, tempered)
     std_scale_ : float, factor on the positional std (1 unless tempered)
     std_scale_scores_ : dict ``s -> mean NLL`` on the inner split
+    speed_std_ : (H,) array or None, the speed error added to the pattern candidates' std
+        (``speed_spread=True``)
     n_train_tracks_ : int; fit_time_s_ : float
     provenance_ : dict, the training scene's fingerprint, feature set, package version and
         data extent (:func:`~bayes_casnsc.casnsc.provenance.model_provenance`); predicting on
@@ -199,7 +214,8 @@ class CASNSC(Estimator):
                  transition_features: tuple[str, ...] = ("signals",),
                  transition_config: Any = None, temper: bool = True,
                  marginalize_source: bool = False, prior_mean: str = "auto",
-                 rollout_speed: str = "mean", behaviours: Any = "auto",
+                 rollout_speed: str = "mean", speed_spread: bool = False,
+                 behaviours: Any = "auto",
                  behaviour_context: Any = "auto",
                  held_out_folds: int = 1, seed: int = 0,
                  progress: bool = False, behaviour_agreement: bool = False,
@@ -227,6 +243,7 @@ class CASNSC(Estimator):
         self.marginalize_source = marginalize_source
         self.prior_mean = prior_mean
         self.rollout_speed = rollout_speed
+        self.speed_spread = speed_spread
         self.behaviours = behaviours
         self.behaviour_context = behaviour_context
         self.behaviour_agreement = behaviour_agreement
@@ -262,7 +279,7 @@ class CASNSC(Estimator):
         check_number("seed", self.seed, -1, integer=True, strict=True)
         check_number("held_out_folds", self.held_out_folds, 1, integer=True, strict=False)
         for name in ("count_prior", "temper", "marginalize_source", "progress",
-                     "behaviour_agreement"):
+                     "behaviour_agreement", "speed_spread"):
             check_bool(name, getattr(self, name))
         check_choice("transition_model", self.transition_model, ("counts", "bayes"))
         check_choice("prior_mean", self.prior_mean, PRIOR_MEANS)
@@ -384,6 +401,9 @@ class CASNSC(Estimator):
                 self.transition_model_ = fit_transition_model(
                     stage.tracks, seg, scene, support, self.transition_features,
                     self.transition_config, self.seed)
+        self.speed_std_ = (fit_speed_spread(stage.tracks, dt=self.dt, obs_s=self.obs_s,
+                                            horizon_s=self.horizon_s)
+                           if self.speed_spread else None)
         held_out = held[self.prior_mean_]
         tempering = temperings[self.prior_mean_]
         if self._behaviours:
@@ -721,6 +741,8 @@ class CASNSC(Estimator):
             ent, program, torch.as_tensor(obs.xy[:, -1][sped], **kw), ped_t,
             torch.as_tensor(obs.speed[sped], **kw), torch.as_tensor(obs.start[sped], **kw),
             H, self.dt, memory_mb, heading_prior=self._heading_prior)
+        if self.speed_std_ is not None:
+            std_e = with_speed_spread(std_e, torch.as_tensor(self.speed_std_, **kw))
         lap("rollout_s")
         pred = B.assemble(rows, slot, paths_e, std_e, ll_e, obs, k_hat, ll_src,
                           temperature=self.temperature_, std_scale=self.std_scale_, dt=self.dt,

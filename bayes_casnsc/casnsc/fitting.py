@@ -5,7 +5,9 @@
 2. :func:`learn_dictionary`: the grid, the semi-nonnegative sparse dictionary (seeded from
    track pieces, :func:`seed_pieces`) and the segmentation with its transition counts;
 3. :func:`fit_patterns`: one GP pair per unitary and transition pattern;
-4. (B-CASNSC) :func:`fit_transition_model`: the Pyro transition model over the candidates.
+4. (B-CASNSC) :func:`fit_transition_model`: the Pyro transition model over the candidates;
+5. (``speed_spread=True``) :func:`fit_speed_spread`: the constant-velocity model's speed error
+   on the training windows, added to the pattern candidates' positional std.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from ..transitions import BayesianTransitionModel, TransitionModelConfig, transi
 
 __all__ = ["DictionaryStage", "prepare_tracks", "auto_n_atoms", "TRACKS_PER_ATOM",
            "MAX_AUTO_ATOMS", "seed_pieces", "learn_dictionary",
-           "fit_patterns", "fit_transition_model", "MAX_SEED_PIECES"]
+           "fit_patterns", "fit_transition_model", "fit_speed_spread", "MAX_SEED_PIECES"]
 
 #: k-means++ seeding needs candidates, not all of them: beyond this many pieces a seeded
 #: subset is kept (2048 pieces are 682 tracks at 3 pieces), which bounds its memory.
@@ -186,3 +188,32 @@ def fit_transition_model(tracks: TrackSet, seg: Segmentation, scene: Scene,
     data = transition_dataset(tracks, seg.labels, scene, features=features)
     return BayesianTransitionModel(cfg).fit(data, dict(support), unsupported="drop")
 
+
+
+def fit_speed_spread(tracks: TrackSet, *, dt: float, obs_s: float, horizon_s: float
+                     ) -> np.ndarray:
+    """The constant-velocity model's along-track error per step on the training windows
+    whose ground truth does not stop: ``(H,)`` metres per axis
+    (:func:`~bayes_casnsc.behaviours.rollouts.along_track_std` of the keep rollout; zeros
+    below a few windows).
+
+    A pattern candidate rolled out at the constant-velocity model's speed
+    (``rollout_speed="chord"``) shares its speed error, which the GP's heading variance does
+    not hold; ``speed_spread=True`` adds this std to the candidates' in quadrature. Stopping
+    windows are the wait behaviour's (strata from the ground truth only).
+    """
+    from ..behaviours.labels import training_windows
+    from ..behaviours.rollouts import along_track_std, keep_paths
+    from ..kinematics import chord_velocity
+
+    H = int(round(horizon_s / dt))
+    cases = [c for c in training_windows(as_trackset(tracks), obs_s, horizon_s, dt)
+             if c.stratum != "stopping"]
+    if not cases:
+        return np.zeros(H)
+    xy = np.stack([c.window.observed.xy for c in cases])  # (N, n, 2)
+    fut = np.stack([c.window.future.xy for c in cases])  # (N, H, 2)
+    v = chord_velocity(xy, dt)  # (N, 2)
+    speed = np.linalg.norm(v, axis=-1, keepdims=True)
+    u = np.divide(v, speed, out=np.zeros_like(v), where=speed > 1e-9)
+    return along_track_std(keep_paths(xy[:, -1], v, H, dt), fut, u)

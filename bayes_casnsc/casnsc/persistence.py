@@ -67,6 +67,8 @@ def model_state(model) -> dict[str, Any]:
         "temperature": float(model.temperature_),
         "std_scale": float(model.std_scale_),
         "std_scale_scores": {str(k): float(v) for k, v in model.std_scale_scores_.items()},
+        "speed_std": (None if model.speed_std_ is None
+                      else [float(v) for v in model.speed_std_]),
         "temperature_scores": {str(k): float(v) for k, v in model.temperature_scores_.items()},
         "transition_model": (None if model.transition_model_ is None
                              else model.transition_model_.to_state()),
@@ -146,6 +148,8 @@ def _from_state(cls, state: dict[str, Any]):
                                  state.get("temperature_scores", {}).items()}
     model.std_scale_ = float(state.get("std_scale", 1.0))
     model.std_scale_scores_ = {float(k): v for k, v in state.get("std_scale_scores", {}).items()}
+    sp = state.get("speed_std")  # older files: no spread (the option did not exist)
+    model.speed_std_ = None if sp is None else np.asarray(sp, dtype=np.float64)
     tm = state.get("transition_model")
     model.transition_model_ = None if tm is None else BayesianTransitionModel.from_state(tm)
     bm = state.get("behaviour_model")

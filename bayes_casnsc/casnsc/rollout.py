@@ -39,12 +39,12 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from ..arrays import as_numpy, namespace, norm_last
+from ..arrays import add_product, as_numpy, namespace, norm_last
 from ..exceptions import ParameterError
 from ..patterns.bank import GPEntries
 
-__all__ = ["next_direction", "positional_std", "rollout_step", "rollout_entries",
-           "uses_numpy", "MIN_MEAN_NORM", "NUMPY_MAX_ROWS"]
+__all__ = ["next_direction", "positional_std", "with_speed_spread", "rollout_step",
+           "rollout_entries", "uses_numpy", "MIN_MEAN_NORM", "NUMPY_MAX_ROWS"]
 
 #: Below this norm the predicted mean velocity carries no heading: keep the last direction.
 MIN_MEAN_NORM = 1e-6
@@ -91,6 +91,19 @@ def positional_std(step: torch.Tensor, velocity_var: torch.Tensor) -> torch.Tens
     (..., H) metres
     """
     return ((step ** 2)[..., None] * velocity_var).cumsum(-1).sqrt()
+
+
+def with_speed_spread(std: torch.Tensor, spread: torch.Tensor | None) -> torch.Tensor:
+    """The positional std with a speed error added in quadrature: ``sqrt(std^2 +
+    spread^2)``.
+
+    ``std : (..., H)`` metres (:func:`positional_std`), ``spread : (H,)`` metres per axis (the
+    estimator's ``speed_std_``, :func:`~bayes_casnsc.casnsc.fitting.fit_speed_spread`), or
+    None: ``std`` unchanged.
+    """
+    if spread is None:
+        return std
+    return (std.square() + spread.square()).sqrt()
 
 
 def rollout_step(entries: GPEntries, program, p, flat_ped, ones, direction, prior):
@@ -204,7 +217,7 @@ def _loop(entries, program, p0, ped, speed, init_dir, H: int, dt: float, heading
     for _ in range(H):
         direction, X = rollout_step(entries, program, p, flat_ped, ones, direction, prior)
         xs.append(X)
-        q = q + step3 * direction
+        q = add_product(q, step3, direction)
         p = p0 + q
         steps.append(p)
     return xp.stack(steps, 2), xp.stack(xs, 2)

@@ -1,4 +1,5 @@
-"""Torch programs of the built-in feature sets, for the batched rollout.
+"""Programs of the built-in feature sets, for the batched rollout: array-generic (torch
+tensors or numpy arrays in, the same kind out; :mod:`bayes_casnsc.arrays`).
 
 Position-dependent parts use per-corner tables; the signal part is constant during a rollout
 (signals are read at the prediction time), so it is a table ``tr (P, C)`` per pedestrian and
@@ -10,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from ..arrays import as_numpy, namespace, rows_at
+from ..arrays import as_numpy, namespace, rows_at, take_rows
 from ..scene.scene import Scene
 from .sets import _need_corners, _rotation_rows, corner_signal_levels, traffic_light_feature
 
@@ -39,13 +40,13 @@ def _numpy_tables(scene: Scene, t_now: np.ndarray) -> dict:
             "pts_sq": (pts ** 2).sum(-1)}  # pts_sq (C,)
 
 
-def _both(tab: dict, device) -> dict:
-    """``{torch: tab, numpy: numpy views of tab}`` (the numpy side only on a CPU device):
-    a program takes its tables from its input's namespace (:mod:`bayes_casnsc.arrays`)."""
-    out = {torch: tab}
-    if torch.device(device).type == "cpu":
-        out[np] = {k: as_numpy(v) for k, v in tab.items()}
-    return out
+def _both(tab: dict, device) -> tuple[dict, dict | None]:
+    """``(tab, numpy views of tab)`` (the numpy side only on a CPU device): a program takes
+    its tables by its input's kind (:mod:`bayes_casnsc.arrays`; two closure variables, so
+    that a torch trace of a program never reads the numpy side)."""
+    if torch.device(device).type != "cpu":
+        return tab, None
+    return tab, {k: as_numpy(v) for k, v in tab.items()}
 
 
 def _nearest(tab: dict, xy):
@@ -66,11 +67,11 @@ def batch_asnsc(scene, t_now, dtype, device):
 
 
 def batch_casnsc1(scene, t_now, dtype, device):
-    tabs = _both(_torch_tables(scene, t_now, "casnsc1", dtype, device), device)
+    tab_t, tab_n = _both(_torch_tables(scene, t_now, "casnsc1", dtype, device), device)
 
     def program(xy, ped):
         xp = namespace(xy)
-        tab = tabs[xp]
+        tab = tab_n if xp is np else tab_t
         ci = _nearest(tab, xy)
         return xp.concatenate([xy, tab["tr"][ped, ci][:, None]], -1), None
 
@@ -83,11 +84,11 @@ def batch_casnsc2(scene, t_now, dtype, device):
     tab["R"] = torch.as_tensor(_rotation_rows(np.array([scene.map.orientation]))[0],
                                dtype=dtype, device=device)  # (2, 2)
     tab["RT"] = tab["R"].T.contiguous()
-    tabs = _both(tab, device)
+    tab_t, tab_n = _both(tab, device)
 
     def program(xy, ped):
         xp = namespace(xy)
-        tab = tabs[xp]
+        tab = tab_n if xp is np else tab_t
         ci = _nearest(tab, xy)
         X = xp.concatenate([(xy - tab["centre"]) @ tab["RT"], tab["tr"][ped, ci][:, None]], -1)
         R = tab["R"][None]
@@ -110,17 +111,17 @@ def batch_casnsc3(scene, t_now, dtype, device):
     bias[:, :, 2] = tab["tr"]
     bias[:, :, 3] = tab["pts_sq"]
     kw = dict(dtype=dtype, device=device)
-    tabs = _both({"W": torch.as_tensor(W.reshape(2, 4 * C), **kw),
-                  "bias": torch.as_tensor(bias.reshape(P, 4 * C), **kw),
-                  "rot": torch.as_tensor(tab["rot"], **kw)}, device)
+    tab_t, tab_n = _both({"W": torch.as_tensor(W.reshape(2, 4 * C), **kw),
+                          "bias": torch.as_tensor(bias.reshape(P, 4 * C), **kw),
+                          "rot": torch.as_tensor(tab["rot"], **kw)}, device)
     single = P == 1
 
     def program(xy, ped):
-        tab = tabs[namespace(xy)]
-        Y = xy @ tab["W"] + (tab["bias"] if single else tab["bias"][ped])
+        tab = tab_n if isinstance(xy, np.ndarray) else tab_t
+        Y = xy @ tab["W"] + (tab["bias"] if single else take_rows(tab["bias"], ped))
         Y = Y.reshape(-1, C, 4)  # (M, C, 4)
         ci = Y[:, :, 3].argmin(-1)  # (M,) nearest corner, as SceneMap's
         X = rows_at(Y, ci)[:, :3]  # (M, 3): c_l, c_r, tr
-        return X, tab["rot"][ci]
+        return X, take_rows(tab["rot"], ci)
 
     return _generic(program)

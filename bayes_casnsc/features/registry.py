@@ -51,8 +51,11 @@ class FeatureSet:
         The same features as torch code for the batched rollout
         (:mod:`bayes_casnsc.casnsc.rollout`): ``program(xy (M, 2) tensor, ped (M,) long tensor)``
         returns ``X (M, d)`` and ``R (M, 2, 2)`` (or None), evaluated with the signals at
-        each row's pedestrian's prediction time ``t_now[ped]``. Without it the rollout
-        calls ``fn`` and ``frame`` on all rows at once (numpy, slower).
+        each row's pedestrian's prediction time ``t_now[ped]``. A program whose attribute
+        ``arrays`` is true also takes numpy arrays (and returns them), so that a CPU rollout
+        of few rows may run on numpy (:func:`~bayes_casnsc.casnsc.rollout.uses_numpy`; the
+        built-in programs are written so, :mod:`bayes_casnsc.arrays`). Without ``batch`` the
+        rollout calls ``fn`` and ``frame`` on all rows at once (numpy, slower).
     """
 
     name: str

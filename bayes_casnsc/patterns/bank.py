@@ -208,9 +208,9 @@ class GPEntries:
     The small per-entry tensors are gathered copies. The large ``C`` is gathered too
     (``gp`` None: entries built once and kept, as the unitary patterns of the source stage),
     or stays the bank's own tensor, read through each entry's index ``gp`` (entries built
-    per prediction: on a CPU one product per entry over a view of the bank's ``C`` is
-    faster than gathering it first, at every batch size measured: ``experiments/README.md``,
-    "Single-prediction latency").
+    per prediction: on a CPU, one product per entry over a view of the bank's ``C`` costs
+    less than copying the entries' ``C`` out first and one batched product, from 5 to 200
+    entries of 200-point GPs).
     """
 
     B: torch.Tensor  # (E, 2, 2d+1, N)
