@@ -17,7 +17,9 @@ reads them only where they predict held-out training tracks' labels); ``chord sp
 pattern candidates rolled out at the constant-velocity model's speed over the last 0.5 s
 instead of the paper's mean observed speed (``rollout_speed="chord"``; SinD only); ``chord
 speed spread``: the same, with the constant-velocity model's speed error on the training
-windows added to the pattern candidates' std (``speed_spread=True``; SinD only); ``pattern
+windows added to the pattern candidates' std (``speed_spread="training"``; SinD only);
+``chord speed observed spread``: the same with the speed error read from each observation's
+mean and chord speeds (``speed_spread="observed"``; SinD only); ``pattern
 agreement``: the behaviour categorical also reads the share of the patterns' weight that
 agrees with keeping on (``behaviour_agreement=True``); ``behaviours first``: the behaviour
 categorical's windows labelled with a correct behaviour before any pattern candidate
@@ -89,7 +91,9 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
             behaviour_context=("signals", "curbs"), **b3),
         "B-CASNSC-3 chord speed": lambda: CASNSC(rollout_speed="chord", **b3),
         "B-CASNSC-3 chord speed spread": lambda: CASNSC(rollout_speed="chord",
-                                                        speed_spread=True, **b3),
+                                                        speed_spread="training", **b3),
+        "B-CASNSC-3 chord speed observed spread": lambda: CASNSC(
+            rollout_speed="chord", speed_spread="observed", **b3),
         "B-CASNSC-3 behaviours first": lambda: CASNSC(behaviour_labels="behaviours first",
                                                       **b3),
         "B-CASNSC-3 pattern agreement": lambda: CASNSC(behaviour_agreement=True, **b3),

@@ -1533,29 +1533,55 @@ def sec_ablation(inp: dict) -> list[str]:
             "of pace. Measured and left as an option.")
 
     def chord_spread() -> list[str]:
-        m = "B-CASNSC-3 chord speed spread"
         keys = [("FDE", "fde_m", 4, " m"), ("NLL", "nll", 2, ""), ("ECE", "ece", 3, "")]
-        within, across = beside_default(m, keys)
         cvm = []
         for rec in RECORDINGS:
             t = tabs.get(f"ablation_{rec}_sliding.json")
             cvm.append(f"{CITY[rec]} {num(val(t, 'CVM', 'fde_m'), 4)} m, NLL "
                        f"{num(val(t, 'CVM', 'nll'), 2)}")
-        return bullet(
-            f"`{m}` (`rollout_speed=\"chord\", speed_spread=True`: the chord speed, and the "
-            "pattern candidates' positional std adds in quadrature the constant-velocity "
-            "model's along-track error per step on the training windows that do not stop, "
-            "`bayes_casnsc/casnsc/fitting.py: fit_speed_spread`, so that a pattern that keeps "
-            "CVM's speed also carries its speed error; tried because the chord speed's NLL "
-            "rose where the patterns' other speed had hedged a change of pace): within a "
-            "recording " + "; ".join(within) + " (CVM to four decimals: " + "; ".join(cvm)
-            + "); across the "
-            "two intersections " + "; ".join(across) + ". On Chongqing it is the one row whose "
-            "top-candidate FDE is at or below CVM's with a lower NLL than the default's. But "
-            "the spread is the training intersection's: learned on Chongqing and applied to "
+        m = "B-CASNSC-3 chord speed spread"
+        within, across = beside_default(m, keys)
+        out = bullet(
+            f"`{m}` (`rollout_speed=\"chord\", speed_spread=\"training\"`: the chord speed, "
+            "and the pattern candidates' positional std adds in quadrature the "
+            "constant-velocity model's along-track error per step on the training windows that "
+            "do not stop, `bayes_casnsc/casnsc/fitting.py: fit_speed_spread`, so that a pattern "
+            "that keeps CVM's speed also carries its speed error; tried because the chord "
+            "speed's NLL rose where the patterns' other speed had hedged a change of pace): "
+            "within a recording " + "; ".join(within) + " (CVM to four decimals: "
+            + "; ".join(cvm) + "); across the two intersections " + "; ".join(across) + ". "
+            "The spread is the training intersection's: learned on Chongqing and applied to "
             "Changchun, whose pedestrians keep their pace more, it widens every pattern "
             "candidate beyond what the target needs and the NLL rises above CVM's. Measured "
             "and left as an option.")
+        m = "B-CASNSC-3 chord speed observed spread"
+        within, across = beside_default(m, keys)
+        files = ([f"ablation_{rec}_sliding.json" for rec in RECORDINGS]
+                 + [transfer_name(RECORDINGS[x], RECORDINGS[y]) for x, y in ((0, 1), (1, 0))])
+        d = {k: [val(tabs.get(f), m, k) - val(tabs.get(f), "B-CASNSC-3", k) for f in files]
+             for k in ("fde_m", "nll", "ece")}
+        tally = (f"Against the default its top-candidate FDE is lower in "
+                 f"{sum(x < 0 for x in d['fde_m'])} of the four settings (at most "
+                 f"{num(1e3 * max(d['fde_m']), 1)} mm higher), its NLL lower in "
+                 f"{sum(x < 0 for x in d['nll'])} and its ECE higher in "
+                 f"{sum(x > 0 for x in d['ece'])}. ")
+        below = [CITY[rec] for rec in RECORDINGS
+                 if val(tabs.get(f"ablation_{rec}_sliding.json"), m, "fde_m")
+                 <= val(tabs.get(f"ablation_{rec}_sliding.json"), "CVM", "fde_m")]
+        if below:
+            tally += (f"Within {' and '.join(below)} its top-candidate FDE is at or below "
+                      "CVM's. ")
+        out += bullet(
+            f"`{m}` (`rollout_speed=\"chord\", speed_spread=\"observed\"`: the speed error "
+            "read from each observation instead, `t_h |s_mean - s_chord| / sqrt(2)` per axis, "
+            "the distance by which its two speed estimates part, "
+            "`bayes_casnsc/casnsc/rollout.py: observed_speed_spread`; nothing is learned from "
+            "the training intersection's pace): within a recording " + "; ".join(within)
+            + "; across the two intersections " + "; ".join(across) + ". " + tally
+            + "Measured on these two recordings and left as an option: a default should be "
+            "chosen by a rule on the training folds (as `prior_mean=\"auto\"` is), which is "
+            "not built.")
+        return out
 
     def behaviours_first() -> list[str]:
         m = "B-CASNSC-3 behaviours first"

@@ -60,7 +60,9 @@ def main(argv: list[str]) -> int:
         variants = {"motion-only behaviours": dict(behaviour_context=()),
                     "corner behaviour context": dict(behaviour_context=("signals", "curbs")),
                     "chord speed": dict(rollout_speed="chord"),
-                    "chord speed spread": dict(rollout_speed="chord", speed_spread=True),
+                    "chord speed spread": dict(rollout_speed="chord", speed_spread="training"),
+                    "chord speed observed spread": dict(rollout_speed="chord",
+                                                        speed_spread="observed"),
                     "behaviours first": dict(behaviour_labels="behaviours first")}
         for name, over in variants.items():
             methods[f"B-CASNSC-3 {name}"] = functools.partial(

@@ -114,6 +114,8 @@ class Observation:
     mask : (P, n) bool tensor, :func:`likelihood_mask`
     speed : (P,) array, rollout speed (m/s); start : (P, 2) array, start direction
     t_now : (P,) array, prediction times
+    pace_change : (P,) array, ``|mean speed - chord speed|`` of each observation (m/s; the
+        two rules of :func:`~bayes_casnsc.kinematics.rollout_speed`)
     """
 
     xy: np.ndarray
@@ -124,6 +126,7 @@ class Observation:
     speed: np.ndarray
     start: np.ndarray
     t_now: np.ndarray
+    pace_change: np.ndarray
 
     def __len__(self) -> int:
         return int(self.xy.shape[0])
@@ -196,7 +199,10 @@ def observe(tracks: Sequence[Track], fs: FeatureSet, scene, t_now, *, dt: float,
         xy=xy, t=ts, X=torch.as_tensor(X, **kw).reshape(P, n, -1),
         U=torch.as_tensor(U, **kw).reshape(P, n, 2),
         mask=torch.as_tensor(likelihood_mask(moving), device=device),
-        speed=rollout_speed(xy, dt, speed, moving, speed_rule), start=start_direction(xy), t_now=tn)
+        speed=rollout_speed(xy, dt, speed, moving, speed_rule), start=start_direction(xy),
+        t_now=tn,
+        pace_change=np.abs(rollout_speed(xy, dt, speed, moving, "mean")
+                           - rollout_speed(xy, dt, speed, moving, "chord")))
 
 
 def source_log_likelihoods(uni: GPEntries, uni_k: Sequence[int], K: int, obs: Observation,

@@ -53,7 +53,7 @@ from .fitting import (
 from .novelty import fit_model_novelty, observation_scores
 from .persistence import load_model, save_model
 from .provenance import check_scene, model_provenance
-from .rollout import rollout_entries, with_speed_spread
+from .rollout import SPEED_SPREADS, observed_speed_spread, rollout_entries, with_speed_spread
 from .selection import Selection, choose_prior_mean, held_out_scores
 from .tempering import Tempering, fit_tempering, inner_split
 
@@ -133,13 +133,16 @@ class CASNSC(Estimator):
         the ``keep`` behaviour's): the speed the pattern candidates are rolled out at
         (:func:`~bayes_casnsc.kinematics.rollout_speed`; measured in
         ``experiments/README.md``, the ``chord speed`` rows)
-    speed_spread : bool, default False. The pattern candidates' positional std also holds
-        the constant-velocity model's speed error: ``std_h = s sqrt(sigma_GP,h^2 +
-        sigma_v,h^2)``, with ``sigma_v`` the along-track RMS residual of constant velocity on
-        the training windows that do not stop
-        (:func:`~bayes_casnsc.casnsc.fitting.fit_speed_spread`; ``speed_std_``), ``s`` the std
-        factor. Meant with ``rollout_speed="chord"``, where the patterns keep that model's
-        speed and so its error
+    speed_spread : ``"none"`` (default), ``"training"`` or ``"observed"``. The pattern
+        candidates' positional std also holds a speed error: ``std_h = s sqrt(sigma_GP,h^2 +
+        sigma_v,h^2)``, ``s`` the std factor, with ``sigma_v`` the along-track RMS residual of
+        constant velocity on the training windows that do not stop (``"training"``,
+        :func:`~bayes_casnsc.casnsc.fitting.fit_speed_spread`, kept in ``speed_std_``) or
+        ``t_h |s_mean - s_chord| / sqrt(2)`` from the observation's own two speeds
+        (``"observed"``, :func:`~bayes_casnsc.casnsc.rollout.observed_speed_spread`). Meant
+        with ``rollout_speed="chord"``, where the patterns keep the constant-velocity
+        model's speed and so its error (measured in ``experiments/README.md``, the ``spread``
+        rows)
     behaviours : ``"auto"`` (default: ``("keep", "wait")`` with ``transition_model="bayes"``,
         none with the counts) or a sequence of ``"keep"`` / ``"wait"`` / ``"left"`` /
         ``"right"``: candidates beside the patterns, keeping on at constant velocity,
@@ -195,7 +198,7 @@ class CASNSC(Estimator):
     std_scale_ : float, factor on the positional std (1 unless tempered)
     std_scale_scores_ : dict ``s -> mean NLL`` on the inner split
     speed_std_ : (H,) array or None, the speed error added to the pattern candidates' std
-        (``speed_spread=True``)
+        (``speed_spread="training"``)
     n_train_tracks_ : int; fit_time_s_ : float
     provenance_ : dict, the training scene's fingerprint, feature set, package version and
         data extent (:func:`~bayes_casnsc.casnsc.provenance.model_provenance`); predicting on
@@ -214,7 +217,7 @@ class CASNSC(Estimator):
                  transition_features: tuple[str, ...] = ("signals",),
                  transition_config: Any = None, temper: bool = True,
                  marginalize_source: bool = False, prior_mean: str = "auto",
-                 rollout_speed: str = "mean", speed_spread: bool = False,
+                 rollout_speed: str = "mean", speed_spread: str = "none",
                  behaviours: Any = "auto",
                  behaviour_context: Any = "auto",
                  held_out_folds: int = 1, seed: int = 0,
@@ -279,11 +282,12 @@ class CASNSC(Estimator):
         check_number("seed", self.seed, -1, integer=True, strict=True)
         check_number("held_out_folds", self.held_out_folds, 1, integer=True, strict=False)
         for name in ("count_prior", "temper", "marginalize_source", "progress",
-                     "behaviour_agreement", "speed_spread"):
+                     "behaviour_agreement"):
             check_bool(name, getattr(self, name))
         check_choice("transition_model", self.transition_model, ("counts", "bayes"))
         check_choice("prior_mean", self.prior_mean, PRIOR_MEANS)
         check_choice("rollout_speed", self.rollout_speed, ROLLOUT_SPEEDS)
+        check_choice("speed_spread", self.speed_spread, SPEED_SPREADS)
         check_choice("behaviour_labels", self.behaviour_labels, LABEL_RULES)
         check_choice("frame", self.frame, FRAMES)
         if not (isinstance(self.behaviours, str) and self.behaviours == "auto"):
@@ -403,7 +407,7 @@ class CASNSC(Estimator):
                     self.transition_config, self.seed)
         self.speed_std_ = (fit_speed_spread(stage.tracks, dt=self.dt, obs_s=self.obs_s,
                                             horizon_s=self.horizon_s)
-                           if self.speed_spread else None)
+                           if self.speed_spread == "training" else None)
         held_out = held[self.prior_mean_]
         tempering = temperings[self.prior_mean_]
         if self._behaviours:
@@ -741,8 +745,12 @@ class CASNSC(Estimator):
             ent, program, torch.as_tensor(obs.xy[:, -1][sped], **kw), ped_t,
             torch.as_tensor(obs.speed[sped], **kw), torch.as_tensor(obs.start[sped], **kw),
             H, self.dt, memory_mb, heading_prior=self._heading_prior)
-        if self.speed_std_ is not None:
+        if self.speed_spread == "training":
             std_e = with_speed_spread(std_e, torch.as_tensor(self.speed_std_, **kw))
+        elif self.speed_spread == "observed":
+            t = torch.as_tensor(self.dt * np.arange(1, H + 1), **kw)
+            std_e = with_speed_spread(std_e, observed_speed_spread(
+                torch.as_tensor(obs.pace_change[sped], **kw), t))  # (E, c, H)
         lap("rollout_s")
         pred = B.assemble(rows, slot, paths_e, std_e, ll_e, obs, k_hat, ll_src,
                           temperature=self.temperature_, std_scale=self.std_scale_, dt=self.dt,

@@ -6,8 +6,8 @@
    track pieces, :func:`seed_pieces`) and the segmentation with its transition counts;
 3. :func:`fit_patterns`: one GP pair per unitary and transition pattern;
 4. (B-CASNSC) :func:`fit_transition_model`: the Pyro transition model over the candidates;
-5. (``speed_spread=True``) :func:`fit_speed_spread`: the constant-velocity model's speed error
-   on the training windows, added to the pattern candidates' positional std.
+5. (``speed_spread="training"``) :func:`fit_speed_spread`: the constant-velocity model's speed
+   error on the training windows, added to the pattern candidates' positional std.
 """
 
 from __future__ import annotations
@@ -199,8 +199,8 @@ def fit_speed_spread(tracks: TrackSet, *, dt: float, obs_s: float, horizon_s: fl
 
     A pattern candidate rolled out at the constant-velocity model's speed
     (``rollout_speed="chord"``) shares its speed error, which the GP's heading variance does
-    not hold; ``speed_spread=True`` adds this std to the candidates' in quadrature. Stopping
-    windows are the wait behaviour's (strata from the ground truth only).
+    not hold; ``speed_spread="training"`` adds this std to the candidates' in quadrature.
+    Stopping windows are the wait behaviour's (strata from the ground truth only).
     """
     from ..behaviours.labels import training_windows
     from ..behaviours.rollouts import along_track_std, keep_paths

@@ -43,8 +43,9 @@ from ..arrays import add_product, as_numpy, namespace, norm_last
 from ..exceptions import ParameterError
 from ..patterns.bank import GPEntries
 
-__all__ = ["next_direction", "positional_std", "with_speed_spread", "rollout_step",
-           "rollout_entries", "uses_numpy", "MIN_MEAN_NORM", "NUMPY_MAX_ROWS"]
+__all__ = ["next_direction", "positional_std", "with_speed_spread", "observed_speed_spread",
+           "rollout_step", "rollout_entries", "uses_numpy", "MIN_MEAN_NORM", "NUMPY_MAX_ROWS",
+           "SPEED_SPREADS"]
 
 #: Below this norm the predicted mean velocity carries no heading: keep the last direction.
 MIN_MEAN_NORM = 1e-6
@@ -93,17 +94,33 @@ def positional_std(step: torch.Tensor, velocity_var: torch.Tensor) -> torch.Tens
     return ((step ** 2)[..., None] * velocity_var).cumsum(-1).sqrt()
 
 
+#: The sources of :func:`with_speed_spread`'s speed error (``CASNSC(speed_spread=...)``).
+SPEED_SPREADS = ("none", "training", "observed")
+
+
 def with_speed_spread(std: torch.Tensor, spread: torch.Tensor | None) -> torch.Tensor:
     """The positional std with a speed error added in quadrature: ``sqrt(std^2 +
     spread^2)``.
 
-    ``std : (..., H)`` metres (:func:`positional_std`), ``spread : (H,)`` metres per axis (the
-    estimator's ``speed_std_``, :func:`~bayes_casnsc.casnsc.fitting.fit_speed_spread`), or
-    None: ``std`` unchanged.
+    ``std : (..., H)`` metres (:func:`positional_std`); ``spread`` broadcast against it,
+    metres per axis: ``(H,)`` from the training windows
+    (:func:`~bayes_casnsc.casnsc.fitting.fit_speed_spread`) or ``(..., H)`` per row
+    (:func:`observed_speed_spread`); None leaves ``std`` unchanged.
     """
     if spread is None:
         return std
     return (std.square() + spread.square()).sqrt()
+
+
+def observed_speed_spread(pace_change: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+    """The speed error read from the observation itself: ``sigma_h = t_h |s_mean - s_chord|
+    / sqrt(2)`` per axis, the along-track distance by which the two speed estimates of the
+    observation part after ``t_h`` seconds.
+
+    ``pace_change : (...)`` m/s (``Observation.pace_change`` of each row), ``t : (H,)`` s;
+    returns ``(..., H)`` metres.
+    """
+    return pace_change[..., None] * t * (0.5 ** 0.5)
 
 
 def rollout_step(entries: GPEntries, program, p, flat_ped, ones, direction, prior):

@@ -1,6 +1,6 @@
-"""The constant-velocity model's speed error in the pattern candidates' std
-(``speed_spread=True``): the along-track residual (known answers), its fit on training
-windows, and the estimator's std with and without it."""
+"""A speed error in the pattern candidates' std (``speed_spread``): the along-track residual
+(known answers), its fit on training windows, the observation's own pace change, and the
+estimator's std with and without them."""
 
 import numpy as np
 import pytest
@@ -11,7 +11,7 @@ from helpers import decision_windows
 from bayes_casnsc import CASNSC, Track
 from bayes_casnsc.behaviours.rollouts import MIN_WINDOWS, along_track_std
 from bayes_casnsc.casnsc.fitting import fit_speed_spread
-from bayes_casnsc.casnsc.rollout import with_speed_spread
+from bayes_casnsc.casnsc.rollout import observed_speed_spread, with_speed_spread
 
 
 def test_along_track_std_known_answer():
@@ -54,22 +54,47 @@ def test_with_speed_spread_adds_in_quadrature():
     assert with_speed_spread(std, None) is std
 
 
-def test_estimator_std_carries_the_spread(small_dataset, tmp_path):
-    """Same paths and weights; each candidate's std is sqrt(std^2 + speed_std_^2) (the
-    count model: no std factor); fitted, saved and loaded with the model."""
+def test_observed_speed_spread_known_answer():
+    """Two speed estimates 0.4 m/s apart part by 0.4 t metres along the track."""
+    t = torch.tensor([0.5, 1.0, 5.0], dtype=torch.float64)
+    out = observed_speed_spread(torch.tensor([[0.4], [0.0]], dtype=torch.float64), t)
+    assert out.shape == (2, 1, 3)
+    torch.testing.assert_close(out[0, 0], 0.4 * t / np.sqrt(2))
+    torch.testing.assert_close(out[1, 0], torch.zeros(3, dtype=torch.float64))
+
+
+@pytest.mark.parametrize("spread", ["training", "observed"])
+def test_estimator_std_carries_the_spread(spread, small_dataset, tmp_path):
+    """Same paths and weights; each candidate's std is sqrt(std^2 + sigma_v^2) (the count
+    model: no std factor), sigma_v the fitted ``speed_std_`` or the observation's own pace
+    change; fitted, saved and loaded with the model."""
+    from bayes_casnsc.kinematics import chord_velocity, observed_speed, unit_velocity
+
     kw = dict(feature_set="casnsc3", rollout_speed="chord", **TEST_FIT)
     a = CASNSC(**kw).fit(small_dataset.train, small_dataset.scene)
-    b = CASNSC(speed_spread=True, **kw).fit(small_dataset.train, small_dataset.scene)
-    assert a.speed_std_ is None and b.speed_std_.shape == (50,) and b.speed_std_[-1] > 0
+    b = CASNSC(speed_spread=spread, **kw).fit(small_dataset.train, small_dataset.scene)
+    assert a.speed_std_ is None
+    assert (b.speed_std_ is None) == (spread == "observed")
+    H = 50
+    t = b.dt * np.arange(1, H + 1)
     for w in decision_windows(small_dataset, 3):
         pa = a.predict(w.observed, small_dataset.scene, w.t_now)
         pb = b.predict(w.observed, small_dataset.scene, w.t_now)
         np.testing.assert_allclose(pb.paths, pa.paths, atol=1e-12)
         np.testing.assert_allclose(pb.weights, pa.weights, atol=1e-12)
-        np.testing.assert_allclose(pb.std, np.sqrt(pa.std ** 2 + b.speed_std_ ** 2),
-                                   atol=1e-12)
+        if spread == "training":
+            sigma = b.speed_std_
+        else:  # the observation's mean moving speed against its chord speed
+            xy = w.observed.xy[-26:]
+            _, speed, moving = unit_velocity(xy, b.dt, b.min_speed)
+            pace = abs(observed_speed(speed, moving)
+                       - np.linalg.norm(chord_velocity(xy, b.dt)))
+            sigma = pace * t / np.sqrt(2)
+        np.testing.assert_allclose(pb.std, np.sqrt(pa.std ** 2 + sigma ** 2), atol=1e-9)
     loaded = CASNSC.load(b.save(tmp_path / "m.pt"))
-    np.testing.assert_array_equal(loaded.speed_std_, b.speed_std_)
-    assert loaded.get_params()["speed_spread"] is True
-    with pytest.raises(TypeError, match="speed_spread"):
-        CASNSC(speed_spread="yes").fit(small_dataset.train)
+    assert loaded.get_params()["speed_spread"] == spread
+    if spread == "training":
+        assert b.speed_std_.shape == (H,) and b.speed_std_[-1] > 0
+        np.testing.assert_array_equal(loaded.speed_std_, b.speed_std_)
+    with pytest.raises(ValueError, match="speed_spread"):
+        CASNSC(speed_spread=True).fit(small_dataset.train)
