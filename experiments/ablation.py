@@ -19,7 +19,9 @@ instead of the paper's mean observed speed (``rollout_speed="chord"``; SinD only
 speed spread``: the same, with the constant-velocity model's speed error on the training
 windows added to the pattern candidates' std (``speed_spread="training"``; SinD only);
 ``chord speed observed spread``: the same with the speed error read from each observation's
-mean and chord speeds (``speed_spread="observed"``; SinD only); ``pattern
+mean and chord speeds (``speed_spread="observed"``; SinD only); ``auto speed observed
+spread``: that spread, the speed chosen between the two on the inner split's held-out cases
+(``rollout_speed="auto"``; SinD only); ``pattern
 agreement``: the behaviour categorical also reads the share of the patterns' weight that
 agrees with keeping on (``behaviour_agreement=True``); ``behaviours first``: the behaviour
 categorical's windows labelled with a correct behaviour before any pattern candidate
@@ -94,6 +96,8 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
                                                         speed_spread="training", **b3),
         "B-CASNSC-3 chord speed observed spread": lambda: CASNSC(
             rollout_speed="chord", speed_spread="observed", **b3),
+        "B-CASNSC-3 auto speed observed spread": lambda: CASNSC(
+            rollout_speed="auto", speed_spread="observed", **b3),
         "B-CASNSC-3 behaviours first": lambda: CASNSC(behaviour_labels="behaviours first",
                                                       **b3),
         "B-CASNSC-3 pattern agreement": lambda: CASNSC(behaviour_agreement=True, **b3),

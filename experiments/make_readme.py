@@ -1532,6 +1532,12 @@ def sec_ablation(inp: dict) -> list[str]:
             "recording and as the target), where the patterns' other speed hedged a change "
             "of pace. Measured and left as an option.")
 
+    def at_or_below_cvm(m: str) -> list[str]:
+        """The recordings where ``m``'s top-candidate FDE is at or below CVM's."""
+        return [CITY[rec] for rec in RECORDINGS
+                if val(tabs.get(f"ablation_{rec}_sliding.json"), m, "fde_m")
+                <= val(tabs.get(f"ablation_{rec}_sliding.json"), "CVM", "fde_m")]
+
     def chord_spread() -> list[str]:
         keys = [("FDE", "fde_m", 4, " m"), ("NLL", "nll", 2, ""), ("ECE", "ece", 3, "")]
         cvm = []
@@ -1565,9 +1571,7 @@ def sec_ablation(inp: dict) -> list[str]:
                  f"{num(1e3 * max(d['fde_m']), 1)} mm higher), its NLL lower in "
                  f"{sum(x < 0 for x in d['nll'])} and its ECE higher in "
                  f"{sum(x > 0 for x in d['ece'])}. ")
-        below = [CITY[rec] for rec in RECORDINGS
-                 if val(tabs.get(f"ablation_{rec}_sliding.json"), m, "fde_m")
-                 <= val(tabs.get(f"ablation_{rec}_sliding.json"), "CVM", "fde_m")]
+        below = at_or_below_cvm(m)
         if below:
             tally += (f"Within {' and '.join(below)} its top-candidate FDE is at or below "
                       "CVM's. ")
@@ -1581,6 +1585,35 @@ def sec_ablation(inp: dict) -> list[str]:
             + "Measured on these two recordings and left as an option: a default should be "
             "chosen by a rule on the training folds (as `prior_mean=\"auto\"` is), which is "
             "not built.")
+        m = "B-CASNSC-3 auto speed observed spread"
+        within, across = beside_default(m, keys)
+        names = ([CITY[rec] for rec in RECORDINGS]
+                 + [f"{CITY[RECORDINGS[x]]} to {CITY[RECORDINGS[y]]}" for x, y in ((0, 1), (1, 0))])
+        chord = "B-CASNSC-3 chord speed observed spread"
+        chose = []
+        for name, f in zip(names, files):
+            t = tabs.get(f)
+            fde = val(t, m, "fde_m")
+            kind = ("the paper's mean speed everywhere" if abs(fde - val(t, "B-CASNSC-3", "fde_m"))
+                    < 1e-9 else "the chord speed everywhere"
+                    if abs(fde - val(t, chord, "fde_m")) < 1e-9
+                    else "neither (on some folds the speed, or through the NLL the prior "
+                         "mean, was chosen otherwise)")
+            chose.append(f"{name}: {kind}")
+        below = at_or_below_cvm(m)
+        out += bullet(
+            f"`{m}` (`rollout_speed=\"auto\", speed_spread=\"observed\"`: the observed spread, "
+            "and the speed chosen between the paper's mean and the chord speed on the inner "
+            "split's held-out cases by the prior mean's one-standard-error rule, each speed "
+            "re-predicting the same inner models, `bayes_casnsc/casnsc/selection.py`): within "
+            "a recording " + "; ".join(within) + "; across the two intersections "
+            + "; ".join(across) + ". What the rule chose, read from the top candidates' FDE "
+            "(equal to the default's, to the chord row's, or to neither): " + "; ".join(chose)
+            + ". "
+            + (f"Within {' and '.join(below)} its top-candidate FDE is at or below CVM's. "
+               if below else "")
+            + "The rule reads the training tracks only; with it the spread could become the "
+            "default, which needs every B-CASNSC-3 table rerun (not done here).")
         return out
 
     def behaviours_first() -> list[str]:

@@ -63,6 +63,8 @@ def main(argv: list[str]) -> int:
                     "chord speed spread": dict(rollout_speed="chord", speed_spread="training"),
                     "chord speed observed spread": dict(rollout_speed="chord",
                                                         speed_spread="observed"),
+                    "auto speed observed spread": dict(rollout_speed="auto",
+                                                       speed_spread="observed"),
                     "behaviours first": dict(behaviour_labels="behaviours first")}
         for name, over in variants.items():
             methods[f"B-CASNSC-3 {name}"] = functools.partial(

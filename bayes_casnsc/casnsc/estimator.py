@@ -54,7 +54,14 @@ from .novelty import fit_model_novelty, observation_scores
 from .persistence import load_model, save_model
 from .provenance import check_scene, model_provenance
 from .rollout import SPEED_SPREADS, observed_speed_spread, rollout_entries, with_speed_spread
-from .selection import Selection, choose_prior_mean, held_out_scores
+from .selection import (
+    ROLLOUT_SPEED_OPTIONS,
+    Selection,
+    choose_option,
+    choose_prior_mean,
+    held_out_scores,
+    with_rollout_speed,
+)
 from .tempering import Tempering, fit_tempering, inner_split
 
 __all__ = ["CASNSC"]
@@ -132,7 +139,10 @@ class CASNSC(Estimator):
         samples) or ``"chord"`` (the constant-velocity model's speed over the last 0.5 s, as
         the ``keep`` behaviour's): the speed the pattern candidates are rolled out at
         (:func:`~bayes_casnsc.kinematics.rollout_speed`; measured in
-        ``experiments/README.md``, the ``chord speed`` rows)
+        ``experiments/README.md``, the ``chord speed`` rows), or ``"auto"``: chosen between
+        the two on the inner split's held-out cases by the prior mean's rule
+        (:mod:`~bayes_casnsc.casnsc.selection`; the paper's ``"mean"`` where nothing is held
+        out); the rule in use is ``rollout_speed_``
     speed_spread : ``"none"`` (default), ``"training"`` or ``"observed"``. The pattern
         candidates' positional std also holds a speed error: ``std_h = s sqrt(sigma_GP,h^2 +
         sigma_v,h^2)``, ``s`` the std factor, with ``sigma_v`` the along-track RMS residual of
@@ -189,6 +199,9 @@ class CASNSC(Estimator):
     transitions_ : (K, K) int array, T; ends_ : (K,) int array
     gps_ : dict ``(i, j) -> GPPosterior`` (``(k, k)`` are the unitary patterns)
     prior_mean_ : str, the prior mean fitted with
+    rollout_speed_ : str, the rollout speed rule in use (``rollout_speed``, or the choice of
+        ``"auto"``); speed_scores_ : dict rule -> held-out figures of that choice (empty when
+        nothing was chosen)
     selection_scores_ : dict prior mean -> held-out figures of the ``"auto"`` choice
         (:class:`~bayes_casnsc.casnsc.selection.Selection`; empty when nothing was chosen)
     transition_model_ : BayesianTransitionModel or None
@@ -286,7 +299,7 @@ class CASNSC(Estimator):
             check_bool(name, getattr(self, name))
         check_choice("transition_model", self.transition_model, ("counts", "bayes"))
         check_choice("prior_mean", self.prior_mean, PRIOR_MEANS)
-        check_choice("rollout_speed", self.rollout_speed, ROLLOUT_SPEEDS)
+        check_choice("rollout_speed", self.rollout_speed, (*ROLLOUT_SPEEDS, "auto"))
         check_choice("speed_spread", self.speed_spread, SPEED_SPREADS)
         check_choice("behaviour_labels", self.behaviour_labels, LABEL_RULES)
         check_choice("frame", self.frame, FRAMES)
@@ -369,7 +382,8 @@ class CASNSC(Estimator):
         stage = given[0] if given is not None else self.learn_dictionary(tracks, scene)
         seg = stage.segmentation
         self.__dict__.pop("_bank_cache", None)
-        for name in ("prior_mean_", "selection_scores_", "_scene_checks"):
+        for name in ("prior_mean_", "selection_scores_", "rollout_speed_", "speed_scores_",
+                     "_scene_checks"):
             self.__dict__.pop(name, None)
         self.grid_ = stage.grid
         self.atoms_ = stage.dictionary.atoms_
@@ -382,14 +396,37 @@ class CASNSC(Estimator):
         held = {p: [] for p in priors}
         if len(priors) > 1 or self._behaviours or (bayes and self.temper):
             held = self._held_out(stage.tracks, scene, priors)
-        temperings = {p: (fit_tempering(held[p], scene) if bayes and self.temper and held[p]
-                          else Tempering()) for p in priors}
-        selection = Selection(priors[0])
-        if len(priors) > 1 and all(held.values()):
-            selection = choose_prior_mean(
-                priors, [held_out_scores(held[p], scene, temperings[p]) for p in priors])
-        self.prior_mean_ = selection.chosen
-        self.selection_scores_ = selection.scores
+        # every (prior mean, rollout speed) pair is tempered and scored on the same inner
+        # models; a speed re-predicts them (selection.with_rollout_speed), nothing is refitted
+        speeds = self._speed_options()
+
+        def pairs(p: str, speed: str) -> list:
+            return held[p] if len(speeds) == 1 else with_rollout_speed(held[p], speed)
+
+        temperings = {(p, sp): (fit_tempering(pairs(p, sp), scene)
+                                if bayes and self.temper and held[p] else Tempering())
+                      for p in priors for sp in speeds}
+        scored: dict = {}
+
+        def scores(p: str, speed: str) -> dict:
+            if (p, speed) not in scored:
+                scored[p, speed] = held_out_scores(pairs(p, speed), scene, temperings[p, speed])
+            return scored[p, speed]
+
+        can_score = all(held.values())
+        by_speed = {}  # the prior mean each speed would choose
+        for sp in speeds:
+            by_speed[sp] = Selection(priors[0])
+            if len(priors) > 1 and can_score:
+                by_speed[sp] = choose_prior_mean(priors, [scores(p, sp) for p in priors])
+        speed_choice = Selection(speeds[0])
+        if len(speeds) > 1 and can_score:
+            speed_choice = choose_option(speeds, [scores(by_speed[sp].chosen, sp)
+                                                  for sp in speeds])
+        self.rollout_speed_ = speed_choice.chosen
+        self.speed_scores_ = speed_choice.scores
+        self.prior_mean_ = by_speed[self.rollout_speed_].chosen
+        self.selection_scores_ = by_speed[self.rollout_speed_].scores
         self.gps_ = fit_patterns(stage.tracks, scene, seg, fs, dt=self.dt,
                                  min_speed=self.min_speed, max_points=self.max_points_per_gp,
                                  n_iter=self.gp_iters, heading_prior=self._heading_prior,
@@ -408,8 +445,8 @@ class CASNSC(Estimator):
         self.speed_std_ = (fit_speed_spread(stage.tracks, dt=self.dt, obs_s=self.obs_s,
                                             horizon_s=self.horizon_s)
                            if self.speed_spread == "training" else None)
-        held_out = held[self.prior_mean_]
-        tempering = temperings[self.prior_mean_]
+        held_out = pairs(self.prior_mean_, self.rollout_speed_)
+        tempering = temperings[self.prior_mean_, self.rollout_speed_]
         if self._behaviours:
             self.behaviour_model_ = self._fit_behaviours(fs, stage.tracks, scene, held_out,
                                                          tempering.temperature)
@@ -443,6 +480,13 @@ class CASNSC(Estimator):
         folds = int(self.held_out_folds)
         share = 0.8 if folds <= 1 else (folds - 1) / folds
         return (1.0 + bayes) * (1.0 + held * folds * len(priors) * share)
+
+    def _speed_options(self) -> tuple[str, ...]:
+        """The rollout speeds ``fit`` chooses among: :data:`~.selection.ROLLOUT_SPEED_OPTIONS`
+        with ``rollout_speed="auto"``, else the one given."""
+        if self.rollout_speed == "auto":
+            return ROLLOUT_SPEED_OPTIONS
+        return (self.rollout_speed,)
 
     def _prior_options(self) -> tuple[str, ...]:
         """The prior means ``fit`` chooses among (:mod:`~.selection`), the project's default
@@ -681,7 +725,7 @@ class CASNSC(Estimator):
         bank, _, uni_k, uni = state
         obs = B.observe(observed_tracks, fs, scene, t_now, dt=self.dt, obs_s=self.obs_s,
                         min_speed=self.min_speed, dtype=dtype, device=bank.device,
-                        heading_prior=self._heading_prior, speed_rule=self.rollout_speed)
+                        heading_prior=self._heading_prior, speed_rule=self.rollout_speed_)
         lap("observed_s")
         return state, obs, B.source_log_likelihoods(uni, uni_k, self.n_atoms_, obs, memory_mb)
 

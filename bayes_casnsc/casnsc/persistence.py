@@ -78,6 +78,8 @@ def model_state(model) -> dict[str, Any]:
         "provenance": model.provenance_,
         "novelty": None if model.novelty_ is None else model.novelty_.to_dict(),
         "selection_scores": model.selection_scores_,
+        "rollout_speed": model.rollout_speed_,
+        "speed_scores": model.speed_scores_,
     }
 
 
@@ -157,6 +159,9 @@ def _from_state(cls, state: dict[str, Any]):
     # files written before the "auto" choice: the default option
     model.prior_mean_ = state.get("prior_mean", model._prior_options()[0])
     model.selection_scores_ = state.get("selection_scores", {})
+    # files written before rollout_speed="auto": the rule of the parameter
+    model.rollout_speed_ = state.get("rollout_speed", model._speed_options()[0])
+    model.speed_scores_ = state.get("speed_scores", {})
     model.provenance_ = state.get("provenance", {})  # older files: nothing to check against
     nov = state.get("novelty")
     model.novelty_ = None if nov is None else Novelty.from_dict(nov)

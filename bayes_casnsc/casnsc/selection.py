@@ -24,6 +24,11 @@ with the standard error of the paired per-case differences, over the cases every
 scored; ties go to the earlier option (the project's default first). Without held-out cases
 the first option is kept.
 
+``rollout_speed="auto"`` chooses the speed the pattern candidates are rolled out at
+(:data:`ROLLOUT_SPEED_OPTIONS`) by the same rule on the same inner models: the speed changes
+their predictions only, so each option re-predicts the held-out cases (with its own
+tempering, and the prior mean each option would choose) and no model is fitted again.
+
 The behaviours are not chosen this way: scoring them needs a behaviour categorical
 cross-fitted inside the held-out tracks, which made a fit five times slower, and on every
 data set measured their held-out NLL gain was large (``experiments/README.md``).
@@ -41,7 +46,12 @@ from ..evaluation import metrics as M
 from ..scene.scene import Scene
 from .tempering import Tempering, validation_cases
 
-__all__ = ["Selection", "held_out_scores", "choose_prior_mean"]
+__all__ = ["Selection", "held_out_scores", "choose_option", "choose_prior_mean",
+           "with_rollout_speed", "ROLLOUT_SPEED_OPTIONS"]
+
+#: The rollout speeds ``rollout_speed="auto"`` chooses between, the paper's first (the same
+#: rule as the prior mean's, on the same held-out cases).
+ROLLOUT_SPEED_OPTIONS = ("mean", "chord")
 
 
 @dataclass(frozen=True)
@@ -94,14 +104,31 @@ def held_out_scores(held_out: Sequence[tuple[object, object]], scene: Scene | No
     return out
 
 
+def with_rollout_speed(held_out: Sequence[tuple[object, object]], rule: str) -> list:
+    """``held_out`` with each inner model replaced by a shallow copy that rolls out at
+    ``rule`` (the fitted state shared; only ``rollout_speed_`` differs)."""
+    out = []
+    for model, val in held_out:
+        m = copy.copy(model)
+        m.rollout_speed_ = rule
+        out.append((m, val))
+    return out
+
+
 def choose_prior_mean(options: Sequence[str],
                       per_case: Sequence[dict[tuple, tuple[float, float]]]) -> Selection:
+    """:func:`choose_option` over prior means (the default first)."""
+    return choose_option(options, per_case)
+
+
+def choose_option(options: Sequence[str],
+                  per_case: Sequence[dict[tuple, tuple[float, float]]]) -> Selection:
     """The one-standard-error rule of the module docstring over the cases every option
     scored (the first option when there are none).
 
     Parameters
     ----------
-    options : prior means, the default first
+    options : the options (prior means, rollout speeds), the default first
     per_case : for each option, :func:`held_out_scores` of its inner models
     """
     common = set.intersection(*(set(p) for p in per_case)) if per_case else set()

@@ -1,4 +1,4 @@
-"""``prior_mean="auto"``: the prior mean chosen on held-out training tracks."""
+"""``prior_mean="auto"`` and ``rollout_speed="auto"``: chosen on held-out training tracks."""
 
 import numpy as np
 import pytest
@@ -94,3 +94,34 @@ def test_inner_models_share_the_dictionary_and_transition_model(fitted_bcasnsc3,
     b = scratch.predict_batch(obs, small_dataset.scene, tn)
     np.testing.assert_array_equal(a.weights.numpy(), b.weights.numpy())
     np.testing.assert_array_equal(a.paths.numpy(), b.paths.numpy())
+
+
+def test_auto_rollout_speed_is_the_model_fitted_with_its_choice(small_dataset, tmp_path):
+    """``rollout_speed="auto"`` scores both speeds on the inner split's held-out cases (no
+    model refitted) and is the model fitted with the speed it chose: same prior mean,
+    tempering and predictions; saved and loaded with its choice."""
+    from conftest import TEST_FIT
+    from helpers import decision_windows
+
+    from bayes_casnsc.transitions import TransitionModelConfig
+
+    kw = dict(feature_set="casnsc3", transition_model="bayes", behaviours=("keep",),
+              transition_config=TransitionModelConfig(svi_steps=150, num_samples=50),
+              **TEST_FIT)
+    auto = CASNSC(rollout_speed="auto", **kw).fit(small_dataset.train[:60], small_dataset.scene)
+    assert auto.rollout_speed_ in ("mean", "chord")
+    assert set(auto.speed_scores_) == {"mean", "chord"}
+    assert all(v["n_cases"] > 0 for v in auto.speed_scores_.values())
+    fixed = CASNSC(rollout_speed=auto.rollout_speed_, **kw).fit(small_dataset.train[:60],
+                                                               small_dataset.scene)
+    assert fixed.speed_scores_ == {} and fixed.rollout_speed_ == auto.rollout_speed_
+    assert auto.prior_mean_ == fixed.prior_mean_
+    assert (auto.temperature_, auto.std_scale_) == (fixed.temperature_, fixed.std_scale_)
+    for w in decision_windows(small_dataset, 2):
+        a = auto.predict(w.observed, small_dataset.scene, w.t_now)
+        b = fixed.predict(w.observed, small_dataset.scene, w.t_now)
+        np.testing.assert_allclose(a.paths, b.paths, atol=1e-9)
+        np.testing.assert_allclose(a.weights, b.weights, atol=1e-9)
+    loaded = CASNSC.load(auto.save(tmp_path / "m.pt"))
+    assert loaded.rollout_speed_ == auto.rollout_speed_
+    assert loaded.speed_scores_ == auto.speed_scores_
