@@ -64,7 +64,7 @@ def loop_predict(model, observed, scene, t_now):
     X, U = observed_features(model, tr, scene)
     k_hat = int(np.argmax(source_log_likelihoods(model, X, U)))
     _, speed, moving = unit_velocity(tr.xy, model.dt, model.min_speed)
-    v = float(rollout_speed(tr.xy, model.dt, speed, moving, model.rollout_speed_))
+    v = float(rollout_speed(tr.xy, model.dt, speed, moving, model.rollout_rule))
     d0 = start_direction(tr.xy)
     out = []
     for j in model.candidates(k_hat):

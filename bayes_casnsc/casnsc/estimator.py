@@ -142,7 +142,7 @@ class CASNSC(Estimator):
         ``experiments/README.md``, the ``chord speed`` rows), or ``"auto"``: chosen between
         the two on the inner split's held-out cases by the prior mean's rule
         (:mod:`~bayes_casnsc.casnsc.selection`; the paper's ``"mean"`` where nothing is held
-        out); the rule in use is ``rollout_speed_``
+        out); the choice is ``rollout_speed_``, the rule predictions use ``rollout_rule``
     speed_spread : ``"none"`` (default), ``"training"`` or ``"observed"``. The pattern
         candidates' positional std also holds a speed error: ``std_h = s sqrt(sigma_GP,h^2 +
         sigma_v,h^2)``, ``s`` the std factor, with ``sigma_v`` the along-track RMS residual of
@@ -199,9 +199,9 @@ class CASNSC(Estimator):
     transitions_ : (K, K) int array, T; ends_ : (K,) int array
     gps_ : dict ``(i, j) -> GPPosterior`` (``(k, k)`` are the unitary patterns)
     prior_mean_ : str, the prior mean fitted with
-    rollout_speed_ : str, the rollout speed rule in use (``rollout_speed``, or the choice of
-        ``"auto"``); speed_scores_ : dict rule -> held-out figures of that choice (empty when
-        nothing was chosen)
+    rollout_speed_ : str, the rollout speed rule fitted with (``rollout_speed``, or the choice
+        of ``"auto"``); speed_scores_ : dict rule -> held-out figures of that choice (empty
+        when nothing was chosen)
     selection_scores_ : dict prior mean -> held-out figures of the ``"auto"`` choice
         (:class:`~bayes_casnsc.casnsc.selection.Selection`; empty when nothing was chosen)
     transition_model_ : BayesianTransitionModel or None
@@ -481,6 +481,16 @@ class CASNSC(Estimator):
         share = 0.8 if folds <= 1 else (folds - 1) / folds
         return (1.0 + bayes) * (1.0 + held * folds * len(priors) * share)
 
+    @property
+    def rollout_rule(self) -> str:
+        """The rollout speed rule predictions use: ``rollout_speed``, or with ``"auto"`` the
+        fitted choice ``rollout_speed_`` (so a fitted model's speed can still be switched by
+        ``set_params(rollout_speed=...)``, as before ``"auto"`` existed)."""
+        if self.rollout_speed != "auto":
+            return self.rollout_speed
+        self._check_fitted()
+        return self.rollout_speed_
+
     def _speed_options(self) -> tuple[str, ...]:
         """The rollout speeds ``fit`` chooses among: :data:`~.selection.ROLLOUT_SPEED_OPTIONS`
         with ``rollout_speed="auto"``, else the one given."""
@@ -725,7 +735,7 @@ class CASNSC(Estimator):
         bank, _, uni_k, uni = state
         obs = B.observe(observed_tracks, fs, scene, t_now, dt=self.dt, obs_s=self.obs_s,
                         min_speed=self.min_speed, dtype=dtype, device=bank.device,
-                        heading_prior=self._heading_prior, speed_rule=self.rollout_speed_)
+                        heading_prior=self._heading_prior, speed_rule=self.rollout_rule)
         lap("observed_s")
         return state, obs, B.source_log_likelihoods(uni, uni_k, self.n_atoms_, obs, memory_mb)
 

@@ -71,7 +71,7 @@ def gpytorch_reference_predict(model, observed, scene=None, t_now: float | None 
     post /= post.sum()
     cands = model.candidates(k_hat)
     _, speed, moving = unit_velocity(tr.xy, model.dt, model.min_speed)
-    step = float(rollout_speed(tr.xy, model.dt, speed, moving, model.rollout_speed_)) * model.dt
+    step = float(rollout_speed(tr.xy, model.dt, speed, moving, model.rollout_rule)) * model.dt
     H = int(round(model.horizon_s / model.dt))
     paths, stds, lls = [], [], []
     for j in cands:

@@ -105,8 +105,9 @@ def held_out_scores(held_out: Sequence[tuple[object, object]], scene: Scene | No
 
 
 def with_rollout_speed(held_out: Sequence[tuple[object, object]], rule: str) -> list:
-    """``held_out`` with each inner model replaced by a shallow copy that rolls out at
-    ``rule`` (the fitted state shared; only ``rollout_speed_`` differs)."""
+    """``held_out`` with each inner model (fitted with ``rollout_speed="auto"``) replaced by
+    a shallow copy that rolls out at ``rule`` (the fitted state shared; only
+    ``rollout_speed_`` differs)."""
     out = []
     for model, val in held_out:
         m = copy.copy(model)
