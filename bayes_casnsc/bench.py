@@ -212,7 +212,7 @@ def _engine_figures(model, cases, scene, rows: Sequence[int]) -> dict[str, Any]:
         obs = B.observe([w.observed for w in sel], fs, scene, [w.t_now for w in sel],
                         dt=model.dt, obs_s=model.obs_s, min_speed=model.min_speed,
                         dtype=torch.float64, device=torch.device("cpu"),
-                        heading_prior=model._heading_prior, speed_rule=model.rollout_speed)
+                        heading_prior=model._heading_prior, speed_rule=model.rollout_rule)
         ped = np.arange(E * c).reshape(E, c)
         kw = dict(dtype=torch.float64)
         args = (bank.subset(np.arange(E) % bank.G, gather=False),

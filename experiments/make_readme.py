@@ -1538,16 +1538,27 @@ def sec_ablation(inp: dict) -> list[str]:
                 if val(tabs.get(f"ablation_{rec}_sliding.json"), m, "fde_m")
                 <= val(tabs.get(f"ablation_{rec}_sliding.json"), "CVM", "fde_m")]
 
-    def chord_spread() -> list[str]:
-        keys = [("FDE", "fde_m", 4, " m"), ("NLL", "nll", 2, ""), ("ECE", "ece", 3, "")]
+    spread_keys = [("FDE", "fde_m", 4, " m"), ("NLL", "nll", 2, ""), ("ECE", "ece", 3, "")]
+    spread_files = ([f"ablation_{rec}_sliding.json" for rec in RECORDINGS]
+                    + [transfer_name(RECORDINGS[x], RECORDINGS[y]) for x, y in ((0, 1), (1, 0))])
+    spread_names = ([CITY[rec] for rec in RECORDINGS]
+                    + [f"{CITY[RECORDINGS[x]]} to {CITY[RECORDINGS[y]]}"
+                       for x, y in ((0, 1), (1, 0))])
+
+    def training_spread() -> list[str]:
         cvm = []
         for rec in RECORDINGS:
             t = tabs.get(f"ablation_{rec}_sliding.json")
             cvm.append(f"{CITY[rec]} {num(val(t, 'CVM', 'fde_m'), 4)} m, NLL "
                        f"{num(val(t, 'CVM', 'nll'), 2)}")
         m = "B-CASNSC-3 chord speed spread"
-        within, across = beside_default(m, keys)
-        out = bullet(
+        within, across = beside_default(m, spread_keys)
+        worse = [n for n, f in zip(spread_names[2:], spread_files[2:])
+                 if val(tabs.get(f), m, "nll") > val(tabs.get(f), "CVM", "nll")]
+        reading = (f"Across the intersections its NLL is above CVM's ({', '.join(worse)}): the "
+                   "spread is the training intersection's, and another intersection's "
+                   "pedestrians may keep their pace more or less. " if worse else "")
+        return bullet(
             f"`{m}` (`rollout_speed=\"chord\", speed_spread=\"training\"`: the chord speed, "
             "and the pattern candidates' positional std adds in quadrature the "
             "constant-velocity model's along-track error per step on the training windows that "
@@ -1556,26 +1567,25 @@ def sec_ablation(inp: dict) -> list[str]:
             "speed's NLL rose where the patterns' other speed had hedged a change of pace): "
             "within a recording " + "; ".join(within) + " (CVM to four decimals: "
             + "; ".join(cvm) + "); across the two intersections " + "; ".join(across) + ". "
-            "The spread is the training intersection's: learned on Chongqing and applied to "
-            "Changchun, whose pedestrians keep their pace more, it widens every pattern "
-            "candidate beyond what the target needs and the NLL rises above CVM's. Measured "
-            "and left as an option.")
+            + reading + "Measured and left as an option.")
+
+    def observed_spread() -> list[str]:
         m = "B-CASNSC-3 chord speed observed spread"
-        within, across = beside_default(m, keys)
-        files = ([f"ablation_{rec}_sliding.json" for rec in RECORDINGS]
-                 + [transfer_name(RECORDINGS[x], RECORDINGS[y]) for x, y in ((0, 1), (1, 0))])
-        d = {k: [val(tabs.get(f), m, k) - val(tabs.get(f), "B-CASNSC-3", k) for f in files]
-             for k in ("fde_m", "nll", "ece")}
+        within, across = beside_default(m, spread_keys)
+        d = {k: [val(tabs.get(f), m, k) - val(tabs.get(f), "B-CASNSC-3", k)
+                 for f in spread_files] for k in ("fde_m", "nll", "ece")}
+        higher = max(d["fde_m"])
         tally = (f"Against the default its top-candidate FDE is lower in "
-                 f"{sum(x < 0 for x in d['fde_m'])} of the four settings (at most "
-                 f"{num(1e3 * max(d['fde_m']), 1)} mm higher), its NLL lower in "
-                 f"{sum(x < 0 for x in d['nll'])} and its ECE higher in "
+                 f"{sum(x < 0 for x in d['fde_m'])} of the four settings"
+                 + (f" (at most {num(1e3 * higher, 1)} mm higher elsewhere)" if higher > 0
+                    else "")
+                 + f", its NLL lower in {sum(x < 0 for x in d['nll'])} and its ECE higher in "
                  f"{sum(x > 0 for x in d['ece'])}. ")
         below = at_or_below_cvm(m)
         if below:
             tally += (f"Within {' and '.join(below)} its top-candidate FDE is at or below "
                       "CVM's. ")
-        out += bullet(
+        return bullet(
             f"`{m}` (`rollout_speed=\"chord\", speed_spread=\"observed\"`: the speed error "
             "read from each observation instead, `t_h |s_mean - s_chord| / sqrt(2)` per axis, "
             "the distance by which its two speed estimates part, "
@@ -1583,15 +1593,15 @@ def sec_ablation(inp: dict) -> list[str]:
             "the training intersection's pace): within a recording " + "; ".join(within)
             + "; across the two intersections " + "; ".join(across) + ". " + tally
             + "Measured on these two recordings and left as an option: a default should be "
-            "chosen by a rule on the training folds (as `prior_mean=\"auto\"` is), which is "
-            "not built.")
+            "chosen by a rule on the training folds (as `prior_mean=\"auto\"` is; the next "
+            "row).")
+
+    def auto_speed() -> list[str]:
         m = "B-CASNSC-3 auto speed observed spread"
-        within, across = beside_default(m, keys)
-        names = ([CITY[rec] for rec in RECORDINGS]
-                 + [f"{CITY[RECORDINGS[x]]} to {CITY[RECORDINGS[y]]}" for x, y in ((0, 1), (1, 0))])
+        within, across = beside_default(m, spread_keys)
         chord = "B-CASNSC-3 chord speed observed spread"
         chose = []
-        for name, f in zip(names, files):
+        for name, f in zip(spread_names, spread_files):
             t = tabs.get(f)
             fde = val(t, m, "fde_m")
             kind = ("the paper's mean speed everywhere" if abs(fde - val(t, "B-CASNSC-3", "fde_m"))
@@ -1601,7 +1611,7 @@ def sec_ablation(inp: dict) -> list[str]:
                          "mean, was chosen otherwise)")
             chose.append(f"{name}: {kind}")
         below = at_or_below_cvm(m)
-        out += bullet(
+        return bullet(
             f"`{m}` (`rollout_speed=\"auto\", speed_spread=\"observed\"`: the observed spread, "
             "and the speed chosen between the paper's mean and the chord speed on the inner "
             "split's held-out cases by the prior mean's one-standard-error rule, each speed "
@@ -1614,7 +1624,6 @@ def sec_ablation(inp: dict) -> list[str]:
                if below else "")
             + "The rule reads the training tracks only; with it the spread could become the "
             "default, which needs every B-CASNSC-3 table rerun (not done here).")
-        return out
 
     def behaviours_first() -> list[str]:
         m = "B-CASNSC-3 behaviours first"
@@ -1649,7 +1658,8 @@ def sec_ablation(inp: dict) -> list[str]:
             "the turning cases most. Measured and left off.")
 
     out += (note(reading) + note(earlier) + note(motion_only) + note(corner_frame) + note(turns)
-            + note(corner_context) + note(chord_speed) + note(chord_spread)
+            + note(corner_context) + note(chord_speed) + note(training_spread)
+            + note(observed_spread) + note(auto_speed)
             + note(behaviours_first)
             + note(agreement) + note(synthetic) + [""])
     out += para(
@@ -1892,13 +1902,16 @@ def latency_tables(bench: dict) -> list[str]:
             body.append([r, num(f["numpy"], 2), num(f["torch"], 2),
                          num(f["torch"] / f["numpy"], 2)])
         cut = bench.get("rollout_numpy_max_rows")
+        faster = [int(r) for r in engine if engine[r]["numpy"] < engine[r]["torch"]]
         out += para(
             "The rollout loop is one array-generic code (`bayes_casnsc/arrays.py`) run on numpy "
             "or on torch. A step is some 25 small array operations; numpy's cost per operation "
             "is a fraction of torch's eager dispatch, while torch runs the arithmetic of many "
             "rows on two threads. `rollout_engine_ms` times the rollout stage alone on both, "
-            "for the same rows (entries of four rows of the bench model); a CPU rollout runs "
-            f"on numpy up to {cut} rows (`NUMPY_MAX_ROWS`), where the two cross.")
+            "for the same rows (entries of four rows of the bench model). A CPU rollout runs "
+            f"on numpy up to {cut} rows (`NUMPY_MAX_ROWS`, a constant set from this "
+            "measurement)" + (f"; in this run numpy was the faster up to {max(faster)} rows."
+                              if faster else "; in this run torch was the faster throughout."))
         out += md_table(["rows", "numpy ms", "torch ms", "torch / numpy"], body) + [""]
     if isinstance(stages, dict) and all(_is_num(stages.get(k)) for k in
                                         ("source_s", "rollout_s", "total_s")):
@@ -1910,10 +1923,10 @@ def latency_tables(bench: dict) -> list[str]:
             "cost is the number of array operations, not their arithmetic; the rest is the "
             "orchestration of a batch of one (observation, candidate rows, assembly). With "
             f"the source at {num(stages['source_s'], 2)} ms and the rollout at "
-            f"{num(stages['rollout_s'], 2)} ms of {num(stages['total_s'], 2)} ms, the 5 ms "
-            "target would need the rollout's steps compiled into one kernel (a compiled "
-            "unrolled loop, below, or a hand-written native one) as well as less "
-            "orchestration.")
+            f"{num(stages['rollout_s'], 2)} ms of {num(stages['total_s'], 2)} ms"
+            + (", the 5 ms target would need the rollout's steps compiled into one kernel (a "
+               "compiled unrolled loop, below, or a hand-written native one) as well as less "
+               "orchestration." if stages["total_s"] > 5.0 else "."))
     return out
 
 
@@ -1927,9 +1940,10 @@ def compile_table(fig: Any, single_ms: Any = None) -> list[str]:
         f"one pedestrian's candidates, H = {fig['H']} steps, {fig['n_windows']} decision "
         f"windows of the bench model, torch {fig['torch']}, {fig['threads']} threads, backend "
         f"`{fig.get('backend', 'inductor')}`. Compile time is cold (an empty inductor cache) and "
-        "includes the recompilation on a later window's shapes. The file predates the "
-        "rollout's numpy engine: its `eager` row is the torch engine, and each compiled "
-        "variant traces the torch code.")
+        "includes the recompilation on a later window's shapes."
+        + (" The file predates the rollout's numpy engine: its `eager` row is the torch "
+           "engine, and each compiled variant traces the torch code." if "engine" not in fig
+           else f" Its `eager` row is the {fig['engine']} engine."))
     body = []
     for name in ("eager", "compiled_function", "compiled_step", "compiled_loop"):
         f = fig.get(name)

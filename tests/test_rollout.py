@@ -138,6 +138,34 @@ def test_numpy_engine_equals_torch_engine(fixture, heading_prior, request, small
                 .expand(3, 2, 2, 2).numpy(), atol=1e-9)
 
 
+def test_numpy_engine_in_float32_on_entries_read_in_place(fitted_casnsc3, small_dataset):
+    """A float32 bank's rollout stays float32 on numpy (a float ``dt`` promotes nothing) and
+    agrees with the torch engine; entries that read the bank's C in place included."""
+    from bayes_casnsc.casnsc import batch as B
+    from bayes_casnsc.casnsc.rollout import rollout_entries
+
+    model = fitted_casnsc3
+    wins = decision_windows(small_dataset, 2)
+    fs = get_feature_set(model.feature_set)
+    kw = dict(dtype=torch.float32)
+    obs = B.observe([w.observed for w in wins], fs, small_dataset.scene,
+                    [w.t_now for w in wins], dt=model.dt, obs_s=model.obs_s,
+                    min_speed=model.min_speed, **kw, device="cpu")
+    bank = model.gp_bank(torch.float32)
+    ped = np.array([[0], [1]])
+    args = (bank.subset([0, bank.G - 1], gather=False),
+            fs.batch_program(small_dataset.scene, obs.t_now, torch.float32, "cpu"),
+            torch.as_tensor(obs.xy[:, -1][ped], **kw), torch.as_tensor(ped),
+            torch.as_tensor(obs.speed[ped], **kw), torch.as_tensor(obs.start[ped], **kw), 50,
+            np.float64(model.dt))
+    with torch.inference_mode():
+        num = rollout_entries(*args, heading_prior=True, engine="numpy")
+        ref = rollout_entries(*args, heading_prior=True, engine="torch")
+    assert num[0].dtype == torch.float32 and num[1].dtype == torch.float32
+    np.testing.assert_allclose(num[0].numpy(), ref[0].numpy(), atol=1e-3)
+    np.testing.assert_allclose(num[1].numpy(), ref[1].numpy(), atol=1e-3)
+
+
 def test_rollout_engine_choice(fitted_casnsc3, small_dataset):
     from bayes_casnsc.casnsc.rollout import NUMPY_MAX_ROWS, rollout_entries, uses_numpy
 

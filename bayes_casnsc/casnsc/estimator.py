@@ -321,6 +321,7 @@ class CASNSC(Estimator):
         else:
             idle += _BEHAVIOURS_ONLY
         if not (self._behaviours or len(self._prior_options()) > 1
+                or len(self._speed_options()) > 1
                 or (self.transition_model == "bayes" and self.temper)):
             idle += ("held_out_folds",)  # nothing is held out
         wasted = sorted(set(idle) & set(self.non_default_params()))
@@ -394,7 +395,8 @@ class CASNSC(Estimator):
         bayes = self.transition_model == "bayes"
         priors = self._prior_options()
         held = {p: [] for p in priors}
-        if len(priors) > 1 or self._behaviours or (bayes and self.temper):
+        if (len(priors) > 1 or len(self._speed_options()) > 1 or self._behaviours
+                or (bayes and self.temper)):
             held = self._held_out(stage.tracks, scene, priors)
         # every (prior mean, rollout speed) pair is tempered and scored on the same inner
         # models; a speed re-predicts them (selection.with_rollout_speed), nothing is refitted
@@ -476,7 +478,8 @@ class CASNSC(Estimator):
         self._validate_params()
         bayes = self.transition_model == "bayes"
         priors = self._prior_options()
-        held = len(priors) > 1 or bool(self._behaviours) or (bayes and self.temper)
+        held = (len(priors) > 1 or len(self._speed_options()) > 1 or bool(self._behaviours)
+                or (bayes and self.temper))
         folds = int(self.held_out_folds)
         share = 0.8 if folds <= 1 else (folds - 1) / folds
         return (1.0 + bayes) * (1.0 + held * folds * len(priors) * share)
@@ -800,6 +803,12 @@ class CASNSC(Estimator):
             torch.as_tensor(obs.speed[sped], **kw), torch.as_tensor(obs.start[sped], **kw),
             H, self.dt, memory_mb, heading_prior=self._heading_prior)
         if self.speed_spread == "training":
+            if self.speed_std_ is None or len(self.speed_std_) != H:
+                raise ParameterError(
+                    "speed_spread='training' reads the spread fitted with the model "
+                    f"(speed_std_ {None if self.speed_std_ is None else len(self.speed_std_)} "
+                    f"steps, the horizon has {H}): refit after changing speed_spread or "
+                    "horizon_s")
             std_e = with_speed_spread(std_e, torch.as_tensor(self.speed_std_, **kw))
         elif self.speed_spread == "observed":
             t = torch.as_tensor(self.dt * np.arange(1, H + 1), **kw)

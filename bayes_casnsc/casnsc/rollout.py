@@ -193,10 +193,11 @@ def rollout_entries(entries: GPEntries, program, p0: torch.Tensor, ped: torch.Te
     paths : (E, c, H, 2) and std : (E, c, H)
     """
     E, c = ped.shape
+    dt = float(dt)  # a numpy float64 would promote a float32 numpy loop
     if engine == "auto":
         engine = "numpy" if uses_numpy(program, E * c, p0.device) else "torch"
     if engine == "numpy":
-        if not uses_numpy(program, 0, p0.device):
+        if not (uses_numpy(program, 0, p0.device) and entries.C.device.type == "cpu"):
             raise ParameterError("engine='numpy' needs a CPU bank and an array-generic "
                                  "feature program (program.arrays)")
         with np.errstate(divide="ignore", invalid="ignore"):  # see next_direction

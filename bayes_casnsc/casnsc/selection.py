@@ -110,6 +110,7 @@ def with_rollout_speed(held_out: Sequence[tuple[object, object]], rule: str) -> 
     ``rollout_speed_`` differs)."""
     out = []
     for model, val in held_out:
+        model.__dict__.setdefault("_bank_cache", {})  # one bank for the model and its copies
         m = copy.copy(model)
         m.rollout_speed_ = rule
         out.append((m, val))

@@ -272,9 +272,8 @@ class GPEntries:
         if not self._unit_scale:
             X = X * inv_scale[:, None, :]
         if ones is None:
-            ones = xp.ones(X.shape[:-1] + (1,), dtype=X.dtype)
-            if xp is torch:
-                ones = ones.to(X.device)
+            ones = (xp.ones(X.shape[:-1] + (1,), dtype=X.dtype) if xp is np else
+                    torch.ones(X.shape[:-1] + (1,), dtype=X.dtype, device=X.device))
         return xp.concatenate([X, ones, X * X], -1)
 
     @cached_property

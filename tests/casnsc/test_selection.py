@@ -125,3 +125,14 @@ def test_auto_rollout_speed_is_the_model_fitted_with_its_choice(small_dataset, t
     loaded = CASNSC.load(auto.save(tmp_path / "m.pt"))
     assert loaded.rollout_speed_ == auto.rollout_speed_
     assert loaded.speed_scores_ == auto.speed_scores_
+
+
+def test_auto_rollout_speed_holds_out_tracks_even_for_the_count_model(small_dataset):
+    """Nothing else holds tracks out for CASNSC-3 with counts: ``"auto"`` does, so its choice
+    is made, not defaulted."""
+    from conftest import TEST_FIT
+
+    m = CASNSC(feature_set="casnsc3", rollout_speed="auto", **TEST_FIT).fit(
+        small_dataset.train[:60], small_dataset.scene)
+    assert set(m.speed_scores_) == {"mean", "chord"} and m.rollout_speed_ in m.speed_scores_
+    assert m.fit_cost() > CASNSC(feature_set="casnsc3").fit_cost()

@@ -98,3 +98,8 @@ def test_estimator_std_carries_the_spread(spread, small_dataset, tmp_path):
         np.testing.assert_array_equal(loaded.speed_std_, b.speed_std_)
     with pytest.raises(ValueError, match="speed_spread"):
         CASNSC(speed_spread=True).fit(small_dataset.train)
+    if spread == "observed":  # switched after fitting: no spread was fitted
+        w = decision_windows(small_dataset, 1)[0]
+        with pytest.raises(ValueError, match="refit"):
+            b.set_params(speed_spread="training").predict(w.observed, small_dataset.scene,
+                                                          w.t_now)
