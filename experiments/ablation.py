@@ -21,7 +21,7 @@ windows added to the pattern candidates' std (``speed_spread="training"``; SinD 
 ``chord speed observed spread``: the same with the speed error read from each observation's
 mean and chord speeds (``speed_spread="observed"``; SinD only); ``auto speed observed
 spread``: that spread, the speed chosen between the two on the inner split's held-out cases
-(``rollout_speed="auto"``; SinD only); ``pattern
+(``rollout_speed="auto"``; SinD and synthetic); ``pattern
 agreement``: the behaviour categorical also reads the share of the patterns' weight that
 agrees with keeping on (``behaviour_agreement=True``); ``behaviours first``: the behaviour
 categorical's windows labelled with a correct behaviour before any pattern candidate
@@ -106,7 +106,8 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
         keep = ("CVM", "B-CASNSC-3") if SMOKE else (
             "CVM", "ASNSC-CV", "B-CASNSC-3", "B-CASNSC-3 CV mean", "B-CASNSC-3 corner frame",
             "B-CASNSC-3 +turns", "B-CASNSC-3 corner behaviour context",
-            "B-CASNSC-3 behaviours first", "B-CASNSC-3 pattern agreement")
+            "B-CASNSC-3 behaviours first", "B-CASNSC-3 pattern agreement",
+            "B-CASNSC-3 auto speed observed spread")
         rows = {k: rows[k] for k in keep}
         if synthetic_tracks is not None:
             rows = {"CVM": rows.pop("CVM"),

@@ -1611,6 +1611,22 @@ def sec_ablation(inp: dict) -> list[str]:
                          "mean, was chosen otherwise)")
             chose.append(f"{name}: {kind}")
         below = at_or_below_cvm(m)
+        synthetic = ""
+        try:
+            t = tabs.get("ablation_synthetic_decision.json")
+            synthetic = (
+                f"On the synthetic intersection (decision protocol) "
+                f"{num(val(t, m, 'accuracy_pct'), 1)}% (turning "
+                f"{num(val(t, m, 'accuracy_pct', 'turning'), 1)}%), NLL {num(val(t, m, 'nll'), 2)}"
+                f", ECE {num(val(t, m, 'ece'), 3)} against the default's "
+                f"{num(val(t, 'B-CASNSC-3', 'accuracy_pct'), 1)}% "
+                f"({num(val(t, 'B-CASNSC-3', 'accuracy_pct', 'turning'), 1)}%), "
+                f"{num(val(t, 'B-CASNSC-3', 'nll'), 2)}, {num(val(t, 'B-CASNSC-3', 'ece'), 3)}; "
+                f"a synthetic fold's mean fit took {num(mean_fit(t, m), 0)} s against "
+                f"{num(mean_fit(t, 'B-CASNSC-3'), 0)} s (separate runs; each speed re-predicts the "
+                "held-out cases for both prior means and tempers them). ")
+        except Missing:
+            pass
         return bullet(
             f"`{m}` (`rollout_speed=\"auto\", speed_spread=\"observed\"`: the observed spread, "
             "and the speed chosen between the paper's mean and the chord speed on the inner "
@@ -1622,8 +1638,10 @@ def sec_ablation(inp: dict) -> list[str]:
             + ". "
             + (f"Within {' and '.join(below)} its top-candidate FDE is at or below CVM's. "
                if below else "")
-            + "The rule reads the training tracks only; with it the spread could become the "
-            "default, which needs every B-CASNSC-3 table rerun (not done here).")
+            + synthetic + "The rule reads the training tracks only. The spread is not "
+            "chosen by it: a default would choose the spread on the training folds too (it "
+            "changes the std only, so it is cheap to score), and needs every B-CASNSC-3 table "
+            "rerun (not done here).")
 
     def behaviours_first() -> list[str]:
         m = "B-CASNSC-3 behaviours first"
