@@ -195,14 +195,15 @@ def observe(tracks: Sequence[Track], fs: FeatureSet, scene, t_now, *, dt: float,
     kw = dict(dtype=dtype, device=device)
     X = fs(xy.reshape(-1, 2), ts.reshape(-1), scene)  # (P*n, d)
     U = velocity_targets(xy, u, fs.rotations(xy.reshape(-1, 2), scene), heading_prior)
+    by_rule = {r: rollout_speed(xy, dt, speed, moving, r) for r in ("mean", "chord")}  # (P,)
     return Observation(
         xy=xy, t=ts, X=torch.as_tensor(X, **kw).reshape(P, n, -1),
         U=torch.as_tensor(U, **kw).reshape(P, n, 2),
         mask=torch.as_tensor(likelihood_mask(moving), device=device),
-        speed=rollout_speed(xy, dt, speed, moving, speed_rule), start=start_direction(xy),
-        t_now=tn,
-        pace_change=np.abs(rollout_speed(xy, dt, speed, moving, "mean")
-                           - rollout_speed(xy, dt, speed, moving, "chord")))
+        speed=(by_rule[speed_rule] if speed_rule in by_rule
+               else rollout_speed(xy, dt, speed, moving, speed_rule)),  # (an unknown rule raises)
+        start=start_direction(xy), t_now=tn,
+        pace_change=np.abs(by_rule["mean"] - by_rule["chord"]))
 
 
 def source_log_likelihoods(uni: GPEntries, uni_k: Sequence[int], K: int, obs: Observation,
