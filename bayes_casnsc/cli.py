@@ -289,7 +289,8 @@ def model_info(model) -> dict:
             "behaviours": (None if model.behaviour_model_ is None
                            else list(model.behaviour_model_.categories_)),
             "prior_mean": model.prior_mean_, "prior_mean_scores": model.selection_scores_,
-            "rollout_speed": model.rollout_speed_, "rollout_speed_scores": model.speed_scores_,
+            "rollout_speed": model.rollout_speed_, "speed_spread": model.speed_spread_,
+            "rollout_scores": model.speed_scores_,
             "novelty": None if model.novelty_ is None else model.novelty_.to_dict(),
             "trained_on": {k: v for k, v in model.provenance_.items() if k != "scene"},
             "scene": (None if not model.provenance_.get("scene") else

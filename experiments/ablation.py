@@ -3,7 +3,10 @@
 Rows: ``CVM``; the paper's ``ASNSC`` and ``CASNSC-3`` (count weights, zero prior mean);
 ``ASNSC-CV`` (no map: ASNSC + constant-velocity prior mean + keep-going); ``B-CASNSC-3`` (the
 project's model with its defaults: Bayesian transitions, keep-going and waiting as
-categories, the prior mean chosen on held-out training tracks, ``prior_mean="auto"``);
+categories, the prior mean, the rollout speed and the speed spread chosen on held-out
+training tracks, ``prior_mean="auto"``, ``rollout_speed="auto"``, ``speed_spread="auto"``);
+``B-CASNSC-3 mean speed`` (the same with the paper's mean speed and no speed spread fixed:
+the default before 2026-12-17's second change, beside which the rows measured before it read);
 ``B-CASNSC-3 CV mean`` (the same with the constant-velocity prior mean fixed); and that with
 one component off: ``-wait`` (keep-going only), ``-behaviours`` (neither keep-going nor
 waiting), ``-prior-mean`` (the zero prior mean); ``motion-only behaviours``: the behaviour
@@ -15,13 +18,13 @@ training windows that turn); ``corner behaviour context``: the behaviour categor
 reads the corner's signals and curbs (``behaviour_context=("signals", "curbs")``; the default
 reads them only where they predict held-out training tracks' labels); ``chord speed``: the
 pattern candidates rolled out at the constant-velocity model's speed over the last 0.5 s
-instead of the paper's mean observed speed (``rollout_speed="chord"``; SinD only); ``chord
-speed spread``: the same, with the constant-velocity model's speed error on the training
+instead of the paper's mean observed speed, without a speed spread (``rollout_speed="chord"``,
+``speed_spread="none"``; SinD only); ``chord speed spread``: the same, with the constant-velocity model's speed error on the training
 windows added to the pattern candidates' std (``speed_spread="training"``; SinD only);
 ``chord speed observed spread``: the same with the speed error read from each observation's
 mean and chord speeds (``speed_spread="observed"``; SinD only); ``auto speed observed
-spread``: that spread, the speed chosen between the two on the inner split's held-out cases
-(``rollout_speed="auto"``; SinD and synthetic); ``pattern
+spread``: that spread always, the speed chosen between the two on the inner split's held-out
+cases (``rollout_speed="auto"``, ``speed_spread="observed"``; SinD and synthetic); ``pattern
 agreement``: the behaviour categorical also reads the share of the patterns' weight that
 agrees with keeping on (``behaviour_agreement=True``); ``behaviours first``: the behaviour
 categorical's windows labelled with a correct behaviour before any pattern candidate
@@ -30,7 +33,8 @@ fits with the estimator's
 defaults otherwise (``n_atoms="auto"``) and the same folds and seed. On the synthetic
 intersection, whose fits are 3-4 times slower, only ``CVM``, ``Oracle`` (the simulator's
 route probabilities: the best any predictor can reach), ``ASNSC-CV``, ``B-CASNSC-3``,
-``B-CASNSC-3 CV mean``, ``B-CASNSC-3 corner frame``, ``B-CASNSC-3 +turns``,
+``B-CASNSC-3 mean speed``, ``B-CASNSC-3 CV mean``, ``B-CASNSC-3 corner frame``,
+``B-CASNSC-3 +turns``,
 ``B-CASNSC-3 corner behaviour context``, ``B-CASNSC-3 behaviours first`` and
 ``B-CASNSC-3 pattern agreement``.
 
@@ -63,7 +67,7 @@ REPO = Path(__file__).resolve().parents[1]
 RECORDINGS = ("Chongqing/6_22_NR_1", "Changchun/changchun_pudong_507_009")
 #: The estimator defaults a row was measured with (``defaults`` of each row, so that a
 #: merged file tells rows measured before a change of the defaults from those after it).
-DEFAULTS = "2026-12-17: behaviour_context chosen on the labelled windows"
+DEFAULTS = "2026-12-17: rollout_speed and speed_spread chosen on the inner split"
 #: Worker processes of the cross-validation (the numbers do not depend on it).
 JOBS = int(os.environ.get("BAYES_CASNSC_JOBS", "2"))
 
@@ -81,6 +85,7 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
         "ASNSC-CV": lambda: CASNSC(prior_mean="constant_velocity", behaviours=("keep",), **kw),
         "CASNSC-3": lambda: CASNSC(feature_set="casnsc3", **kw),
         "B-CASNSC-3": lambda: CASNSC(**b3),
+        "B-CASNSC-3 mean speed": lambda: CASNSC(rollout_speed="mean", speed_spread="none", **b3),
         "B-CASNSC-3 CV mean": lambda: CASNSC(**cv),
         "B-CASNSC-3 -wait": lambda: CASNSC(behaviours=("keep",), **cv),
         "B-CASNSC-3 -behaviours": lambda: CASNSC(behaviours=(), **cv),
@@ -91,7 +96,8 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
                                             **b3),
         "B-CASNSC-3 corner behaviour context": lambda: CASNSC(
             behaviour_context=("signals", "curbs"), **b3),
-        "B-CASNSC-3 chord speed": lambda: CASNSC(rollout_speed="chord", **b3),
+        "B-CASNSC-3 chord speed": lambda: CASNSC(rollout_speed="chord", speed_spread="none",
+                                                 **b3),
         "B-CASNSC-3 chord speed spread": lambda: CASNSC(rollout_speed="chord",
                                                         speed_spread="training", **b3),
         "B-CASNSC-3 chord speed observed spread": lambda: CASNSC(
@@ -104,7 +110,7 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
     }
     if SMOKE or synthetic_tracks is not None:  # 3-4x slower fits: the headline rows only
         keep = ("CVM", "B-CASNSC-3") if SMOKE else (
-            "CVM", "ASNSC-CV", "B-CASNSC-3", "B-CASNSC-3 CV mean", "B-CASNSC-3 corner frame",
+            "CVM", "ASNSC-CV", "B-CASNSC-3", "B-CASNSC-3 mean speed", "B-CASNSC-3 CV mean", "B-CASNSC-3 corner frame",
             "B-CASNSC-3 +turns", "B-CASNSC-3 corner behaviour context",
             "B-CASNSC-3 behaviours first", "B-CASNSC-3 pattern agreement",
             "B-CASNSC-3 auto speed observed spread")

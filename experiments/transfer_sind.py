@@ -54,12 +54,15 @@ def main(argv: list[str]) -> int:
     methods = {k: methods[k] for k in names}
     if not SMOKE:  # B-CASNSC-3 with one option changed (the ablation's rows of these names):
         # the behaviour categorical without the scene context (as ASNSC-CV's) or always with
-        # it (the default chooses on its labelled windows), the patterns rolled out at the
+        # it (the default chooses on its labelled windows), the paper's mean speed without a
+        # speed spread (the default before the speed and spread were chosen), the patterns
+        # rolled out at the
         # constant-velocity model's speed (and its speed error in the std), the label windows
         # labelled behaviours first
-        variants = {"motion-only behaviours": dict(behaviour_context=()),
+        variants = {"mean speed": dict(rollout_speed="mean", speed_spread="none"),
+                    "motion-only behaviours": dict(behaviour_context=()),
                     "corner behaviour context": dict(behaviour_context=("signals", "curbs")),
-                    "chord speed": dict(rollout_speed="chord"),
+                    "chord speed": dict(rollout_speed="chord", speed_spread="none"),
                     "chord speed spread": dict(rollout_speed="chord", speed_spread="training"),
                     "chord speed observed spread": dict(rollout_speed="chord",
                                                         speed_spread="observed"),

@@ -92,12 +92,13 @@ def test_rollout_speed_rules_have_known_answers():
 def test_the_chord_speed_makes_a_slowing_pedestrian_keep_on_as_cvm(cv_casnsc3, small_dataset,
                                                                    tmp_path):
     """Known answer away from the data: with ``rollout_speed="chord"`` every candidate is the
-    constant-velocity model's path; the default (``"mean"``, the paper's) rolls out at the
-    mean observed speed. The choice survives save and load."""
+    constant-velocity model's path; the default with the counts (``"auto"``: the paper's
+    ``"mean"``) rolls out at the mean observed speed. The choice survives save and load."""
     tr, t = _slowing_walk_far_away()
     h = np.arange(1, 51)[:, None] * 0.1
     _, speed, moving = unit_velocity(tr.xy, 0.1, cv_casnsc3.min_speed)
-    assert cv_casnsc3.rollout_speed == "mean"
+    assert cv_casnsc3.rollout_rule == "mean"  # "auto" is the paper's with the counts
+    default = cv_casnsc3.rollout_speed
     slow = cv_casnsc3.predict(tr, small_dataset.scene, float(t[-1]))
     step = float(observed_speed(speed, moving)) * 0.1
     np.testing.assert_allclose(np.linalg.norm(np.diff(slow.paths[0], axis=0), axis=1), step,
@@ -112,6 +113,6 @@ def test_the_chord_speed_makes_a_slowing_pedestrian_keep_on_as_cvm(cv_casnsc3, s
         for win in decision_windows(small_dataset, 2):  # the reference follows the rule
             assert_predict_matches_loop(chord, win, small_dataset.scene)
     finally:
-        cv_casnsc3.set_params(rollout_speed="mean")
+        cv_casnsc3.set_params(rollout_speed=default)
     with pytest.raises(ParameterError, match="rollout_speed must be one of"):
         CASNSC(rollout_speed="last").fit(small_dataset.train)

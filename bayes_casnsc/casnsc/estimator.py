@@ -56,11 +56,13 @@ from .provenance import check_scene, model_provenance
 from .rollout import SPEED_SPREADS, observed_speed_spread, rollout_entries, with_speed_spread
 from .selection import (
     ROLLOUT_SPEED_OPTIONS,
+    SPEED_SPREAD_OPTIONS,
     Selection,
     choose_option,
     choose_prior_mean,
     held_out_scores,
-    with_rollout_speed,
+    rollout_label,
+    with_rollout,
 )
 from .tempering import Tempering, fit_tempering, inner_split
 
@@ -135,24 +137,26 @@ class CASNSC(Estimator):
         residuals from the heading a prediction would start from at each training sample
         (:func:`~bayes_casnsc.kinematics.causal_heading`), which leaves the GP algebra and
         the bank unchanged; used in source selection, candidate likelihoods and rollouts
-    rollout_speed : ``"mean"`` (default, the paper: the mean speed of the observed moving
-        samples) or ``"chord"`` (the constant-velocity model's speed over the last 0.5 s, as
-        the ``keep`` behaviour's): the speed the pattern candidates are rolled out at
-        (:func:`~bayes_casnsc.kinematics.rollout_speed`; measured in
-        ``experiments/README.md``, the ``chord speed`` rows), or ``"auto"``: chosen between
-        the two on the inner split's held-out cases by the prior mean's rule
-        (:mod:`~bayes_casnsc.casnsc.selection`; the paper's ``"mean"`` where nothing is held
-        out); the choice is ``rollout_speed_``, the rule predictions use ``rollout_rule``
-    speed_spread : ``"none"`` (default), ``"training"`` or ``"observed"``. The pattern
-        candidates' positional std also holds a speed error: ``std_h = s sqrt(sigma_GP,h^2 +
-        sigma_v,h^2)``, ``s`` the std factor, with ``sigma_v`` the along-track RMS residual of
-        constant velocity on the training windows that do not stop (``"training"``,
-        :func:`~bayes_casnsc.casnsc.fitting.fit_speed_spread`, kept in ``speed_std_``) or
-        ``t_h |s_mean - s_chord| / sqrt(2)`` from the observation's own two speeds
-        (``"observed"``, :func:`~bayes_casnsc.casnsc.rollout.observed_speed_spread`). Meant
-        with ``rollout_speed="chord"``, where the patterns keep the constant-velocity
-        model's speed and so its error (measured in ``experiments/README.md``, the ``spread``
-        rows)
+    rollout_speed : ``"auto"`` (default), ``"mean"`` (the paper: the mean speed of the
+        observed moving samples) or ``"chord"`` (the constant-velocity model's speed over the
+        last 0.5 s, as the ``keep`` behaviour's): the speed the pattern candidates are rolled
+        out at (:func:`~bayes_casnsc.kinematics.rollout_speed`; measured in
+        ``experiments/README.md``, the ``chord speed`` rows). ``"auto"`` chooses between the
+        two, jointly with ``speed_spread``, on the inner split's held-out cases by the prior
+        mean's rule (:mod:`~bayes_casnsc.casnsc.selection`) with the Bayesian transition
+        model, and is the paper's ``"mean"`` with the counts or where nothing is held out;
+        the choice is ``rollout_speed_``, the rule predictions use ``rollout_rule``
+    speed_spread : ``"auto"`` (default), ``"none"``, ``"training"`` or ``"observed"``. The
+        pattern candidates' positional std also holds a speed error: ``std_h = s
+        sqrt(sigma_GP,h^2 + sigma_v,h^2)``, ``s`` the std factor, with ``sigma_v`` the
+        along-track RMS residual of constant velocity on the training windows that do not
+        stop (``"training"``, :func:`~bayes_casnsc.casnsc.fitting.fit_speed_spread`, kept in
+        ``speed_std_``) or ``t_h |s_mean - s_chord| / sqrt(2)`` from the observation's own
+        two speeds (``"observed"``, :func:`~bayes_casnsc.casnsc.rollout.observed_speed_spread`;
+        measured in ``experiments/README.md``, the ``spread`` rows); ``"none"`` is the
+        paper's. ``"auto"`` chooses between ``"none"`` and ``"observed"`` with the speed (the
+        paper's ``"none"`` with the counts); the choice is ``speed_spread_``, the spread
+        predictions use ``spread_rule``
     behaviours : ``"auto"`` (default: ``("keep", "wait")`` with ``transition_model="bayes"``,
         none with the counts) or a sequence of ``"keep"`` / ``"wait"`` / ``"left"`` /
         ``"right"``: candidates beside the patterns, keeping on at constant velocity,
@@ -199,9 +203,9 @@ class CASNSC(Estimator):
     transitions_ : (K, K) int array, T; ends_ : (K,) int array
     gps_ : dict ``(i, j) -> GPPosterior`` (``(k, k)`` are the unitary patterns)
     prior_mean_ : str, the prior mean fitted with
-    rollout_speed_ : str, the rollout speed rule fitted with (``rollout_speed``, or the choice
-        of ``"auto"``); speed_scores_ : dict rule -> held-out figures of that choice (empty
-        when nothing was chosen)
+    rollout_speed_, speed_spread_ : str, the rollout speed rule and the speed spread fitted
+        with (the parameter, or the choice of ``"auto"``); speed_scores_ : dict
+        ``"speed/spread"`` -> held-out figures of that choice (empty when nothing was chosen)
     selection_scores_ : dict prior mean -> held-out figures of the ``"auto"`` choice
         (:class:`~bayes_casnsc.casnsc.selection.Selection`; empty when nothing was chosen)
     transition_model_ : BayesianTransitionModel or None
@@ -230,7 +234,7 @@ class CASNSC(Estimator):
                  transition_features: tuple[str, ...] = ("signals",),
                  transition_config: Any = None, temper: bool = True,
                  marginalize_source: bool = False, prior_mean: str = "auto",
-                 rollout_speed: str = "mean", speed_spread: str = "none",
+                 rollout_speed: str = "auto", speed_spread: str = "auto",
                  behaviours: Any = "auto",
                  behaviour_context: Any = "auto",
                  held_out_folds: int = 1, seed: int = 0,
@@ -300,7 +304,7 @@ class CASNSC(Estimator):
         check_choice("transition_model", self.transition_model, ("counts", "bayes"))
         check_choice("prior_mean", self.prior_mean, PRIOR_MEANS)
         check_choice("rollout_speed", self.rollout_speed, (*ROLLOUT_SPEEDS, "auto"))
-        check_choice("speed_spread", self.speed_spread, SPEED_SPREADS)
+        check_choice("speed_spread", self.speed_spread, (*SPEED_SPREADS, "auto"))
         check_choice("behaviour_labels", self.behaviour_labels, LABEL_RULES)
         check_choice("frame", self.frame, FRAMES)
         if not (isinstance(self.behaviours, str) and self.behaviours == "auto"):
@@ -321,7 +325,7 @@ class CASNSC(Estimator):
         else:
             idle += _BEHAVIOURS_ONLY
         if not (self._behaviours or len(self._prior_options()) > 1
-                or len(self._speed_options()) > 1
+                or len(self._rollout_options()) > 1
                 or (self.transition_model == "bayes" and self.temper)):
             idle += ("held_out_folds",)  # nothing is held out
         wasted = sorted(set(idle) & set(self.non_default_params()))
@@ -383,8 +387,8 @@ class CASNSC(Estimator):
         stage = given[0] if given is not None else self.learn_dictionary(tracks, scene)
         seg = stage.segmentation
         self.__dict__.pop("_bank_cache", None)
-        for name in ("prior_mean_", "selection_scores_", "rollout_speed_", "speed_scores_",
-                     "_scene_checks"):
+        for name in ("prior_mean_", "selection_scores_", "rollout_speed_", "speed_spread_",
+                     "speed_scores_", "_scene_checks"):
             self.__dict__.pop(name, None)
         self.grid_ = stage.grid
         self.atoms_ = stage.dictionary.atoms_
@@ -395,40 +399,40 @@ class CASNSC(Estimator):
         bayes = self.transition_model == "bayes"
         priors = self._prior_options()
         held = {p: [] for p in priors}
-        if (len(priors) > 1 or len(self._speed_options()) > 1 or self._behaviours
-                or (bayes and self.temper)):
+        options = self._rollout_options()  # (speed, spread) pairs
+        if len(priors) > 1 or len(options) > 1 or self._behaviours or (bayes and self.temper):
             held = self._held_out(stage.tracks, scene, priors)
-        # every (prior mean, rollout speed) pair is tempered and scored on the same inner
-        # models; a speed re-predicts them (selection.with_rollout_speed), nothing is refitted
-        speeds = self._speed_options()
+        # every (prior mean, speed, spread) is tempered and scored on the same inner models;
+        # a speed or a spread re-predicts them (selection.with_rollout), nothing is refitted
 
-        def pairs(p: str, speed: str) -> list:
-            return held[p] if len(speeds) == 1 else with_rollout_speed(held[p], speed)
+        def pairs(p: str, opt: tuple[str, str]) -> list:
+            return held[p] if len(options) == 1 else with_rollout(held[p], *opt)
 
-        temperings = {(p, sp): (fit_tempering(pairs(p, sp), scene)
-                                if bayes and self.temper and held[p] else Tempering())
-                      for p in priors for sp in speeds}
+        temperings = {(p, o): (fit_tempering(pairs(p, o), scene)
+                               if bayes and self.temper and held[p] else Tempering())
+                      for p in priors for o in options}
         scored: dict = {}
 
-        def scores(p: str, speed: str) -> dict:
-            if (p, speed) not in scored:
-                scored[p, speed] = held_out_scores(pairs(p, speed), scene, temperings[p, speed])
-            return scored[p, speed]
+        def scores(p: str, opt: tuple[str, str]) -> dict:
+            if (p, opt) not in scored:
+                scored[p, opt] = held_out_scores(pairs(p, opt), scene, temperings[p, opt])
+            return scored[p, opt]
 
         can_score = all(held.values())
-        by_speed = {}  # the prior mean each speed would choose
-        for sp in speeds:
-            by_speed[sp] = Selection(priors[0])
+        by_option = {}  # the prior mean each (speed, spread) would choose
+        for o in options:
+            by_option[o] = Selection(priors[0])
             if len(priors) > 1 and can_score:
-                by_speed[sp] = choose_prior_mean(priors, [scores(p, sp) for p in priors])
-        speed_choice = Selection(speeds[0])
-        if len(speeds) > 1 and can_score:
-            speed_choice = choose_option(speeds, [scores(by_speed[sp].chosen, sp)
-                                                  for sp in speeds])
-        self.rollout_speed_ = speed_choice.chosen
-        self.speed_scores_ = speed_choice.scores
-        self.prior_mean_ = by_speed[self.rollout_speed_].chosen
-        self.selection_scores_ = by_speed[self.rollout_speed_].scores
+                by_option[o] = choose_prior_mean(priors, [scores(p, o) for p in priors])
+        labels = [rollout_label(*o) for o in options]
+        choice = Selection(labels[0])
+        if len(options) > 1 and can_score:
+            choice = choose_option(labels, [scores(by_option[o].chosen, o) for o in options])
+        chosen = options[labels.index(choice.chosen)]
+        self.rollout_speed_, self.speed_spread_ = chosen
+        self.speed_scores_ = choice.scores
+        self.prior_mean_ = by_option[chosen].chosen
+        self.selection_scores_ = by_option[chosen].scores
         self.gps_ = fit_patterns(stage.tracks, scene, seg, fs, dt=self.dt,
                                  min_speed=self.min_speed, max_points=self.max_points_per_gp,
                                  n_iter=self.gp_iters, heading_prior=self._heading_prior,
@@ -447,8 +451,8 @@ class CASNSC(Estimator):
         self.speed_std_ = (fit_speed_spread(stage.tracks, dt=self.dt, obs_s=self.obs_s,
                                             horizon_s=self.horizon_s)
                            if self.speed_spread == "training" else None)
-        held_out = pairs(self.prior_mean_, self.rollout_speed_)
-        tempering = temperings[self.prior_mean_, self.rollout_speed_]
+        held_out = pairs(self.prior_mean_, chosen)
+        tempering = temperings[self.prior_mean_, chosen]
         if self._behaviours:
             self.behaviour_model_ = self._fit_behaviours(fs, stage.tracks, scene, held_out,
                                                          tempering.temperature)
@@ -478,7 +482,7 @@ class CASNSC(Estimator):
         self._validate_params()
         bayes = self.transition_model == "bayes"
         priors = self._prior_options()
-        held = (len(priors) > 1 or len(self._speed_options()) > 1 or bool(self._behaviours)
+        held = (len(priors) > 1 or len(self._rollout_options()) > 1 or bool(self._behaviours)
                 or (bayes and self.temper))
         folds = int(self.held_out_folds)
         share = 0.8 if folds <= 1 else (folds - 1) / folds
@@ -494,12 +498,35 @@ class CASNSC(Estimator):
         self._check_fitted()
         return self.rollout_speed_
 
+    @property
+    def spread_rule(self) -> str:
+        """The speed spread predictions use: ``speed_spread``, or with ``"auto"`` the fitted
+        choice ``speed_spread_`` (switchable by ``set_params`` as :attr:`rollout_rule`)."""
+        if self.speed_spread != "auto":
+            return self.speed_spread
+        self._check_fitted()
+        return self.speed_spread_
+
     def _speed_options(self) -> tuple[str, ...]:
-        """The rollout speeds ``fit`` chooses among: :data:`~.selection.ROLLOUT_SPEED_OPTIONS`
-        with ``rollout_speed="auto"``, else the one given."""
-        if self.rollout_speed == "auto":
-            return ROLLOUT_SPEED_OPTIONS
-        return (self.rollout_speed,)
+        """The rollout speeds ``fit`` chooses among: with ``rollout_speed="auto"``
+        :data:`~.selection.ROLLOUT_SPEED_OPTIONS` for the Bayesian transition model and the
+        paper's ``"mean"`` for the counts (as ``prior_mean="auto"``), else the one given."""
+        if self.rollout_speed != "auto":
+            return (self.rollout_speed,)
+        return ROLLOUT_SPEED_OPTIONS if self.transition_model == "bayes" else ("mean",)
+
+    def _spread_options(self) -> tuple[str, ...]:
+        """The speed spreads ``fit`` chooses among: with ``speed_spread="auto"``
+        :data:`~.selection.SPEED_SPREAD_OPTIONS` for the Bayesian transition model and the
+        paper's ``"none"`` for the counts, else the one given."""
+        if self.speed_spread != "auto":
+            return (self.speed_spread,)
+        return SPEED_SPREAD_OPTIONS if self.transition_model == "bayes" else ("none",)
+
+    def _rollout_options(self) -> list[tuple[str, str]]:
+        """The ``(rollout speed, speed spread)`` pairs ``fit`` chooses among, the defaults
+        first."""
+        return [(sp, spr) for sp in self._speed_options() for spr in self._spread_options()]
 
     def _prior_options(self) -> tuple[str, ...]:
         """The prior means ``fit`` chooses among (:mod:`~.selection`), the project's default
@@ -529,6 +556,10 @@ class CASNSC(Estimator):
             return out
         defaults = self._param_defaults()
         over = {"progress": False, "behaviours": (), "held_out_folds": 1,
+                # the first speed and spread: a copy predicts with each other one
+                # (selection.with_rollout); an "auto" here would hold out again, inside
+                "rollout_speed": self._speed_options()[0],
+                "speed_spread": self._spread_options()[0],
                 **{p: defaults[p] for p in _BEHAVIOURS_ONLY}}
         if self.transition_model == "bayes":
             over["temper"] = False
@@ -802,7 +833,8 @@ class CASNSC(Estimator):
             ent, program, torch.as_tensor(obs.xy[:, -1][sped], **kw), ped_t,
             torch.as_tensor(obs.speed[sped], **kw), torch.as_tensor(obs.start[sped], **kw),
             H, self.dt, memory_mb, heading_prior=self._heading_prior)
-        if self.speed_spread == "training":
+        spread = self.spread_rule
+        if spread == "training":
             if self.speed_std_ is None or len(self.speed_std_) != H:
                 raise ParameterError(
                     "speed_spread='training' reads the spread fitted with the model "
@@ -810,7 +842,7 @@ class CASNSC(Estimator):
                     f"steps, the horizon has {H}): refit after changing speed_spread or "
                     "horizon_s")
             std_e = with_speed_spread(std_e, torch.as_tensor(self.speed_std_, **kw))
-        elif self.speed_spread == "observed":
+        elif spread == "observed":
             t = torch.as_tensor(self.dt * np.arange(1, H + 1), **kw)
             std_e = with_speed_spread(std_e, observed_speed_spread(
                 torch.as_tensor(obs.pace_change[sped], **kw), t))  # (E, c, H)

@@ -79,6 +79,7 @@ def model_state(model) -> dict[str, Any]:
         "novelty": None if model.novelty_ is None else model.novelty_.to_dict(),
         "selection_scores": model.selection_scores_,
         "rollout_speed": model.rollout_speed_,
+        "speed_spread": model.speed_spread_,
         "speed_scores": model.speed_scores_,
     }
 
@@ -161,6 +162,7 @@ def _from_state(cls, state: dict[str, Any]):
     model.selection_scores_ = state.get("selection_scores", {})
     # files written before rollout_speed="auto": the rule of the parameter
     model.rollout_speed_ = state.get("rollout_speed", model._speed_options()[0])
+    model.speed_spread_ = state.get("speed_spread", model._spread_options()[0])
     model.speed_scores_ = state.get("speed_scores", {})
     model.provenance_ = state.get("provenance", {})  # older files: nothing to check against
     nov = state.get("novelty")

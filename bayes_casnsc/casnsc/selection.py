@@ -25,9 +25,12 @@ scored; ties go to the earlier option (the project's default first). Without hel
 the first option is kept.
 
 ``rollout_speed="auto"`` chooses the speed the pattern candidates are rolled out at
-(:data:`ROLLOUT_SPEED_OPTIONS`) by the same rule on the same inner models: the speed changes
-their predictions only, so each option re-predicts the held-out cases (with its own
-tempering, and the prior mean each option would choose) and no model is fitted again.
+(:data:`ROLLOUT_SPEED_OPTIONS`) and ``speed_spread="auto"`` the speed error added to their
+std (:data:`SPEED_SPREAD_OPTIONS`), jointly, by the same rule on the same inner models: both
+change their predictions only, so each ``(speed, spread)`` pair re-predicts the held-out
+cases (with its own tempering, and the prior mean each pair would choose) and no model is
+fitted again (:func:`with_rollout`). The pairs are labelled ``"speed/spread"``
+(:func:`rollout_label`).
 
 The behaviours are not chosen this way: scoring them needs a behaviour categorical
 cross-fitted inside the held-out tracks, which made a fit five times slower, and on every
@@ -47,11 +50,13 @@ from ..scene.scene import Scene
 from .tempering import Tempering, validation_cases
 
 __all__ = ["Selection", "held_out_scores", "choose_option", "choose_prior_mean",
-           "with_rollout_speed", "ROLLOUT_SPEED_OPTIONS"]
+           "with_rollout", "rollout_label", "ROLLOUT_SPEED_OPTIONS", "SPEED_SPREAD_OPTIONS"]
 
 #: The rollout speeds ``rollout_speed="auto"`` chooses between, the paper's first (the same
 #: rule as the prior mean's, on the same held-out cases).
 ROLLOUT_SPEED_OPTIONS = ("mean", "chord")
+#: The speed spreads ``speed_spread="auto"`` chooses between, the paper's (none) first.
+SPEED_SPREAD_OPTIONS = ("none", "observed")
 
 
 @dataclass(frozen=True)
@@ -104,17 +109,26 @@ def held_out_scores(held_out: Sequence[tuple[object, object]], scene: Scene | No
     return out
 
 
-def with_rollout_speed(held_out: Sequence[tuple[object, object]], rule: str) -> list:
-    """``held_out`` with each inner model (fitted with ``rollout_speed="auto"``) replaced by
-    a shallow copy that rolls out at ``rule`` (the fitted state shared; only
-    ``rollout_speed_`` differs)."""
+def with_rollout(held_out: Sequence[tuple[object, object]], speed: str, spread: str) -> list:
+    """``held_out`` with each inner model replaced by a shallow copy that rolls out at
+    ``speed`` with the speed spread ``spread`` (the fitted state shared; only the two
+    parameters and their fitted choices ``rollout_speed_``, ``speed_spread_`` differ).
+
+    The inner models are fitted with the first option of each (``CASNSC._held_out``), so
+    that they hold nothing out themselves."""
     out = []
     for model, val in held_out:
         model.__dict__.setdefault("_bank_cache", {})  # one bank for the model and its copies
         m = copy.copy(model)
-        m.rollout_speed_ = rule
+        m.rollout_speed = m.rollout_speed_ = speed
+        m.speed_spread = m.speed_spread_ = spread
         out.append((m, val))
     return out
+
+
+def rollout_label(speed: str, spread: str) -> str:
+    """The key of a ``(speed, spread)`` pair in ``CASNSC.speed_scores_``: ``"speed/spread"``."""
+    return f"{speed}/{spread}"
 
 
 def choose_prior_mean(options: Sequence[str],

@@ -97,9 +97,10 @@ def test_inner_models_share_the_dictionary_and_transition_model(fitted_bcasnsc3,
 
 
 def test_auto_rollout_speed_is_the_model_fitted_with_its_choice(small_dataset, tmp_path):
-    """``rollout_speed="auto"`` scores both speeds on the inner split's held-out cases (no
-    model refitted) and is the model fitted with the speed it chose: same prior mean,
-    tempering and predictions; saved and loaded with its choice."""
+    """``rollout_speed="auto"`` with ``speed_spread="auto"`` scores every (speed, spread)
+    pair on the inner split's held-out cases (no model refitted) and is the model fitted
+    with the pair it chose: same prior mean, tempering and predictions; saved and loaded
+    with its choice."""
     from conftest import TEST_FIT
     from helpers import decision_windows
 
@@ -108,31 +109,65 @@ def test_auto_rollout_speed_is_the_model_fitted_with_its_choice(small_dataset, t
     kw = dict(feature_set="casnsc3", transition_model="bayes", behaviours=("keep",),
               transition_config=TransitionModelConfig(svi_steps=150, num_samples=50),
               **TEST_FIT)
-    auto = CASNSC(rollout_speed="auto", **kw).fit(small_dataset.train[:60], small_dataset.scene)
+    auto = CASNSC(**kw).fit(small_dataset.train[:60], small_dataset.scene)
+    assert (auto.rollout_speed, auto.speed_spread) == ("auto", "auto")  # the defaults
     assert auto.rollout_speed_ in ("mean", "chord")
-    assert set(auto.speed_scores_) == {"mean", "chord"}
+    assert auto.speed_spread_ in ("none", "observed")
+    assert set(auto.speed_scores_) == {"mean/none", "mean/observed", "chord/none",
+                                       "chord/observed"}
     assert all(v["n_cases"] > 0 for v in auto.speed_scores_.values())
-    fixed = CASNSC(rollout_speed=auto.rollout_speed_, **kw).fit(small_dataset.train[:60],
-                                                               small_dataset.scene)
-    assert fixed.speed_scores_ == {} and fixed.rollout_speed_ == auto.rollout_speed_
+    fixed = CASNSC(rollout_speed=auto.rollout_speed_, speed_spread=auto.speed_spread_,
+                   **kw).fit(small_dataset.train[:60], small_dataset.scene)
+    assert fixed.speed_scores_ == {}
+    assert (fixed.rollout_speed_, fixed.speed_spread_) == (auto.rollout_speed_,
+                                                           auto.speed_spread_)
+    assert (auto.rollout_rule, auto.spread_rule) == (auto.rollout_speed_, auto.speed_spread_)
     assert auto.prior_mean_ == fixed.prior_mean_
     assert (auto.temperature_, auto.std_scale_) == (fixed.temperature_, fixed.std_scale_)
     for w in decision_windows(small_dataset, 2):
         a = auto.predict(w.observed, small_dataset.scene, w.t_now)
         b = fixed.predict(w.observed, small_dataset.scene, w.t_now)
         np.testing.assert_allclose(a.paths, b.paths, atol=1e-9)
+        np.testing.assert_allclose(a.std, b.std, atol=1e-9)
         np.testing.assert_allclose(a.weights, b.weights, atol=1e-9)
     loaded = CASNSC.load(auto.save(tmp_path / "m.pt"))
-    assert loaded.rollout_speed_ == auto.rollout_speed_
+    assert (loaded.rollout_speed_, loaded.speed_spread_) == (auto.rollout_speed_,
+                                                             auto.speed_spread_)
     assert loaded.speed_scores_ == auto.speed_scores_
 
 
-def test_auto_rollout_speed_holds_out_tracks_even_for_the_count_model(small_dataset):
-    """Nothing else holds tracks out for CASNSC-3 with counts: ``"auto"`` does, so its choice
-    is made, not defaulted."""
+def test_auto_rollout_choices_hold_out_once(small_dataset, monkeypatch):
+    """The inner models are fitted with the first speed and spread, so that they do not hold
+    tracks out themselves: one inner split, whatever the number of options."""
     from conftest import TEST_FIT
 
-    m = CASNSC(feature_set="casnsc3", rollout_speed="auto", **TEST_FIT).fit(
-        small_dataset.train[:60], small_dataset.scene)
-    assert set(m.speed_scores_) == {"mean", "chord"} and m.rollout_speed_ in m.speed_scores_
-    assert m.fit_cost() > CASNSC(feature_set="casnsc3").fit_cost()
+    from bayes_casnsc.transitions import TransitionModelConfig
+
+    calls = []
+    original = CASNSC._held_out
+
+    def counted(self, *args, **kwargs):
+        calls.append(self.get_params()["rollout_speed"])
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(CASNSC, "_held_out", counted)
+    CASNSC(feature_set="casnsc3", transition_model="bayes", behaviours=(),
+           prior_mean="constant_velocity",
+           transition_config=TransitionModelConfig(svi_steps=50, num_samples=20),
+           **TEST_FIT).fit(small_dataset.train[:60], small_dataset.scene)
+    assert calls == ["auto"]
+
+
+def test_auto_rollout_is_the_papers_for_the_count_model(small_dataset):
+    """With the counts ``"auto"`` is the paper's mean speed and no spread, as
+    ``prior_mean="auto"`` is the paper's zero mean: nothing is held out for it; an explicit
+    ``rollout_speed="chord"`` is kept."""
+    from conftest import TEST_FIT
+
+    m = CASNSC(feature_set="casnsc3", **TEST_FIT).fit(small_dataset.train[:60],
+                                                     small_dataset.scene)
+    assert (m.rollout_speed_, m.speed_spread_, m.speed_scores_) == ("mean", "none", {})
+    assert (m.rollout_rule, m.spread_rule) == ("mean", "none")
+    assert m.fit_cost() == CASNSC(feature_set="casnsc3", rollout_speed="mean",
+                                  speed_spread="none").fit_cost()
+    assert CASNSC(feature_set="casnsc3", rollout_speed="chord")._speed_options() == ("chord",)
