@@ -484,9 +484,12 @@ def sec_files(inp: dict) -> list[str]:
             "Written before the estimator default of 2026-12-17 (the behaviour categorical's "
             "context chosen on its labelled windows, `behaviour_context=\"auto\"`) and not "
             "rerun since, so their B-CASNSC-3 rows have the corner's signals and curbs always "
-            "read by the behaviour categorical: "
+            "read by the behaviour categorical (and the paper's mean speed without a speed "
+            "spread, the default until the second change of that day): "
             + ", ".join(f"`{f}`" for f in earlier) + ". The ablation files mark each row "
-            "with the defaults it was measured with (`defaults`).")
+            "with the defaults it was measured with (`defaults`). In the two SinD transfer "
+            "files the `B-CASNSC-3 ...` variants were measured with that second default, which "
+            f"their row `{BASE}` holds fixed; `B-CASNSC-3` there has the current defaults.")
     out += para(
         "Every command above also has a fast smoke configuration: the experiment scripts run a "
         "tiny version with `CI` set in the environment, and `reproduce`/`bench` take `--quick`.")
@@ -653,14 +656,16 @@ def sec_synthetic(inp: dict) -> list[str]:
             "honest uncertainty.")
 
     def earlier_defaults() -> list[str]:
+        """When the ablation's B-CASNSC-3 row (same folds) differs from this table's: the
+        table predates the ablation's defaults."""
         t = inp["tables"].get("ablation_synthetic_decision.json")
         b = row_of(t, "B-CASNSC-3")
-        if not b.get("defaults"):
+        if not b.get("defaults") or all(
+                b[k] == val(data, "B-CASNSC-3", k) for k in ("accuracy_pct", "fde_m", "nll", "ece")):
             return []
         return para(
-            "This table was written before the default of "
-            f"{b['defaults'].split(':')[0]} (the behaviour categorical's context chosen on its "
-            "labelled windows); B-CASNSC-3 with the current defaults, on the "
+            "This table was written before the defaults of the ablation's B-CASNSC-3 row "
+            f"(`{b['defaults']}`); B-CASNSC-3 with the current defaults, on the "
             "same folds, is in [the ablation](#synthetic-intersection-decision-protocol): "
             f"{num(b['accuracy_pct'], 1)}% (turning "
             f"{num(val(t, 'B-CASNSC-3', 'accuracy_pct', 'turning'), 1)}%), FDE "
@@ -1308,12 +1313,34 @@ def paired_val(data: dict | None, method: str, key: str, stratum: str | None = N
     return p[key]
 
 
-#: Rows that the default's change of 2026-12-17 does not reach (the baseline, the bound, the
-#: paper's rows, and the rows whose behaviour categorical has no context to choose or a fixed
-#: one).
-UNCHANGED_BY_DEFAULTS = ("CVM", "Oracle", "ASNSC", "CASNSC-3", "ASNSC-CV",
-                         "B-CASNSC-3 -behaviours", "B-CASNSC-3 motion-only behaviours",
-                         "B-CASNSC-3 corner behaviour context")
+#: The ablation rows' default changes, oldest first: the ``defaults`` stamp of the rows
+#: measured after each (``experiments/ablation.py: DEFAULTS``; rows without one predate the
+#: first), and the rows that the change does not reach (they set what it changed, or do not
+#: read it).
+DEFAULT_CHANGES = (
+    ("2026-12-17: behaviour_context chosen on the labelled windows",
+     ("CVM", "Oracle", "ASNSC", "CASNSC-3", "ASNSC-CV", "B-CASNSC-3 -behaviours",
+      "B-CASNSC-3 motion-only behaviours", "B-CASNSC-3 corner behaviour context")),
+    ("2026-12-17: rollout_speed and speed_spread chosen on the inner split",
+     ("CVM", "Oracle", "ASNSC", "CASNSC-3", "ASNSC-CV", "B-CASNSC-3 mean speed",
+      "B-CASNSC-3 chord speed", "B-CASNSC-3 chord speed spread",
+      "B-CASNSC-3 chord speed observed spread", "B-CASNSC-3 auto speed observed spread")),
+)
+#: The row the variants measured before the last change are compared with: the previous
+#: default, which it holds fixed.
+BASE = "B-CASNSC-3 mean speed"
+
+
+def current_row(row: dict, now: str | None) -> bool:
+    """Whether an ablation ``row`` holds for the defaults ``now``: measured with them, or
+    with earlier ones that no later change (:data:`DEFAULT_CHANGES`) reaches."""
+    stamps = [c[0] for c in DEFAULT_CHANGES]
+    had = row.get("defaults")
+    if had == now:
+        return True
+    start = stamps.index(had) + 1 if had in stamps else 0
+    end = stamps.index(now) + 1 if now in stamps else len(stamps)
+    return all(row["method"] in DEFAULT_CHANGES[i][1] for i in range(start, end))
 
 
 def sec_ablation(inp: dict) -> list[str]:
@@ -1322,7 +1349,13 @@ def sec_ablation(inp: dict) -> list[str]:
         "B-CASNSC-3 is the project's model: CASNSC-3 features, the Pyro transition model, the "
         "prior mean of the GP patterns chosen on held-out training tracks (`prior_mean=\"auto\"`: "
         "constant velocity or zero, by the one-standard-error rule on the held-out accuracy "
-        "and then the mixture NLL, `bayes_casnsc/casnsc/selection.py`; `B-CASNSC-3 CV mean` "
+        "and then the mixture NLL, `bayes_casnsc/casnsc/selection.py`), the speed the "
+        "pattern candidates are rolled out at and the speed error in their std chosen with "
+        "it by the same rule on the same held-out cases (`rollout_speed=\"auto\"`: the "
+        "paper's mean observed speed or constant velocity's chord speed; "
+        "`speed_spread=\"auto\"`: none or the observed one; `" + BASE + "` fixes the paper's "
+        "speed and no spread, the default before the second change of 2026-12-17; "
+        "`B-CASNSC-3 CV mean` "
         "fixes the constant-velocity mean, and the `-...` rows switch one component off from "
         "it) and two behaviours beside the patterns, keeping on at constant velocity and decelerating "
         "to a stop, whose probabilities come from a Pyro categorical over (keep, wait, "
@@ -1365,7 +1398,8 @@ def sec_ablation(inp: dict) -> list[str]:
             lines += bullet(
                 f"{CITY[rec]}: " + paired_sentence(t, "B-CASNSC-3")
                 + f" ECE {num(val(t, 'B-CASNSC-3', 'ece'), 3)} "
-                f"(CVM {num(val(t, 'CVM', 'ece'), 3)}; without the behaviours "
+                f"(CVM {num(val(t, 'CVM', 'ece'), 3)}; the previous default `{BASE}` "
+                f"{num(val(t, BASE, 'ece'), 3)}, without the behaviours "
                 f"{num(val(t, 'B-CASNSC-3 -behaviours', 'ece'), 3)}).")
         return lines
 
@@ -1388,7 +1422,7 @@ def sec_ablation(inp: dict) -> list[str]:
         """``m``'s figures ``keys`` (label, key, digits, unit) in table ``t`` against the
         default's and CVM's FDE."""
         mine = ", ".join(f"{lab} {num(val(t, m, k), nd)}{u}" for lab, k, nd, u in keys)
-        base = ", ".join(f"{num(val(t, 'B-CASNSC-3', k), nd)}{u}" for _, k, nd, u in keys)
+        base = ", ".join(f"{num(val(t, BASE, k), nd)}{u}" for _, k, nd, u in keys)
         return f"{where} {mine} against {base} (CVM FDE {num(val(t, 'CVM', 'fde_m'), 3)} m)"
 
     def across_default(m: str, keys: list[tuple[str, str, int, str]]) -> list[str]:
@@ -1423,15 +1457,15 @@ def sec_ablation(inp: dict) -> list[str]:
                          f"(turning {num(val(t, m, 'accuracy_pct', 'turning'), 1)}%), FDE "
                          f"{num(val(t, m, 'fde_m'), 2)} m, NLL {num(val(t, m, 'nll'), 2)}, ECE "
                          f"{num(val(t, m, 'ece'), 3)} against "
-                         f"{num(val(t, 'B-CASNSC-3', 'accuracy_pct'), 1)}% "
-                         f"({num(val(t, 'B-CASNSC-3', 'accuracy_pct', 'turning'), 1)}%), "
-                         f"{num(val(t, 'B-CASNSC-3', 'fde_m'), 2)} m, "
-                         f"{num(val(t, 'B-CASNSC-3', 'nll'), 2)}, "
-                         f"{num(val(t, 'B-CASNSC-3', 'ece'), 3)}")
+                         f"{num(val(t, BASE, 'accuracy_pct'), 1)}% "
+                         f"({num(val(t, BASE, 'accuracy_pct', 'turning'), 1)}%), "
+                         f"{num(val(t, BASE, 'fde_m'), 2)} m, "
+                         f"{num(val(t, BASE, 'nll'), 2)}, "
+                         f"{num(val(t, BASE, 'ece'), 3)}")
         t = tabs.get("ablation_synthetic_decision.json")
         syn = (f"on the synthetic intersection {num(val(t, m, 'accuracy_pct'), 1)}% against "
-               f"{num(val(t, 'B-CASNSC-3', 'accuracy_pct'), 1)}% (FDE "
-               f"{num(val(t, m, 'fde_m'), 2)} m against {num(val(t, 'B-CASNSC-3', 'fde_m'), 2)} m)")
+               f"{num(val(t, BASE, 'accuracy_pct'), 1)}% (FDE "
+               f"{num(val(t, m, 'fde_m'), 2)} m against {num(val(t, BASE, 'fde_m'), 2)} m)")
         return bullet(
             f"`{m}` (`frame=\"corner\"`: the dictionary's grid in each sample's nearest-corner "
             "frame, so that the four corners share atoms and transition counts): within a SinD "
@@ -1450,30 +1484,31 @@ def sec_ablation(inp: dict) -> list[str]:
         for name, where in every_ablation:
             t = tabs.get(name)
             now = row_of(t, "B-CASNSC-3").get("defaults")
-            old = [r["method"] for r in t["rows"] if r.get("defaults") != now
-                   and r["method"] not in UNCHANGED_BY_DEFAULTS]
+            old = [r["method"] for r in t["rows"] if not current_row(r, now)]
             if now and old:
                 parts.append(f"{where}: " + ", ".join(f"`{m}`" for m in old))
         if not parts:
             return []
         return bullet(
-            "Rows measured with the default before 2026-12-17 (the corner's context always "
-            "read by the behaviour categorical), not rerun since: " + "; ".join(parts)
-            + ". They are comparable with each other and with CVM (same folds and cases), "
-            "not with the default's row.")
+            "Rows measured with an earlier default (each row's `defaults` names the one it "
+            "was measured with), not rerun since: " + "; ".join(parts) + ". They are "
+            "comparable with each other, with CVM (same folds and cases) and with `" + BASE
+            + "` (the default they were measured with, the paper's mean speed and no speed "
+            "spread, held fixed), and the notes below compare them with it; they are not "
+            "comparable with the default's row.")
 
     def against_default(m: str, label: str = "") -> list[str]:
-        """Per ablation file: ``m``'s accuracy (turning), NLL and ECE against the default's."""
+        """Per ablation file: ``m``'s accuracy (turning), NLL and ECE against :data:`BASE`'s."""
         parts = []
         for name, where in every_ablation:
             t = tabs.get(name)
             parts.append(f"{where} {label}{num(val(t, m, 'accuracy_pct'), 1)}% (turning "
                          f"{num(val(t, m, 'accuracy_pct', 'turning'), 1)}%), NLL "
                          f"{num(val(t, m, 'nll'), 2)}, ECE {num(val(t, m, 'ece'), 3)} against "
-                         f"{num(val(t, 'B-CASNSC-3', 'accuracy_pct'), 1)}% "
-                         f"({num(val(t, 'B-CASNSC-3', 'accuracy_pct', 'turning'), 1)}%), "
-                         f"{num(val(t, 'B-CASNSC-3', 'nll'), 2)}, "
-                         f"{num(val(t, 'B-CASNSC-3', 'ece'), 3)}")
+                         f"{num(val(t, BASE, 'accuracy_pct'), 1)}% "
+                         f"({num(val(t, BASE, 'accuracy_pct', 'turning'), 1)}%), "
+                         f"{num(val(t, BASE, 'nll'), 2)}, "
+                         f"{num(val(t, BASE, 'ece'), 3)}")
         return parts
 
     def turns() -> list[str]:
@@ -1496,13 +1531,12 @@ def sec_ablation(inp: dict) -> list[str]:
         for name, where in every_ablation:
             t = tabs.get(name)
             within.append(f"{where} {num(val(t, m, 'accuracy_pct'), 1)}% and FDE "
-                          f"{num(val(t, m, 'fde_m'), 2)} m against the default's "
-                          f"{num(val(t, 'B-CASNSC-3', 'accuracy_pct'), 1)}% and "
-                          f"{num(val(t, 'B-CASNSC-3', 'fde_m'), 2)} m")
+                          f"{num(val(t, m, 'fde_m'), 2)} m against the previous default's "
+                          f"{num(val(t, BASE, 'accuracy_pct'), 1)}% and "
+                          f"{num(val(t, BASE, 'fde_m'), 2)} m")
         _, across = beside_default(m, [("FDE", "fde_m", 2, " m")])
         fit = num(mean_fit(tabs.get(f"ablation_{RECORDINGS[0]}_sliding.json"), m), 1)
-        base = num(mean_fit(tabs.get(f"ablation_{RECORDINGS[0]}_sliding.json"),
-                            "B-CASNSC-3"), 1)
+        base = num(mean_fit(tabs.get(f"ablation_{RECORDINGS[0]}_sliding.json"), BASE), 1)
         return bullet(
             f"`{m}` (`behaviour_context=(\"signals\", \"curbs\")`: the categorical always "
             "reads the nearest corner's signals and curb distances, the default before "
@@ -1572,7 +1606,7 @@ def sec_ablation(inp: dict) -> list[str]:
     def observed_spread() -> list[str]:
         m = "B-CASNSC-3 chord speed observed spread"
         within, across = beside_default(m, spread_keys)
-        d = {k: [val(tabs.get(f), m, k) - val(tabs.get(f), "B-CASNSC-3", k)
+        d = {k: [val(tabs.get(f), m, k) - val(tabs.get(f), BASE, k)
                  for f in spread_files] for k in ("fde_m", "nll", "ece")}
         higher = max(d["fde_m"])
         tally = (f"Against the default its top-candidate FDE is lower in "
@@ -1604,7 +1638,7 @@ def sec_ablation(inp: dict) -> list[str]:
         for name, f in zip(spread_names, spread_files):
             t = tabs.get(f)
             fde = val(t, m, "fde_m")
-            kind = ("the paper's mean speed everywhere" if abs(fde - val(t, "B-CASNSC-3", "fde_m"))
+            kind = ("the paper's mean speed everywhere" if abs(fde - val(t, BASE, "fde_m"))
                     < 1e-9 else "the chord speed everywhere"
                     if abs(fde - val(t, chord, "fde_m")) < 1e-9
                     else "neither (on some folds the speed, or through the NLL the prior "
@@ -1618,13 +1652,15 @@ def sec_ablation(inp: dict) -> list[str]:
                 f"On the synthetic intersection (decision protocol) "
                 f"{num(val(t, m, 'accuracy_pct'), 1)}% (turning "
                 f"{num(val(t, m, 'accuracy_pct', 'turning'), 1)}%), NLL {num(val(t, m, 'nll'), 2)}"
-                f", ECE {num(val(t, m, 'ece'), 3)} against the default's "
-                f"{num(val(t, 'B-CASNSC-3', 'accuracy_pct'), 1)}% "
-                f"({num(val(t, 'B-CASNSC-3', 'accuracy_pct', 'turning'), 1)}%), "
-                f"{num(val(t, 'B-CASNSC-3', 'nll'), 2)}, {num(val(t, 'B-CASNSC-3', 'ece'), 3)}; "
+                f", ECE {num(val(t, m, 'ece'), 3)} against the previous default's "
+                f"{num(val(t, BASE, 'accuracy_pct'), 1)}% "
+                f"({num(val(t, BASE, 'accuracy_pct', 'turning'), 1)}%), "
+                f"{num(val(t, BASE, 'nll'), 2)}, {num(val(t, BASE, 'ece'), 3)}; "
                 f"a synthetic fold's mean fit took {num(mean_fit(t, m), 0)} s against "
-                f"{num(mean_fit(t, 'B-CASNSC-3'), 0)} s (separate runs; each speed re-predicts the "
-                "held-out cases for both prior means and tempers them). ")
+                f"{num(mean_fit(t, BASE), 0)} s (separate runs; each speed re-predicts the "
+                "held-out cases for both prior means and tempers them, and in this row the "
+                "inner models still held tracks out again themselves, since fixed: the "
+                f"default, which scores four pairs, took {num(mean_fit(t, 'B-CASNSC-3'), 0)} s). ")
         except Missing:
             pass
         return bullet(
@@ -1634,14 +1670,51 @@ def sec_ablation(inp: dict) -> list[str]:
             "re-predicting the same inner models, `bayes_casnsc/casnsc/selection.py`): within "
             "a recording " + "; ".join(within) + "; across the two intersections "
             + "; ".join(across) + ". What the rule chose, read from the top candidates' FDE "
-            "(equal to the default's, to the chord row's, or to neither): " + "; ".join(chose)
+            "(equal to the previous default's, to the chord row's, or to neither): " + "; ".join(chose)
             + ". "
             + (f"Within {' and '.join(below)} its top-candidate FDE is at or below CVM's. "
                if below else "")
-            + synthetic + "The rule reads the training tracks only. The spread is not "
-            "chosen by it: a default would choose the spread on the training folds too (it "
-            "changes the std only, so it is cheap to score), and needs every B-CASNSC-3 table "
-            "rerun (not done here).")
+            + synthetic + "The rule reads the training tracks only. The default now chooses "
+            "the spread with the speed, by the same rule (`B-CASNSC-3`).")
+
+    def default_choice() -> list[str]:
+        """The default (speed and spread chosen) against :data:`BASE` and CVM."""
+        m = "B-CASNSC-3"
+        within, across = beside_default(m, spread_keys)
+        t = tabs.get("ablation_synthetic_decision.json")
+        gap, kept = [], []
+        for rec in RECORDINGS:
+            r = tabs.get(f"ablation_{rec}_sliding.json")
+            gap.append(f"{CITY[rec]} {num(1e3 * (val(r, m, 'fde_m') - val(r, 'CVM', 'fde_m')), 1)}"
+                       " mm")
+            if abs(val(r, m, "fde_m") - val(r, BASE, "fde_m")) < 1e-9:
+                kept.append(CITY[rec])
+        fde_vs_cvm = ("Its top candidate's FDE minus CVM's, within a recording: "
+                      + ", ".join(gap) + (f" (in {' and '.join(kept)} it equals the paper's "
+                                          "speed's: the rule kept that speed on every fold; "
+                                          "it reads the held-out accuracy, then the NLL)"
+                                          if kept else "") + ". ")
+        lower = [n for n, f in zip(spread_names, spread_files)
+                 if val(tabs.get(f), m, "nll") < val(tabs.get(f), BASE, "nll")]
+        higher = [n for n in spread_names if n not in lower]
+        nll_moves = ("Its NLL is lower than the previous default's in " + ", ".join(lower)
+                     + (" and higher in " + ", ".join(higher)
+                        + ": a choice made on one intersection's tracks need not carry to "
+                        "another's" if higher else ""))
+        return bullet(
+            f"`{m}`, the default since the second change of 2026-12-17 (`rollout_speed=\"auto\"`, "
+            "`speed_spread=\"auto\"`: the rollout speed and the speed spread chosen together "
+            "among the four pairs of the paper's mean or the chord speed and no or the "
+            "observed spread, on the inner split's held-out cases by the prior mean's rule), "
+            f"against the previous default `{BASE}`: within a recording " + "; ".join(within)
+            + "; across the two intersections " + "; ".join(across) + ". On the synthetic "
+            f"intersection {num(val(t, m, 'accuracy_pct'), 1)}% (turning "
+            f"{num(val(t, m, 'accuracy_pct', 'turning'), 1)}%), NLL {num(val(t, m, 'nll'), 2)}, "
+            f"ECE {num(val(t, m, 'ece'), 3)} against {num(val(t, BASE, 'accuracy_pct'), 1)}% "
+            f"({num(val(t, BASE, 'accuracy_pct', 'turning'), 1)}%), {num(val(t, BASE, 'nll'), 2)}, "
+            f"{num(val(t, BASE, 'ece'), 3)}; a synthetic fold's mean fit took "
+            f"{num(mean_fit(t, m), 0)} s against {num(mean_fit(t, BASE), 0)} s (separate runs). "
+            + fde_vs_cvm + nll_moves + ".")
 
     def behaviours_first() -> list[str]:
         m = "B-CASNSC-3 behaviours first"
@@ -1677,7 +1750,7 @@ def sec_ablation(inp: dict) -> list[str]:
 
     out += (note(reading) + note(earlier) + note(motion_only) + note(corner_frame) + note(turns)
             + note(corner_context) + note(chord_speed) + note(training_spread)
-            + note(observed_spread) + note(auto_speed)
+            + note(observed_spread) + note(auto_speed) + note(default_choice)
             + note(behaviours_first)
             + note(agreement) + note(synthetic) + [""])
     out += para(

@@ -101,3 +101,18 @@ def test_top_level_readme_headline_matches_results(make_readme):
     readme = (REPO / "README.md").read_text(encoding="utf-8")
     assert make_readme.headline_table(RESULTS) in readme
     assert "\npython -m pytest -q\n" in readme
+
+
+def test_current_row_follows_each_change_of_the_defaults(make_readme):
+    """Known answers: a row holds for the current defaults when it was measured with them, or
+    when no later change reaches it; rows without a stamp predate every change."""
+    first, second = (c[0] for c in make_readme.DEFAULT_CHANGES)
+    cur = make_readme.current_row
+    assert cur({"method": "B-CASNSC-3 CV mean", "defaults": second}, second)
+    assert not cur({"method": "B-CASNSC-3 CV mean", "defaults": first}, second)
+    assert cur({"method": "B-CASNSC-3 mean speed", "defaults": first}, second)
+    assert cur({"method": "CVM"}, second)
+    assert not cur({"method": "B-CASNSC-3 chord speed"}, second)  # the first change reaches it
+    assert cur({"method": "B-CASNSC-3 chord speed", "defaults": first}, second)
+    assert not cur({"method": "B-CASNSC-3 motion-only behaviours", "defaults": first}, second)
+    assert cur({"method": "B-CASNSC-3 motion-only behaviours"}, first)
