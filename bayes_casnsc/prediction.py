@@ -124,6 +124,8 @@ class BatchPrediction:
     novelty : (P,) tensor or None, best source log likelihood per observed sample
     support : (P,) tensor or None, support of the observation's end by the patterns' data
     novel : (P,) bool tensor or None, ``novelty`` or ``support`` below the model's thresholds
+    pace_change : (P,) tensor or None, m/s, ``|mean speed - chord speed|`` of each observation
+        (what ``speed_spread="observed"`` reads)
     """
 
     paths: torch.Tensor
@@ -142,6 +144,7 @@ class BatchPrediction:
     novelty: torch.Tensor | None = None
     support: torch.Tensor | None = None
     novel: torch.Tensor | None = None
+    pace_change: torch.Tensor | None = None
 
     def __len__(self) -> int:
         return int(self.paths.shape[0])

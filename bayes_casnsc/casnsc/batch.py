@@ -296,7 +296,7 @@ def assemble(rows: CandidateRows, slot: np.ndarray, paths_e: torch.Tensor, std_e
         log_likelihoods=lls, log_prior=lp, source_atom=torch.as_tensor(k_hat),
         source_log_likelihoods=ll_src, p0=torch.as_tensor(obs.xy[:, -1], **kw),
         t_now=torch.as_tensor(obs.t_now, **kw), t=torch.as_tensor(dt * np.arange(1, H + 1), **kw),
-        timing=timing)
+        timing=timing, pace_change=torch.as_tensor(obs.pace_change, **kw))
 
 
 def with_behaviours(pred: BatchPrediction, behaviour, temperature: float) -> BatchPrediction:
@@ -327,4 +327,5 @@ def with_behaviours(pred: BatchPrediction, behaviour, temperature: float) -> Bat
                                          pred.mask], 1),
         atoms=torch.cat([atoms, pred.atoms], 1), log_likelihoods=ll, log_prior=lp,
         source_atom=pred.source_atom, source_log_likelihoods=pred.source_log_likelihoods,
-        p0=pred.p0, t_now=pred.t_now, t=pred.t, timing=pred.timing)
+        p0=pred.p0, t_now=pred.t_now, t=pred.t, timing=pred.timing,
+        pace_change=pred.pace_change)

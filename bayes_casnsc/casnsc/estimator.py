@@ -62,9 +62,16 @@ from .selection import (
     choose_prior_mean,
     held_out_scores,
     rollout_label,
+    scores_from_cases,
     with_rollout,
 )
-from .tempering import Tempering, fit_tempering, inner_split
+from .tempering import (
+    Tempering,
+    held_out_cases,
+    inner_split,
+    tempering_from_cases,
+    with_observed_spread,
+)
 
 __all__ = ["CASNSC"]
 
@@ -402,20 +409,37 @@ class CASNSC(Estimator):
         options = self._rollout_options()  # (speed, spread) pairs
         if len(priors) > 1 or len(options) > 1 or self._behaviours or (bayes and self.temper):
             held = self._held_out(stage.tracks, scene, priors)
-        # every (prior mean, speed, spread) is tempered and scored on the same inner models;
-        # a speed or a spread re-predicts them (selection.with_rollout), nothing is refitted
+        # every (prior mean, speed, spread) is tempered and scored on the same inner models:
+        # each speed predicts their held-out cases once (selection.with_rollout), and the
+        # observed spread, the tempering and the scores are read from those predictions
+        # (tempering.with_observed_spread, selection.scores_from_cases); nothing is refitted
 
         def pairs(p: str, opt: tuple[str, str]) -> list:
             return held[p] if len(options) == 1 else with_rollout(held[p], *opt)
 
-        temperings = {(p, o): (fit_tempering(pairs(p, o), scene)
+        predicted: dict = {}
+
+        def cases(p: str, opt: tuple[str, str]) -> list:
+            if (p, opt) not in predicted:
+                speed, spread = opt
+                if spread == "observed" and (speed, "none") in options:
+                    predicted[p, opt] = with_observed_spread(cases(p, (speed, "none")))
+                else:
+                    predicted[p, opt] = held_out_cases(pairs(p, opt), scene)
+            return predicted[p, opt]
+
+        temperings = {(p, o): (tempering_from_cases(cases(p, o))
                                if bayes and self.temper and held[p] else Tempering())
                       for p in priors for o in options}
         scored: dict = {}
 
         def scores(p: str, opt: tuple[str, str]) -> dict:
             if (p, opt) not in scored:
-                scored[p, opt] = held_out_scores(pairs(p, opt), scene, temperings[p, opt])
+                # the source sets of marginalize_source read beta: those models predict again
+                scored[p, opt] = (
+                    held_out_scores(pairs(p, opt), scene, temperings[p, opt])
+                    if self.marginalize_source
+                    else scores_from_cases(cases(p, opt), temperings[p, opt]))
             return scored[p, opt]
 
         can_score = all(held.values())

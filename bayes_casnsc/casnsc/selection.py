@@ -27,10 +27,12 @@ the first option is kept.
 ``rollout_speed="auto"`` chooses the speed the pattern candidates are rolled out at
 (:data:`ROLLOUT_SPEED_OPTIONS`) and ``speed_spread="auto"`` the speed error added to their
 std (:data:`SPEED_SPREAD_OPTIONS`), jointly, by the same rule on the same inner models: both
-change their predictions only, so each ``(speed, spread)`` pair re-predicts the held-out
-cases (with its own tempering, and the prior mean each pair would choose) and no model is
-fitted again (:func:`with_rollout`). The pairs are labelled ``"speed/spread"``
-(:func:`rollout_label`).
+change their predictions only, so each speed predicts the held-out cases once
+(:func:`with_rollout`, :func:`~.tempering.held_out_cases`), the observed spread is added to
+those predictions' std (:func:`~.tempering.with_observed_spread`), and each ``(speed,
+spread)`` pair is tempered and scored on them (with the prior mean each pair would choose,
+:func:`scores_from_cases`); no model is fitted again. The pairs are labelled
+``"speed/spread"`` (:func:`rollout_label`).
 
 The behaviours are not chosen this way: scoring them needs a behaviour categorical
 cross-fitted inside the held-out tracks, which made a fit five times slower, and on every
@@ -47,9 +49,9 @@ import numpy as np
 
 from ..evaluation import metrics as M
 from ..scene.scene import Scene
-from .tempering import Tempering, validation_cases
+from .tempering import HeldOutCase, Tempering, tempered_weights, validation_cases
 
-__all__ = ["Selection", "held_out_scores", "choose_option", "choose_prior_mean",
+__all__ = ["Selection", "held_out_scores", "scores_from_cases", "choose_option", "choose_prior_mean",
            "with_rollout", "rollout_label", "ROLLOUT_SPEED_OPTIONS", "SPEED_SPREAD_OPTIONS"]
 
 #: The rollout speeds ``rollout_speed="auto"`` chooses between, the paper's first (the same
@@ -106,6 +108,25 @@ def held_out_scores(held_out: Sequence[tuple[object, object]], scene: Scene | No
             out[(c.track_id, round(float(c.window.t_now), 6))] = (
                 float(M.classification_accuracy(paths, w, c.window.observed.xy[-1], fut)),
                 float(M.mixture_nll(paths, b.std[i].numpy()[k], w, fut)))
+    return out
+
+
+def scores_from_cases(cases: Sequence[HeldOutCase], tempering: Tempering
+                      ) -> dict[tuple, tuple[float, float]]:
+    """:func:`held_out_scores` without predicting again: the tempered models' weights are
+    ``softmax(beta ll + lp)`` of the untempered ones and their std the factor times the
+    untempered std, so the cases that :func:`~.tempering.fit_tempering` predicted give the
+    same figures (tested; not with ``marginalize_source``, whose source sets read ``beta``).
+
+    Returns
+    -------
+    dict ``(track id, t_now) -> (accuracy %, NLL)``
+    """
+    out: dict[tuple, tuple[float, float]] = {}
+    for c in cases:
+        w = tempered_weights(c.ll, c.lp, tempering.temperature)
+        out[c.key] = (float(M.classification_accuracy(c.paths, w, c.last, c.future)),
+                      float(M.mixture_nll(c.paths, tempering.std_scale * c.std, w, c.future)))
     return out
 
 

@@ -12,16 +12,19 @@ Both are chosen on held-out *training* tracks only (:func:`inner_split`, :func:`
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
+import torch
 
 from ..data.tracks import TrackSet
 from ..evaluation import metrics as M
 from ..evaluation.protocols import decision_cases, sliding_cases
 from ..scene.scene import Scene
+from .rollout import observed_speed_spread, with_speed_spread
 
-__all__ = ["Tempering", "fit_tempering", "inner_split", "TEMPERATURES", "STD_SCALES",
+__all__ = ["Tempering", "HeldOutCase", "tempered_weights", "fit_tempering", "held_out_cases", "tempering_from_cases",
+           "with_observed_spread", "inner_split", "TEMPERATURES", "STD_SCALES",
            "VALIDATION_FOLDS", "validation_cases"]
 
 #: The grid of ``beta`` (by mean Brier score; ties go to the larger ``beta``).
@@ -80,10 +83,95 @@ def validation_cases(val: TrackSet, scene: Scene | None, model=None) -> list:
     return cases
 
 
-def _tempered(ll: np.ndarray, lp: np.ndarray, beta: float) -> np.ndarray:
+def tempered_weights(ll: np.ndarray, lp: np.ndarray, beta: float) -> np.ndarray:
+    """``softmax(beta ll + lp)`` over one case's candidates, ``(J,)`` (``-inf`` likelihoods
+    count as 0, as in the prediction)."""
     eta = beta * np.nan_to_num(ll, neginf=0.0) + lp
     w = np.exp(eta - eta.max())
     return w / w.sum()
+
+
+@dataclass(frozen=True)
+class HeldOutCase:
+    """One held-out case as an untempered inner model predicted it (:func:`held_out_cases`).
+
+    Attributes
+    ----------
+    key : ``(track id, t_now)``
+    paths : (J, H, 2) array; std : (J, H) array, metres (the model's own, untempered)
+    ll : (J,) array, the GP log likelihoods; lp : (J,) array, the log transition prior
+    last : (2,) array, the last observed position; future : (H, 2) array, the true future
+    correct : int, the correct candidate (:func:`~bayes_casnsc.evaluation.metrics.correct_candidate`)
+    pace_change : float, m/s (``BatchPrediction.pace_change``); t : (H,) array, seconds
+    """
+
+    key: tuple
+    paths: np.ndarray
+    std: np.ndarray
+    ll: np.ndarray
+    lp: np.ndarray
+    last: np.ndarray
+    future: np.ndarray
+    correct: int
+    pace_change: float
+    t: np.ndarray
+
+
+def held_out_cases(held_out: Sequence[tuple[object, TrackSet]],
+                   scene: Scene | None) -> list[HeldOutCase]:
+    """The held-out cases of every ``(model, val)`` pair (:func:`inner_split`), each predicted
+    once by its untempered model (one batch per pair): the decision cases of ``val``, plus
+    its sliding cases when there are fewer than 5 (:func:`validation_cases`)."""
+    out = []
+    for model, val in held_out:
+        cases = validation_cases(val, scene, model)
+        if not cases:
+            continue
+        b = model.predict_batch([c.window.observed for c in cases], scene,
+                                [c.window.t_now for c in cases])
+        t = b.t.numpy()
+        for i, c in enumerate(cases):
+            m = b.mask[i].numpy()
+            paths = b.paths[i].numpy()[m]
+            last, fut = c.window.observed.xy[-1], c.window.future.xy
+            out.append(HeldOutCase(
+                key=(c.track_id, round(float(c.window.t_now), 6)), paths=paths,
+                std=b.std[i].numpy()[m], ll=b.log_likelihoods[i].numpy()[m],
+                lp=b.log_prior[i].numpy()[m], last=last, future=fut,
+                correct=int(M.correct_candidate(paths, np.ones(m.sum()), last, fut)),
+                pace_change=float(b.pace_change[i]), t=t))
+    return out
+
+
+def with_observed_spread(cases: Sequence[HeldOutCase]) -> list[HeldOutCase]:
+    """``cases`` as the same models predict them with ``speed_spread="observed"``: each std
+    gains the observation's own speed error in quadrature
+    (:func:`~.rollout.with_speed_spread` of :func:`~.rollout.observed_speed_spread`, the
+    functions the prediction applies). The cases must come from models without a spread."""
+    out = []
+    for c in cases:
+        spread = observed_speed_spread(torch.tensor(c.pace_change, dtype=torch.float64),
+                                       torch.as_tensor(c.t, dtype=torch.float64))  # (H,)
+        std = with_speed_spread(torch.as_tensor(c.std, dtype=torch.float64), spread)  # (J, H)
+        out.append(replace(c, std=std.numpy()))
+    return out
+
+
+def tempering_from_cases(cases: Sequence[HeldOutCase]) -> Tempering:
+    """Choose ``beta`` and the std factor on the held-out ``cases``
+    (:func:`held_out_cases`): each ``beta`` of :data:`TEMPERATURES` re-weights the same
+    candidates, and the one with the lowest mean Brier score of the weights against the
+    correct candidate is kept (ties: the larger ``beta``); then each factor of
+    :data:`STD_SCALES` scales the std, scored by the mean mixture NLL of the true futures."""
+    if not cases:
+        return Tempering()
+    scores = {beta: float(np.mean([M.brier_score(tempered_weights(c.ll, c.lp, beta), c.correct)
+                                   for c in cases])) for beta in TEMPERATURES}
+    best = min(scores.values())
+    beta = max(bt for bt, v in scores.items() if v <= best + 1e-12)
+    nll = {sc: float(np.mean([M.mixture_nll(c.paths, sc * c.std, tempered_weights(c.ll, c.lp, beta),
+                                            c.future) for c in cases])) for sc in STD_SCALES}
+    return Tempering(float(beta), scores, float(min(nll, key=nll.get)), nll)
 
 
 def fit_tempering(held_out: Sequence[tuple[object, TrackSet]], scene: Scene | None) -> Tempering:
@@ -92,32 +180,7 @@ def fit_tempering(held_out: Sequence[tuple[object, TrackSet]], scene: Scene | No
     ``held_out`` holds ``(model, val)`` pairs (:func:`inner_split`): each model is the
     estimator fitted (untempered, without behaviours) on the training tracks outside its
     ``val``, and predicts the ``decision`` cases of ``val`` (plus ``sliding`` cases when
-    there are fewer than 5). The cases of all pairs are pooled. Each ``beta`` of
-    :data:`TEMPERATURES` re-weights the same candidates; the one with the lowest mean Brier
-    score of the weights against the correct candidate
-    (:func:`~bayes_casnsc.evaluation.metrics.correct_candidate`) is kept. Then each factor of
-    :data:`STD_SCALES` scales the std, scored by the mean mixture NLL of the true futures.
+    there are fewer than 5). The cases of all pairs are pooled
+    (:func:`held_out_cases`) and the choice is :func:`tempering_from_cases`.
     """
-    rows = []  # per case: (paths (J, H, 2), std (J, H), ll (J,), lp (J,), future, correct)
-    for model, val in held_out:
-        cases = validation_cases(val, scene, model)
-        if not cases:
-            continue
-        b = model.predict_batch([c.window.observed for c in cases], scene,
-                                [c.window.t_now for c in cases])
-        for i, c in enumerate(cases):
-            m = b.mask[i].numpy()
-            paths = b.paths[i].numpy()[m]
-            correct = int(M.correct_candidate(paths, np.ones(m.sum()), c.window.observed.xy[-1],
-                                              c.window.future.xy))
-            rows.append((paths, b.std[i].numpy()[m], b.log_likelihoods[i].numpy()[m],
-                         b.log_prior[i].numpy()[m], c.window.future.xy, correct))
-    if not rows:
-        return Tempering()
-    scores = {beta: float(np.mean([M.brier_score(_tempered(ll, lp, beta), k)
-                                   for _, _, ll, lp, _, k in rows])) for beta in TEMPERATURES}
-    best = min(scores.values())
-    beta = max(bt for bt, v in scores.items() if v <= best + 1e-12)
-    nll = {sc: float(np.mean([M.mixture_nll(p, sc * sd, _tempered(ll, lp, beta), f)
-                              for p, sd, ll, lp, f, _ in rows])) for sc in STD_SCALES}
-    return Tempering(float(beta), scores, float(min(nll, key=nll.get)), nll)
+    return tempering_from_cases(held_out_cases(held_out, scene))

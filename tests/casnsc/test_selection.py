@@ -171,3 +171,46 @@ def test_auto_rollout_is_the_papers_for_the_count_model(small_dataset):
     assert m.fit_cost() == CASNSC(feature_set="casnsc3", rollout_speed="mean",
                                   speed_spread="none").fit_cost()
     assert CASNSC(feature_set="casnsc3", rollout_speed="chord")._speed_options() == ("chord",)
+
+
+def test_scores_and_spread_read_from_one_prediction_equal_predicting_again(small_dataset):
+    """What ``fit`` reads from one prediction of the held-out cases per speed equals what the
+    tempered copies and the copies with the observed spread predict (1e-10): the observed
+    spread's std, the tempering chosen on it, and the held-out accuracy and NLL."""
+    from conftest import TEST_FIT
+
+    from bayes_casnsc.casnsc.selection import (
+        held_out_scores,
+        scores_from_cases,
+        with_rollout,
+    )
+    from bayes_casnsc.casnsc.tempering import (
+        held_out_cases,
+        tempering_from_cases,
+        with_observed_spread,
+    )
+    from bayes_casnsc.transitions import TransitionModelConfig
+
+    tracks, scene = small_dataset.train[:60], small_dataset.scene
+    m = CASNSC(feature_set="casnsc3", transition_model="bayes", behaviours=(),
+               prior_mean="constant_velocity", rollout_speed="mean", speed_spread="none",
+               transition_config=TransitionModelConfig(svi_steps=50, num_samples=20),
+               **TEST_FIT).fit(tracks, scene)
+    held = m._held_out(tracks, scene, ("constant_velocity",))["constant_velocity"]
+    assert held
+    for speed in ("mean", "chord"):
+        none = held_out_cases(with_rollout(held, speed, "none"), scene)
+        pairs = with_rollout(held, speed, "observed")
+        direct = held_out_cases(pairs, scene)
+        derived = with_observed_spread(none)
+        assert len(direct) == len(derived) > 0
+        for a, b in zip(direct, derived):
+            np.testing.assert_allclose(a.paths, b.paths, atol=1e-10)
+            np.testing.assert_allclose(a.std, b.std, rtol=1e-10)
+        assert any((a.std > c.std + 1e-6).any() for a, c in zip(derived, none))
+        temp = tempering_from_cases(derived)
+        assert temp == tempering_from_cases(direct)
+        fast, slow = scores_from_cases(derived, temp), held_out_scores(pairs, scene, temp)
+        assert fast.keys() == slow.keys()
+        for k in fast:
+            np.testing.assert_allclose(fast[k], slow[k], rtol=1e-9, atol=1e-9)
