@@ -501,7 +501,6 @@ def sec_files(inp: dict) -> list[str]:
 EARLIER_DEFAULTS = (
     "synthetic_calibration_table1.json",
     "synthetic_bcasnsc3_marginal_source_table1.json", "transfer_synthetic.json",
-    "pooled_6_22_NR_1_sliding.json", "pooled_changchun_pudong_507_009_sliding.json",
     "prior_mean_6_22_NR_1_sliding.json", "prior_mean_changchun_pudong_507_009_sliding.json",
     "behaviour_weights.json", "synthetic_calibration.json", "synthetic_calibration.md")
 
@@ -1183,11 +1182,14 @@ def sec_pooled(inp: dict) -> list[str]:
         for rec in RECORDINGS:
             t = tabs.get(f"pooled_{rec}_sliding.json")
             alone = tabs.get(f"ablation_{rec}_sliding.json")
+            now = row_of(alone, "B-CASNSC-3").get("defaults")
             for m in ("B-CASNSC-3", "B-CASNSC-3 corner frame"):
+                then = ("" if current_row(row_of(alone, m), now)
+                        else ", measured with the previous default")
                 lines += bullet(
                     f"{CITY[rec]}, pooled: " + paired_sentence(t, m)
                     + f" ECE {num(val(t, m, 'ece'), 3)}; trained on {CITY[rec]} alone "
-                    f"(the ablation) {num(val(alone, m, 'accuracy_pct'), 1)}%, turning "
+                    f"(the ablation{then}) {num(val(alone, m, 'accuracy_pct'), 1)}%, turning "
                     f"{num(val(alone, m, 'accuracy_pct', 'turning'), 1)}%, FDE "
                     f"{num(val(alone, m, 'fde_m'), 2)} m, ECE {num(val(alone, m, 'ece'), 3)}.")
         return lines
