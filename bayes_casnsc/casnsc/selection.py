@@ -49,7 +49,7 @@ import numpy as np
 
 from ..evaluation import metrics as M
 from ..scene.scene import Scene
-from .tempering import HeldOutCase, Tempering, tempered_weights, validation_cases
+from .tempering import HeldOutCase, Tempering, held_out_cases, tempered_weights
 
 __all__ = ["Selection", "held_out_scores", "scores_from_cases", "choose_option", "choose_prior_mean",
            "with_rollout", "rollout_label", "ROLLOUT_SPEED_OPTIONS", "SPEED_SPREAD_OPTIONS"]
@@ -92,23 +92,15 @@ def held_out_scores(held_out: Sequence[tuple[object, object]], scene: Scene | No
     -------
     dict ``(track id, t_now) -> (accuracy %, NLL)``
     """
-    out: dict[tuple, tuple[float, float]] = {}
+    tempered = []
     for model, val in held_out:
-        cases = validation_cases(val, scene, model)
-        if not cases:
-            continue
         m = copy.copy(model)  # shares the fitted state; only the tempering differs
         m.temperature_, m.std_scale_ = tempering.temperature, tempering.std_scale
-        b = m.predict_batch([c.window.observed for c in cases], scene,
-                            [c.window.t_now for c in cases])
-        for i, c in enumerate(cases):
-            k = b.mask[i].numpy()
-            paths, w = b.paths[i].numpy()[k], b.weights[i].numpy()[k]
-            fut = c.window.future.xy
-            out[(c.track_id, round(float(c.window.t_now), 6))] = (
-                float(M.classification_accuracy(paths, w, c.window.observed.xy[-1], fut)),
-                float(M.mixture_nll(paths, b.std[i].numpy()[k], w, fut)))
-    return out
+        tempered.append((m, val))
+    # their weights are softmax(beta ll + lp) of their own candidates and their std is
+    # already scaled: read with beta and no further factor
+    return scores_from_cases(held_out_cases(tempered, scene),
+                             Tempering(tempering.temperature, std_scale=1.0))
 
 
 def scores_from_cases(cases: Sequence[HeldOutCase], tempering: Tempering
