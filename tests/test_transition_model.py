@@ -5,7 +5,7 @@ import pyro
 import pytest
 import torch
 
-from bayes_casnsc import NotFittedError
+from bayes_casnsc import NotFittedError, ParameterError
 from bayes_casnsc.transitions import (
     BayesianTransitionModel,
     TransitionData,
@@ -193,7 +193,7 @@ def test_svi_skips_pyros_checks_after_the_first_step_and_gets_the_same_numbers(s
     from bayes_casnsc.transitions.model import pyro_model
 
     data, support = sim
-    cfg = TransitionModelConfig(svi_steps=40, num_samples=20, seed=2)
+    cfg = TransitionModelConfig(svi_steps=40, num_samples=20, seed=2, svi_engine="pyro")
     seen = []  # validation on at each call of the model
 
     def model(*args):
@@ -213,9 +213,10 @@ def test_svi_skips_pyros_checks_after_the_first_step_and_gets_the_same_numbers(s
     assert seen.count(True) == 2 + 41  # the reference validated all of its calls
 
 
-def test_a_diverged_svi_fit_is_an_error(sim, monkeypatch):
+@pytest.mark.parametrize("engine", ["pyro", "torch"])
+def test_a_diverged_svi_fit_is_an_error(sim, monkeypatch, engine):
     """A non-finite ELBO loss (what the unvalidated steps would not stop) fails the fit with
-    a message that names the step and the learning rate."""
+    a message that names the step and the learning rate, on either engine."""
     from bayes_casnsc.transitions import inference
 
     class Diverging(inference.SVI):
@@ -226,11 +227,54 @@ def test_a_diverged_svi_fit_is_an_error(sim, monkeypatch):
             loss = super().step(*args, **kwargs)
             return float("nan") if Diverging.calls == 7 else loss
 
+    calls = []
+
+    def log_joint(*args):  # the torch engine's steps 2, 3, ...: NaN at step 7
+        calls.append(1)
+        out = inference_log_joint(*args)
+        return out * float("nan") if len(calls) == 6 else out
+
+    inference_log_joint = inference.log_joint
     monkeypatch.setattr(inference, "SVI", Diverging)
+    monkeypatch.setattr(inference, "log_joint", log_joint)
     data, support = sim
+    cfg = TransitionModelConfig(svi_steps=20, num_samples=10, svi_engine=engine)
     with pytest.raises(FloatingPointError, match="step 7 of 20.*svi_lr"):
-        BayesianTransitionModel(TransitionModelConfig(svi_steps=20, num_samples=10)).fit(
-            data, support)
+        BayesianTransitionModel(cfg).fit(data, support)
+    assert (Diverging.calls, len(calls)) == ((20, 0) if engine == "pyro" else (1, 19))
+
+
+@pytest.mark.parametrize("pooling", [True, False])
+def test_the_torch_engine_gives_pyros_draws(sim, pooling):
+    """The SVI steps and guide draws written in torch (the default for the normal guide)
+    against Pyro's SVI.step and Predictive: the same losses, draws and predictions to 1e-10
+    (on this machine they are bit-identical), on sources with three, two and one
+    candidates, with and without the pooled scales."""
+    data, support = sim
+    fits = {e: BayesianTransitionModel(TransitionModelConfig(
+        svi_steps=150, num_samples=60, seed=4, pooling=pooling, svi_engine=e)).fit(
+            data, support) for e in ("pyro", "torch", "auto")}
+    ref = fits["pyro"]
+    for eng in ("torch", "auto"):
+        got = fits[eng]
+        for name in ("b_samples_", "w_samples_", "tau_samples_"):
+            a, b = getattr(ref, name), getattr(got, name)
+            assert (a is None) == (b is None) == (not pooling and name == "tau_samples_")
+            if a is not None:
+                torch.testing.assert_close(b, a, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(got.losses_, ref.losses_, rtol=1e-12, atol=1e-10)
+        np.testing.assert_allclose(got.predict_proba(0, [[1.0, 0.3], [-1.0, 0.0]]),
+                                   ref.predict_proba(0, [[1.0, 0.3], [-1.0, 0.0]]),
+                                   rtol=0, atol=1e-10)
+    assert len(ref.losses_) == 150 and ref.b_samples_.shape == (60, 5)
+
+
+def test_the_torch_engine_is_for_the_normal_guide():
+    with pytest.raises(ParameterError, match="svi_engine='torch' is written for the normal"):
+        TransitionModelConfig(guide="mvn", svi_engine="torch")
+    with pytest.raises(ParameterError, match="svi_engine must be one of"):
+        TransitionModelConfig(svi_engine="jax")
+    assert TransitionModelConfig(guide="lowrank").svi_engine == "auto"  # runs on Pyro
 
 
 def test_nuts_and_lowrank_paths_run_on_a_tiny_problem():

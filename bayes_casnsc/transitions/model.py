@@ -60,7 +60,8 @@ import pyro.distributions as dist
 import torch
 
 __all__ = ["DTYPE", "SupportLayout", "build_layout", "ModelArgs", "model_args", "pyro_model",
-           "contrast_basis", "masked_logits", "pair_draws", "source_proba"]
+           "latent_priors", "data_logits", "log_joint", "contrast_basis", "masked_logits",
+           "pair_draws", "source_proba"]
 
 DTYPE = torch.float64
 
@@ -158,6 +159,44 @@ def model_args(layout: SupportLayout, source: np.ndarray, pos: np.ndarray, phi: 
                      tau=float(tau), pooling=pooling)
 
 
+def latent_priors(D: int, p: int, tau: float, pooling: bool) -> dict[str, dist.Distribution]:
+    """The priors of the latent sites in the model's order: ``zeta (D,)``, ``tau_f (p,)``
+    (pooling only) and ``z (D, p)``."""
+    out = {"zeta": dist.Normal(torch.zeros(D, dtype=DTYPE), 1.0).to_event(1)}
+    if pooling:
+        out["tau_f"] = dist.HalfNormal(torch.full((p,), tau, dtype=DTYPE)).to_event(1)
+    out["z"] = dist.Normal(torch.zeros(D, p, dtype=DTYPE), 1.0).to_event(2)
+    return out
+
+
+def data_logits(latent: Mapping[str, torch.Tensor], phi: torch.Tensor, idx: torch.Tensor,
+                mask: torch.Tensor, b0: torch.Tensor, H: torch.Tensor, sigma_b: float,
+                tau: float) -> torch.Tensor:
+    """The rows' masked logits ``(N, J_max)`` at the latent values ``latent`` (``zeta``,
+    ``z`` and, with pooling, ``tau_f``): ``b = b0 + sigma_b H zeta``, ``w = tau_f H z``.
+
+    phi : (N, p); idx, mask : (N, J_max) the support slots of each row's source
+    (``table[rows]``, ``mask[rows]``)
+    """
+    tau_f = latent.get("tau_f")
+    if tau_f is None:
+        tau_f = torch.full((phi.shape[1],), tau, dtype=DTYPE)
+    b = b0 + sigma_b * (H @ latent["zeta"])  # (M,)
+    w = (H @ latent["z"]) * tau_f  # (M, p)
+    return masked_logits(b, w, phi, idx, mask)
+
+
+def log_joint(latent: Mapping[str, torch.Tensor], priors: Mapping[str, dist.Distribution],
+              args: ModelArgs, idx: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """``log p(latent, y)`` of :func:`pyro_model` (a scalar): the ``priors`` of
+    :func:`latent_priors` and the categorical likelihood of the rows, with ``idx, mask =
+    table[rows], mask[rows]`` (both computed once by the caller)."""
+    lp = sum(prior.log_prob(latent[name]) for name, prior in priors.items())
+    logits = data_logits(latent, args.phi, idx, mask, args.b0, args.H, args.sigma_b, args.tau)
+    return lp + torch.distributions.Categorical(logits=logits, validate_args=False
+                                                ).log_prob(args.y).sum()
+
+
 def pyro_model(rows: torch.Tensor, y: torch.Tensor, phi: torch.Tensor, table: torch.Tensor,
                mask: torch.Tensor, b0: torch.Tensor, H: torch.Tensor, sigma_b: float, tau: float,
                pooling: bool) -> None:
@@ -172,18 +211,10 @@ def pyro_model(rows: torch.Tensor, y: torch.Tensor, phi: torch.Tensor, table: to
     H : (M, D), block-diagonal orthonormal contrast bases, ``D = M - K_s``
     sigma_b, tau : prior scales; pooling : bool, sample ``tau_f`` (else ``tau_f = tau``)
     """
-    D = H.shape[1]
-    p = phi.shape[1]
-    zeta = pyro.sample("zeta", dist.Normal(torch.zeros(D, dtype=DTYPE), 1.0).to_event(1))
-    if pooling:
-        tau_f = pyro.sample("tau_f", dist.HalfNormal(torch.full((p,), tau, dtype=DTYPE)).to_event(1))
-    else:
-        tau_f = torch.full((p,), tau, dtype=DTYPE)
-    z = pyro.sample("z", dist.Normal(torch.zeros(D, p, dtype=DTYPE), 1.0).to_event(2))
-    b = b0 + sigma_b * (H @ zeta)  # (M,)
-    w = (H @ z) * tau_f  # (M, p)
+    latent = {name: pyro.sample(name, prior) for name, prior
+              in latent_priors(H.shape[1], phi.shape[1], tau, pooling).items()}
     with pyro.plate("data", rows.shape[0]):
-        logits = masked_logits(b, w, phi, table[rows], mask[rows])
+        logits = data_logits(latent, phi, table[rows], mask[rows], b0, H, sigma_b, tau)
         pyro.sample("y", dist.Categorical(logits=logits), obs=y)
 
 
