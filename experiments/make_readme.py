@@ -2146,7 +2146,6 @@ def sec_bench(inp: dict) -> list[str]:
 def fit_note(inp: dict) -> list[str]:
     """Lab note on the fit time (2026-12-17), the Table I wall time read from its file."""
     t1 = inp["tables"].get("synthetic_table1.json") or {}
-    wall = t1.get("wall_time_s")
     text = (
         "Fit time (lab note, 2026-12-17). A GP fit's Adam steps take the marginal likelihood's "
         "gradient in closed form (`bayes_casnsc/patterns/mll.py`, Rasmussen & Williams eq. "
@@ -2157,12 +2156,63 @@ def fit_note(inp: dict) -> list[str]:
         "arguments of the first SVI step only (the same draws, bit for bit: "
         "`tests/test_transition_model.py`), and the parallel cross-validation sends back "
         "only the first fold's fitted models (a fitted CASNSC-3 pickles to about 160 MB).")
-    if _is_num(wall):
-        text += (" The synthetic Table I with `--jobs 2` took 1097 s before these changes (the "
-                 "file as of commit b826d83) and "
-                 f"{num(wall, 0)} s after (`synthetic_table1.json`; every row but B-CASNSC-3, "
-                 "whose default changed in between, is the same to 4e-12 relative).")
-    return para(text)
+    text += (" The synthetic Table I with `--jobs 2` took 1097 s before these changes (the "
+             "file as of commit b826d83) and "
+             f"{num(SVI_BEFORE['wall_time_s'], 0)} s after them and the later changes of "
+             "B-CASNSC-3's defaults (the file as of commit 13de967; every row but B-CASNSC-3 "
+             "the same to 4e-12 relative).")
+    return para(text) + svi_note(t1)
+
+
+#: The synthetic Table I before the transition model's SVI steps ran in torch (the file as
+#: of commit 13de967): wall time with ``--jobs 2`` and the mean fit per fold of the rows
+#: that fit Bayesian categoricals.
+SVI_BEFORE = {"wall_time_s": 683.5, "B-CASNSC-3": 120.5, "ASNSC-CV": 60.9, "ASNSC": 20.0,
+              "CASNSC-3": 19.2}
+
+
+def svi_note(t1: dict) -> list[str]:
+    """Lab note on the transition model's SVI engine (2026-12-17), with the Table I file's
+    figures against :data:`SVI_BEFORE`."""
+    text = (
+        "Transition fits (lab note, 2026-12-17). The Bayesian categoricals (the transition "
+        "model and the behaviour categorical, whose context choice alone cross-fits it ten "
+        "times) ran 1000 Pyro `SVI.step` calls per fit, and most of a step was Pyro tracing "
+        "the model and the guide, not arithmetic. With the normal guide the steps after the "
+        "first and the draws from the guide now run in plain torch "
+        "(`TransitionModelConfig(svi_engine=\"auto\")`, `bayes_casnsc/transitions/"
+        "inference.py`): the same estimator, the same random stream and Pyro's own ClippedAdam "
+        "states, so the draws are those of `SVI.step` and `Predictive` (bit-identical on "
+        "this machine; `tests/test_transition_model.py` holds them to 1e-10; "
+        "`svi_engine=\"pyro\"` keeps the stock path). A B-CASNSC-3 fit on the 218 "
+        "synthetic training tracks went from 105 s to 88 s in one process, with the same "
+        "predictions to the bit.")
+    try:
+        after = {"wall_time_s": float(t1["wall_time_s"]),
+                 **{m: mean_fit(t1, m) for m in SVI_BEFORE if m != "wall_time_s"}}
+    except (KeyError, TypeError, Missing):
+        return [""] + para(text)
+    text += (f" On the synthetic Table I with `--jobs 2` (`synthetic_table1.json`, every "
+             "figure but the times the same as before): wall time "
+             f"{num(SVI_BEFORE['wall_time_s'], 0)} s before, {num(after['wall_time_s'], 0)} s "
+             "after; mean fit per fold of B-CASNSC-3 "
+             f"{num(SVI_BEFORE['B-CASNSC-3'], 1)} s before, {num(after['B-CASNSC-3'], 1)} s "
+             f"after, of ASNSC-CV {num(SVI_BEFORE['ASNSC-CV'], 1)} s before, "
+             f"{num(after['ASNSC-CV'], 1)} s after.")
+    if after["wall_time_s"] > 600:
+        text += (" That is above the 10-minute target; the rows that fit no categorical, whose "
+                 f"code did not change, took ASNSC {num(after['ASNSC'], 1)} s (was "
+                 f"{num(SVI_BEFORE['ASNSC'], 1)} s) and CASNSC-3 "
+                 f"{num(after['CASNSC-3'], 1)} s (was {num(SVI_BEFORE['CASNSC-3'], 1)} s) per "
+                 "fold in the same run.")
+    return [""] + para(text)
+    text += (f" On the synthetic Table I with `--jobs 2` (`synthetic_table1.json`): wall time "
+             f"{num(SVI_BEFORE['wall_time_s'], 0)} s before, {num(after['wall_time_s'], 0)} s "
+             "after; mean fit per fold of B-CASNSC-3 "
+             f"{num(SVI_BEFORE['B-CASNSC-3'], 1)} s before, {num(after['B-CASNSC-3'], 1)} s "
+             f"after, of ASNSC-CV {num(SVI_BEFORE['ASNSC-CV'], 1)} s before, "
+             f"{num(after['ASNSC-CV'], 1)} s after.")
+    return [""] + para(text)
 
 
 def sec_others(inp: dict) -> list[str]:

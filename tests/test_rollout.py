@@ -190,6 +190,11 @@ def test_entry_layout():
     gp = np.array([3, 1, 3, 3, 1, 7])
     entry_gp, slot = entry_layout(gp, max_rows=2)
     assert entry_gp.tolist() == [1, 3, 3, 7]
+    # rows of each GP in row order, cut into entries of two, padded with -1
+    assert slot.tolist() == [[1, 4], [0, 2], [3, -1], [5, -1]]
+    assert np.array_equal(entry_layout(gp)[1], slot)  # default c = ceil(6 / 3 GPs) = 2
+    assert entry_layout(gp, max_rows=5)[1].tolist() == [[1, 4, -1, -1, -1],
+                                                        [0, 2, 3, -1, -1], [5] + [-1] * 4]
     covered = sorted(int(r) for r in slot.ravel() if r >= 0)
     assert covered == list(range(6))
     for g, rows in zip(entry_gp, slot):

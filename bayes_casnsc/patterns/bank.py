@@ -363,14 +363,12 @@ def entry_layout(gp_of_row: np.ndarray, max_rows: int | None = None):
     M = gp_of_row.shape[0]
     used, counts = np.unique(gp_of_row, return_counts=True)
     c = int(max_rows) if max_rows else max(1, math.ceil(M / max(len(used), 1)))
-    order = np.argsort(gp_of_row, kind="stable")
-    entry_gp, slots = [], []
-    start = 0
-    for g, n in zip(used, counts):
-        rows = order[start:start + n]
-        start += n
-        for s in range(0, n, c):
-            chunk = rows[s:s + c]
-            entry_gp.append(g)
-            slots.append(np.pad(chunk, (0, c - chunk.size), constant_values=-1))
-    return np.array(entry_gp, dtype=np.int64), np.stack(slots)
+    order = np.argsort(gp_of_row, kind="stable")  # rows grouped by GP, in row order
+    n_entries = -(-counts // c)  # (G_used,) entries of each GP
+    entry_gp = np.repeat(used, n_entries)
+    slot = np.full((int(n_entries.sum()), c), -1, dtype=np.int64)
+    # the k-th row of a GP (in sorted order) goes to that GP's entry k // c, slot k % c
+    rank = np.arange(M) - np.repeat(np.cumsum(counts) - counts, counts)  # (M,)
+    first = np.repeat(np.cumsum(n_entries) - n_entries, counts)  # (M,) the GP's first entry
+    slot[first + rank // c, rank % c] = order
+    return entry_gp.astype(np.int64), slot
