@@ -96,7 +96,7 @@ def fit_svi(args: ModelArgs, config: TransitionModelConfig) -> tuple[dict, dict]
     estimator, draws and optimiser, without the model and guide traces that cost most of
     a Pyro step for a model this small. The two engines give the same draws to rounding
     (``tests/test_transition_model.py``); the timings are in ``experiments/README.md``,
-    "Fit time".
+    "Transition fits".
 
     Returns
     -------
