@@ -18,16 +18,17 @@ training windows that turn); ``corner behaviour context``: the behaviour categor
 reads the corner's signals and curbs (``behaviour_context=("signals", "curbs")``; the default
 reads them only where they predict held-out training tracks' labels); ``chord speed``: the
 pattern candidates rolled out at the constant-velocity model's speed over the last 0.5 s
-instead of the paper's mean observed speed, without a speed spread (``rollout_speed="chord"``,
-``speed_spread="none"``; SinD only); ``chord speed spread``: the same, with the constant-velocity model's speed error on the training
-windows added to the pattern candidates' std (``speed_spread="training"``; SinD only);
-``chord speed observed spread``: the same with the speed error read from each observation's
-mean and chord speeds (``speed_spread="observed"``; SinD only); ``auto speed observed
-spread``: that spread always, the speed chosen between the two on the inner split's held-out
-cases (``rollout_speed="auto"``, ``speed_spread="observed"``; SinD and synthetic); ``pattern
-agreement``: the behaviour categorical also reads the share of the patterns' weight that
-agrees with keeping on (``behaviour_agreement=True``); ``behaviours first``: the behaviour
-categorical's windows labelled with a correct behaviour before any pattern candidate
+instead of the paper's mean observed speed, without a speed spread
+(``rollout_speed="chord"``, ``speed_spread="none"``; SinD only); ``chord speed spread``: the
+same, with the constant-velocity model's speed error on the training windows added to the
+pattern candidates' std (``speed_spread="training"``; SinD only); ``chord speed observed
+spread``: the same with the speed error read from each observation's mean and chord speeds
+(``speed_spread="observed"``; SinD only); ``auto speed observed spread``: that spread always,
+the speed chosen between the two on the inner split's held-out cases (``rollout_speed="auto"``,
+``speed_spread="observed"``; SinD and synthetic); ``pattern agreement``: the behaviour
+categorical also reads the share of the patterns' weight that agrees with keeping on
+(``behaviour_agreement=True``); ``behaviours first``: the behaviour categorical's windows
+labelled with a correct behaviour before any pattern candidate
 (``behaviour_labels="behaviours first"``). Every row
 fits with the estimator's
 defaults otherwise (``n_atoms="auto"``) and the same folds and seed. On the synthetic
@@ -110,8 +111,8 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
     }
     if SMOKE or synthetic_tracks is not None:  # 3-4x slower fits: the headline rows only
         keep = ("CVM", "B-CASNSC-3") if SMOKE else (
-            "CVM", "ASNSC-CV", "B-CASNSC-3", "B-CASNSC-3 mean speed", "B-CASNSC-3 CV mean", "B-CASNSC-3 corner frame",
-            "B-CASNSC-3 +turns", "B-CASNSC-3 corner behaviour context",
+            "CVM", "ASNSC-CV", "B-CASNSC-3", "B-CASNSC-3 mean speed", "B-CASNSC-3 CV mean",
+            "B-CASNSC-3 corner frame", "B-CASNSC-3 +turns", "B-CASNSC-3 corner behaviour context",
             "B-CASNSC-3 behaviours first", "B-CASNSC-3 pattern agreement",
             "B-CASNSC-3 auto speed observed spread")
         rows = {k: rows[k] for k in keep}

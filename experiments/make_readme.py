@@ -659,8 +659,8 @@ def sec_synthetic(inp: dict) -> list[str]:
         table predates the ablation's defaults."""
         t = inp["tables"].get("ablation_synthetic_decision.json")
         b = row_of(t, "B-CASNSC-3")
-        if not b.get("defaults") or all(
-                b[k] == val(data, "B-CASNSC-3", k) for k in ("accuracy_pct", "fde_m", "nll", "ece")):
+        if not b.get("defaults") or all(b[k] == val(data, "B-CASNSC-3", k)
+                                        for k in ("accuracy_pct", "fde_m", "nll", "ece")):
             return []
         return para(
             "This table was written before the defaults of the ablation's B-CASNSC-3 row "
@@ -1333,6 +1333,23 @@ DEFAULT_CHANGES = (
 BASE = "B-CASNSC-3 mean speed"
 
 
+def versus(t: dict | None, m: str, label: str = "", fde: bool = False,
+           against: str = "against") -> str:
+    """``m``'s accuracy (turning)[, FDE], NLL and ECE in table ``t`` against :data:`BASE`'s:
+    ``"{label}A% (turning T%), NLL n, ECE e {against} A% (T%), n, e"``."""
+    def figs(r: str, named: bool) -> list[str]:
+        """The figures of row ``r``, each named (``m``'s) or bare (:data:`BASE`'s)."""
+        name = (lambda k: k + " ") if named else (lambda k: "")
+        out = [f"{label if named else ''}{num(val(t, r, 'accuracy_pct'), 1)}% "
+               f"({name('turning')}{num(val(t, r, 'accuracy_pct', 'turning'), 1)}%)"]
+        if fde:
+            out.append(f"{name('FDE')}{num(val(t, r, 'fde_m'), 2)} m")
+        return out + [f"{name('NLL')}{num(val(t, r, 'nll'), 2)}",
+                      f"{name('ECE')}{num(val(t, r, 'ece'), 3)}"]
+
+    return ", ".join(figs(m, True)) + f" {against} " + ", ".join(figs(BASE, False))
+
+
 def current_row(row: dict, now: str | None) -> bool:
     """Whether an ablation ``row`` holds for the defaults ``now``: measured with them, or
     with earlier ones that no later change (:data:`DEFAULT_CHANGES`) reaches."""
@@ -1455,15 +1472,7 @@ def sec_ablation(inp: dict) -> list[str]:
         parts = []
         for rec in RECORDINGS:
             t = tabs.get(f"ablation_{rec}_sliding.json")
-            parts.append(f"{CITY[rec]} accuracy {num(val(t, m, 'accuracy_pct'), 1)}% "
-                         f"(turning {num(val(t, m, 'accuracy_pct', 'turning'), 1)}%), FDE "
-                         f"{num(val(t, m, 'fde_m'), 2)} m, NLL {num(val(t, m, 'nll'), 2)}, ECE "
-                         f"{num(val(t, m, 'ece'), 3)} against "
-                         f"{num(val(t, BASE, 'accuracy_pct'), 1)}% "
-                         f"({num(val(t, BASE, 'accuracy_pct', 'turning'), 1)}%), "
-                         f"{num(val(t, BASE, 'fde_m'), 2)} m, "
-                         f"{num(val(t, BASE, 'nll'), 2)}, "
-                         f"{num(val(t, BASE, 'ece'), 3)}")
+            parts.append(f"{CITY[rec]} " + versus(t, m, "accuracy ", fde=True))
         t = tabs.get("ablation_synthetic_decision.json")
         syn = (f"on the synthetic intersection {num(val(t, m, 'accuracy_pct'), 1)}% against "
                f"{num(val(t, BASE, 'accuracy_pct'), 1)}% (FDE "
@@ -1504,13 +1513,7 @@ def sec_ablation(inp: dict) -> list[str]:
         parts = []
         for name, where in every_ablation:
             t = tabs.get(name)
-            parts.append(f"{where} {label}{num(val(t, m, 'accuracy_pct'), 1)}% (turning "
-                         f"{num(val(t, m, 'accuracy_pct', 'turning'), 1)}%), NLL "
-                         f"{num(val(t, m, 'nll'), 2)}, ECE {num(val(t, m, 'ece'), 3)} against "
-                         f"{num(val(t, BASE, 'accuracy_pct'), 1)}% "
-                         f"({num(val(t, BASE, 'accuracy_pct', 'turning'), 1)}%), "
-                         f"{num(val(t, BASE, 'nll'), 2)}, "
-                         f"{num(val(t, BASE, 'ece'), 3)}")
+            parts.append(f"{where} " + versus(t, m, label))
         return parts
 
     def turns() -> list[str]:
@@ -1651,13 +1654,8 @@ def sec_ablation(inp: dict) -> list[str]:
         try:
             t = tabs.get("ablation_synthetic_decision.json")
             synthetic = (
-                f"On the synthetic intersection (decision protocol) "
-                f"{num(val(t, m, 'accuracy_pct'), 1)}% (turning "
-                f"{num(val(t, m, 'accuracy_pct', 'turning'), 1)}%), NLL {num(val(t, m, 'nll'), 2)}"
-                f", ECE {num(val(t, m, 'ece'), 3)} against the previous default's "
-                f"{num(val(t, BASE, 'accuracy_pct'), 1)}% "
-                f"({num(val(t, BASE, 'accuracy_pct', 'turning'), 1)}%), "
-                f"{num(val(t, BASE, 'nll'), 2)}, {num(val(t, BASE, 'ece'), 3)}; "
+                "On the synthetic intersection (decision protocol) "
+                + versus(t, m, against="against the previous default's") + "; "
                 f"a synthetic fold's mean fit took {num(mean_fit(t, m), 0)} s against "
                 f"{num(mean_fit(t, BASE), 0)} s (separate runs; each speed re-predicts the "
                 "held-out cases for both prior means and tempers them, and in this row the "
@@ -1710,11 +1708,7 @@ def sec_ablation(inp: dict) -> list[str]:
             "observed spread, on the inner split's held-out cases by the prior mean's rule), "
             f"against the previous default `{BASE}`: within a recording " + "; ".join(within)
             + "; across the two intersections " + "; ".join(across) + ". On the synthetic "
-            f"intersection {num(val(t, m, 'accuracy_pct'), 1)}% (turning "
-            f"{num(val(t, m, 'accuracy_pct', 'turning'), 1)}%), NLL {num(val(t, m, 'nll'), 2)}, "
-            f"ECE {num(val(t, m, 'ece'), 3)} against {num(val(t, BASE, 'accuracy_pct'), 1)}% "
-            f"({num(val(t, BASE, 'accuracy_pct', 'turning'), 1)}%), {num(val(t, BASE, 'nll'), 2)}, "
-            f"{num(val(t, BASE, 'ece'), 3)}; a synthetic fold's mean fit took "
+            "intersection " + versus(t, m) + "; a synthetic fold's mean fit took "
             f"{num(mean_fit(t, m), 0)} s against {num(mean_fit(t, BASE), 0)} s (separate runs). "
             + fde_vs_cvm + nll_moves + ".")
 

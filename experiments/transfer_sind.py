@@ -56,9 +56,8 @@ def main(argv: list[str]) -> int:
         # the behaviour categorical without the scene context (as ASNSC-CV's) or always with
         # it (the default chooses on its labelled windows), the paper's mean speed without a
         # speed spread (the default before the speed and spread were chosen), the patterns
-        # rolled out at the
-        # constant-velocity model's speed (and its speed error in the std), the label windows
-        # labelled behaviours first
+        # rolled out at the constant-velocity model's speed (and its speed error in the std),
+        # the label windows labelled behaviours first
         variants = {"mean speed": dict(rollout_speed="mean", speed_spread="none"),
                     "motion-only behaviours": dict(behaviour_context=()),
                     "corner behaviour context": dict(behaviour_context=("signals", "curbs")),

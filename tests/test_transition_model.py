@@ -228,13 +228,13 @@ def test_a_diverged_svi_fit_is_an_error(sim, monkeypatch, engine):
             return float("nan") if Diverging.calls == 7 else loss
 
     calls = []
+    inference_log_joint = inference.log_joint
 
     def log_joint(*args):  # the torch engine's steps 2, 3, ...: NaN at step 7
         calls.append(1)
         out = inference_log_joint(*args)
         return out * float("nan") if len(calls) == 6 else out
 
-    inference_log_joint = inference.log_joint
     monkeypatch.setattr(inference, "SVI", Diverging)
     monkeypatch.setattr(inference, "log_joint", log_joint)
     data, support = sim

@@ -51,8 +51,9 @@ from ..evaluation import metrics as M
 from ..scene.scene import Scene
 from .tempering import HeldOutCase, Tempering, held_out_cases, tempered_weights
 
-__all__ = ["Selection", "held_out_scores", "scores_from_cases", "choose_option", "choose_prior_mean",
-           "with_rollout", "rollout_label", "ROLLOUT_SPEED_OPTIONS", "SPEED_SPREAD_OPTIONS"]
+__all__ = ["Selection", "held_out_scores", "scores_from_cases", "choose_option",
+           "choose_prior_mean", "with_rollout", "rollout_label", "ROLLOUT_SPEED_OPTIONS",
+           "SPEED_SPREAD_OPTIONS"]
 
 #: The rollout speeds ``rollout_speed="auto"`` chooses between, the paper's first (the same
 #: rule as the prior mean's, on the same held-out cases).

@@ -23,9 +23,9 @@ from ..evaluation.protocols import decision_cases, sliding_cases
 from ..scene.scene import Scene
 from .rollout import observed_speed_spread, with_speed_spread
 
-__all__ = ["Tempering", "HeldOutCase", "tempered_weights", "fit_tempering", "held_out_cases", "tempering_from_cases",
-           "with_observed_spread", "inner_split", "TEMPERATURES", "STD_SCALES",
-           "VALIDATION_FOLDS", "validation_cases"]
+__all__ = ["Tempering", "HeldOutCase", "tempered_weights", "fit_tempering", "held_out_cases",
+           "tempering_from_cases", "with_observed_spread", "inner_split", "TEMPERATURES",
+           "STD_SCALES", "VALIDATION_FOLDS", "validation_cases"]
 
 #: The grid of ``beta`` (by mean Brier score; ties go to the larger ``beta``).
 TEMPERATURES = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0)
@@ -101,7 +101,8 @@ class HeldOutCase:
     paths : (J, H, 2) array; std : (J, H) array, metres (the model's own, untempered)
     ll : (J,) array, the GP log likelihoods; lp : (J,) array, the log transition prior
     last : (2,) array, the last observed position; future : (H, 2) array, the true future
-    correct : int, the correct candidate (:func:`~bayes_casnsc.evaluation.metrics.correct_candidate`)
+    correct : int, the correct candidate
+        (:func:`~bayes_casnsc.evaluation.metrics.correct_candidate`)
     pace_change : float, m/s (``BatchPrediction.pace_change``); t : (H,) array, seconds
     """
 
@@ -165,12 +166,14 @@ def tempering_from_cases(cases: Sequence[HeldOutCase]) -> Tempering:
     :data:`STD_SCALES` scales the std, scored by the mean mixture NLL of the true futures."""
     if not cases:
         return Tempering()
-    scores = {beta: float(np.mean([M.brier_score(tempered_weights(c.ll, c.lp, beta), c.correct)
-                                   for c in cases])) for beta in TEMPERATURES}
+    scores = {beta: float(np.mean([M.brier_score(tempered_weights(c.ll, c.lp, beta),
+                                                 c.correct) for c in cases]))
+              for beta in TEMPERATURES}
     best = min(scores.values())
     beta = max(bt for bt, v in scores.items() if v <= best + 1e-12)
-    nll = {sc: float(np.mean([M.mixture_nll(c.paths, sc * c.std, tempered_weights(c.ll, c.lp, beta),
-                                            c.future) for c in cases])) for sc in STD_SCALES}
+    w = [tempered_weights(c.ll, c.lp, beta) for c in cases]
+    nll = {sc: float(np.mean([M.mixture_nll(c.paths, sc * c.std, wc, c.future)
+                              for c, wc in zip(cases, w)])) for sc in STD_SCALES}
     return Tempering(float(beta), scores, float(min(nll, key=nll.get)), nll)
 
 

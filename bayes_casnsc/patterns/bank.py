@@ -371,4 +371,4 @@ def entry_layout(gp_of_row: np.ndarray, max_rows: int | None = None):
     rank = np.arange(M) - np.repeat(np.cumsum(counts) - counts, counts)  # (M,)
     first = np.repeat(np.cumsum(n_entries) - n_entries, counts)  # (M,) the GP's first entry
     slot[first + rank // c, rank % c] = order
-    return entry_gp.astype(np.int64), slot
+    return entry_gp, slot  # int64: gp_of_row's dtype
