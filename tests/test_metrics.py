@@ -181,6 +181,19 @@ def test_mhd_agrees_with_scipy_cdist():
         assert out[j] == pytest.approx(max(d.min(1).mean(), d.min(0).mean()), rel=0, abs=1e-12)
 
 
+def test_mhd_of_a_large_batch_is_each_case_on_its_own():
+    # a batch of many cases runs in blocks (metrics._MHD_BLOCK_PAIRS): the same numbers, bit
+    # for bit, as each case alone, with the future broadcast over the candidates
+    rng = np.random.default_rng(5)
+    a = rng.normal(size=(300, 2, 50, 2)).cumsum(2)
+    b = rng.normal(size=(300, 1, 40, 2)).cumsum(2)
+    out = metrics._mhd(a, b)
+    assert out.shape == (300, 2) and 300 * 2 * 50 * 40 > metrics._MHD_BLOCK_PAIRS
+    for n in range(0, 300, 7):
+        for j in range(2):
+            assert out[n, j] == modified_hausdorff(a[n, j], b[n, 0])
+
+
 def test_mhd_batch_and_order_invariance():
     a = np.array([[[0.0, 0.0], [1.0, 0.0]], [[0.0, 0.0], [2.0, 0.0]]])
     b = np.array([[[0.0, 4.0], [0.0, 0.0]], [[0.0, 1.0], [2.0, 1.0]]])
@@ -603,6 +616,28 @@ def test_correct_candidate_ties_batch_and_errors():
         correct_candidate(paths, [1.0, 1.0, 1.0], [0.0], FUT5)
     with pytest.raises(ValueError, match="paths.*NaN"):
         correct_candidate(np.full((1, 2, 2), np.nan), [1.0], P0, FUT5)
+
+
+def test_correct_candidate_is_the_definition_on_random_batches():
+    # the MHD is computed only where two or more candidates pass the gate; the index must be
+    # the definition's: the lowest-MHD candidate among those passing, the first on ties
+    rng = np.random.default_rng(3)
+    for trial in range(60):
+        N, J, H = int(rng.integers(1, 20)), int(rng.integers(1, 7)), int(rng.integers(2, 30))
+        paths = np.cumsum(rng.normal(size=(N, J, H, 2)), axis=-2)
+        if trial % 3 == 0:
+            paths[:, -1] = paths[:, 0]  # exact ties
+        fut = np.cumsum(rng.normal(size=(N, H, 2)), axis=-2) + rng.normal(size=(N, 1, 2))
+        p0 = 0.1 * rng.normal(size=(N, 2))
+        w = (rng.random((N, J)) > 0.3).astype(float)
+        w[:, 0] = 1.0
+        out = correct_candidate(paths, w, p0, fut)
+        for n in range(N):
+            passing = [j for j in range(J) if w[n, j] > 0 and classification_accuracy(
+                paths[n, j:j + 1], [1.0], p0[n], fut[n]) == 100.0]
+            want = (min(passing, key=lambda j: (modified_hausdorff(paths[n, j], fut[n]), j))
+                    if passing else -1)
+            assert out[n] == want == correct_candidate(paths[n], w[n], p0[n], fut[n])
 
 
 def test_brier_score_by_hand():

@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+from helpers import decision_windows
 from reference import rollout
 
 from bayes_casnsc import CASNSC, NotFittedError, Track
@@ -118,3 +119,19 @@ def test_source_log_likelihoods_match_the_prediction(fitted_asnsc, small_dataset
     assert int(np.argmax(ll)) == pred.source_atom
     post = np.exp(ll - ll.max())
     np.testing.assert_allclose(post / post.sum(), pred.source_posterior)
+
+
+@pytest.mark.parametrize("model", ["fitted_casnsc3", "fitted_bcasnsc3"])
+def test_pattern_paths_are_the_predictions_paths(model, small_dataset, request):
+    # the behaviour labels read the held-out candidates' paths without their weights and
+    # spreads: the same paths as predict_batch's pattern candidates, bit for bit, in order
+    m = request.getfixturevalue(model)
+    wins = decision_windows(small_dataset, 20)
+    obs, tn = [w.observed for w in wins], [w.t_now for w in wins]
+    b = m.predict_batch(obs, small_dataset.scene, tn)
+    got = m._pattern_paths(obs, small_dataset.scene, tn)
+    assert len(got) == len(wins) > 5
+    nb = len(m._behaviours)  # the behaviours' candidates come first
+    assert nb == (2 if model == "fitted_bcasnsc3" else 0)
+    for r, p in enumerate(got):
+        np.testing.assert_array_equal(p, b.paths[r, nb:].numpy()[b.mask[r, nb:].numpy()])

@@ -614,7 +614,8 @@ class CASNSC(Estimator):
 
         def held_out_sets(cases) -> list:
             """Per case ``(paths (J, H, 2), weights (J,))`` of the model that did not see it
-            (computed once for the list of cases that both callables are given)."""
+            (computed once for the list of cases that both callables are given); without
+            the agreement the labels read the paths only, and the weights are None."""
             if last[0] is not cases:
                 out = [None] * len(cases)
                 for m, val in held_out:
@@ -622,8 +623,13 @@ class CASNSC(Estimator):
                     idx = [i for i, c in enumerate(cases) if c.track_id in ids]
                     if not idx:
                         continue
-                    b = m.predict_batch([cases[i].window.observed for i in idx], scene,
-                                        [cases[i].window.t_now for i in idx])
+                    observed = [cases[i].window.observed for i in idx]
+                    t_now = [cases[i].window.t_now for i in idx]
+                    if not agree:
+                        for i, p in zip(idx, m._pattern_paths(observed, scene, t_now)):
+                            out[i] = (p, None)
+                        continue
+                    b = m.predict_batch(observed, scene, t_now)
                     w = torch.softmax(float(temperature) * b.log_likelihoods.nan_to_num(
                         neginf=0.0) + b.log_prior, dim=1)  # (n, J)
                     for r, i in enumerate(idx):
@@ -836,27 +842,17 @@ class CASNSC(Estimator):
         (bank, gidx, _, uni), obs, (ll_src, var_last) = self._observe_sources(
             observed_tracks, scene, t_now, dtype, device, memory_mb, lap, variance,
             variance_rank)  # ll_src (P, K)
-        fs = get_feature_set(self.feature_set)
         k_hat = ll_src.argmax(1).cpu().numpy()
         lap("source_s")
-        sources = source_sets(k_hat, ll_src, self.temperature_,
-                              self.transition_model_ is not None and self.marginalize_source)
-        rows = candidate_rows(sources, self.candidates, gidx)
+        rows, slot, ent, sped = self._entry_rows(bank, gidx, k_hat, ll_src)
         rows = rows.with_log_prior(self._row_log_prior(rows, obs, scene))
-        entry_gp, slot = entry_layout(rows.gp)  # (E,), (E, c)
-        ent = bank.subset(entry_gp, gather=False)
-        sped = rows.ped[np.where(slot >= 0, slot, 0)]  # (E, c) pedestrian of each slot
         ped_t = torch.as_tensor(sped, device=bank.device)
         valid = torch.as_tensor(slot >= 0, device=bank.device)
         ll_e = B.candidate_log_likelihoods(ent, ped_t, valid, obs, memory_mb)  # (E, c)
         lap("candidates_s")
         kw = dict(dtype=dtype, device=bank.device)
         H = int(round(self.horizon_s / self.dt))
-        program = fs.batch_program(scene, obs.t_now, dtype, bank.device)
-        paths_e, std_e = rollout_entries(
-            ent, program, torch.as_tensor(obs.xy[:, -1][sped], **kw), ped_t,
-            torch.as_tensor(obs.speed[sped], **kw), torch.as_tensor(obs.start[sped], **kw),
-            H, self.dt, memory_mb, heading_prior=self._heading_prior)
+        paths_e, std_e = self._rollout(ent, obs, sped, scene, memory_mb)
         spread = self.spread_rule
         if spread == "training":
             if self.speed_std_ is None or len(self.speed_std_) != H:
@@ -891,6 +887,52 @@ class CASNSC(Estimator):
                                        novel=torch.as_tensor(self.novelty_.flags(ell, sup)))
         timing["total_s"] = time.perf_counter() - t_start
         return pred
+
+    def _entry_rows(self, bank, gidx, k_hat: np.ndarray, ll_src: torch.Tensor):
+        """Stage 3's layout: the candidate rows of the sources (``k_hat (P,)``, with the
+        source posterior ``ll_src (P, K)`` when it is marginalised), their entries in the
+        bank and the pedestrian of each entry slot ``(E, c)`` (:func:`~.batch.entry_layout`;
+        the log prior is not set)."""
+        sources = source_sets(k_hat, ll_src, self.temperature_,
+                              self.transition_model_ is not None and self.marginalize_source)
+        rows = candidate_rows(sources, self.candidates, gidx)
+        entry_gp, slot = entry_layout(rows.gp)  # (E,), (E, c)
+        sped = rows.ped[np.where(slot >= 0, slot, 0)]  # (E, c) pedestrian of each slot
+        return rows, slot, bank.subset(entry_gp, gather=False), sped
+
+    def _rollout(self, ent, obs: B.Observation, sped: np.ndarray, scene: Scene | None,
+                 memory_mb: float, variances: bool = True):
+        """Stage 4: :func:`~.rollout.rollout_entries` of the entries from each slot's
+        pedestrian ``sped (E, c)``: paths ``(E, c, H, 2)`` and std ``(E, c, H)`` (None
+        without ``variances``)."""
+        kw = dict(dtype=obs.X.dtype, device=ent.C.device)
+        program = get_feature_set(self.feature_set).batch_program(
+            scene, obs.t_now, obs.X.dtype, ent.C.device)
+        return rollout_entries(
+            ent, program, torch.as_tensor(obs.xy[:, -1][sped], **kw),
+            torch.as_tensor(sped, device=ent.C.device), torch.as_tensor(obs.speed[sped], **kw),
+            torch.as_tensor(obs.start[sped], **kw), int(round(self.horizon_s / self.dt)),
+            self.dt, memory_mb, heading_prior=self._heading_prior, variances=variances)
+
+    @torch.inference_mode()
+    def _pattern_paths(self, observed_tracks: Sequence[Track], scene: Scene | None,
+                       t_now: Sequence[float], memory_mb: float = 64.0) -> list[np.ndarray]:
+        """The paths of each pedestrian's pattern candidates, ``(J_p, H, 2)`` each, as
+        :meth:`predict_batch` rolls them out, without what only their weights and spreads
+        need (the candidates' likelihoods and priors, the rollout's variances): the paths
+        that the behaviour labels compare (:func:`~bayes_casnsc.behaviours.labels.
+        behaviour_labels`)."""
+        (bank, gidx, _, _), obs, (ll_src, _) = self._observe_sources(
+            observed_tracks, scene, t_now, torch.float64, "cpu", memory_mb)
+        rows, slot, ent, sped = self._entry_rows(bank, gidx, ll_src.argmax(1).cpu().numpy(),
+                                                 ll_src)
+        paths_e, _ = self._rollout(ent, obs, sped, scene, memory_mb, variances=False)
+        e_idx, c_idx = np.nonzero(slot >= 0)
+        r = slot[e_idx, c_idx]
+        order = np.lexsort((rows.slot[r], rows.ped[r]))  # by pedestrian, then slot
+        flat = paths_e[torch.as_tensor(e_idx[order]), torch.as_tensor(c_idx[order])].numpy()
+        bounds = np.searchsorted(rows.ped[r][order], np.arange(len(obs) + 1))  # (P + 1,)
+        return [flat[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
 
     def _row_log_prior(self, rows, obs: B.Observation, scene: Scene | None) -> np.ndarray:
         """Count prior (paper) or Bayesian posterior predictive (B-CASNSC) of each row, the

@@ -161,7 +161,8 @@ def uses_numpy(program, rows: int, device: torch.device) -> bool:
 def rollout_entries(entries: GPEntries, program, p0: torch.Tensor, ped: torch.Tensor,
                     speed: torch.Tensor, init_dir: torch.Tensor, H: int, dt: float,
                     memory_mb: float = 64.0, heading_prior: bool = False,
-                    engine: str = "auto") -> tuple[torch.Tensor, torch.Tensor]:
+                    engine: str = "auto", variances: bool = True
+                    ) -> tuple[torch.Tensor, torch.Tensor | None]:
     """Roll every entry row out for ``H`` steps (the step rule, batched).
 
     The positions depend on the GP means only, so the loop over steps evaluates means
@@ -187,10 +188,11 @@ def rollout_entries(entries: GPEntries, program, p0: torch.Tensor, ped: torch.Te
         prior mean): ``mu = init_dir + R^T f``
     engine : ``"auto"``, ``"torch"`` or ``"numpy"`` (numpy needs a CPU bank and an
         array-generic program)
+    variances : compute the std (the paths do not depend on it)
 
     Returns
     -------
-    paths : (E, c, H, 2) and std : (E, c, H)
+    paths : (E, c, H, 2) and std : (E, c, H), or None without ``variances``
     """
     E, c = ped.shape
     dt = float(dt)  # a numpy float64 would promote a float32 numpy loop
@@ -209,6 +211,8 @@ def rollout_entries(entries: GPEntries, program, p0: torch.Tensor, ped: torch.Te
         paths, feats = _loop(entries, program, p0, ped, speed, init_dir, H, dt, heading_prior)
     else:
         raise ParameterError(f"engine must be 'auto', 'torch' or 'numpy', got {engine!r}")
+    if not variances:
+        return paths, None
     var = torch.empty(E, c, H, dtype=paths.dtype, device=paths.device)
     n_chunk = entries.rows_per_chunk(c * H, memory_mb)
     for a in range(0, E, n_chunk):

@@ -62,6 +62,7 @@ References
 
 from __future__ import annotations
 
+import math
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -181,8 +182,27 @@ def _scalar(out: np.ndarray) -> Any:
     return out[()]
 
 
+#: Point pairs per block of :func:`_mhd` (about 2 MB of float64 per temporary): a batch of
+#: thousands of cases in one block is memory-bound and was some 10x slower.
+_MHD_BLOCK_PAIRS = 2**18
+
+
 def _mhd(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Unchecked MHD of ``a : (..., Ha, 2)`` and ``b : (..., Hb, 2)`` (leading dims broadcast)."""
+    """Unchecked MHD of ``a : (..., Ha, 2)`` and ``b : (..., Hb, 2)`` (leading dims broadcast),
+    in blocks along the first leading dim (the same numbers: each case on its own)."""
+    lead = np.broadcast_shapes(a.shape[:-2], b.shape[:-2])
+    per_row = math.prod(lead[1:]) * a.shape[-2] * b.shape[-2]
+    step = max(1, _MHD_BLOCK_PAIRS // max(per_row, 1))
+    if not lead or lead[0] <= step:
+        return _mhd_block(a, b)
+    a = np.broadcast_to(a, lead + a.shape[-2:])
+    b = np.broadcast_to(b, lead + b.shape[-2:])
+    return np.concatenate([_mhd_block(a[i:i + step], b[i:i + step])
+                           for i in range(0, lead[0], step)])
+
+
+def _mhd_block(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """:func:`_mhd` in one block."""
     # squared distances, the root taken of the minima only (the root is monotonic: the same
     # numbers as the minima of the distances, ~7x faster than norm over every pair)
     dx = a[..., :, None, 0] - b[..., None, :, 0]
@@ -713,8 +733,12 @@ def correct_candidate(
         paths, weights, p0, future, max_angle_deg, "max_angle_deg"
     )
     ok = (w > 0) & (_heading_errors(paths, p0, future) < max_angle_deg)  # (..., J)
-    mhd = np.where(ok, _mhd(paths, future[..., None, :, :]), np.inf)
-    idx = np.where(ok.any(axis=-1), np.argmin(mhd, axis=-1), -1).astype(np.int64)
+    # the first candidate that passes, or -1; the MHD only decides between two or more
+    idx = np.where(ok.any(axis=-1), np.argmax(ok, axis=-1), -1).astype(np.int64)
+    several = ok.sum(axis=-1) > 1  # (...)
+    if several.any():
+        mhd = np.where(ok[several], _mhd(paths[several], future[several][:, None]), np.inf)
+        idx[several] = np.argmin(mhd, axis=-1)  # (n_several,)
     return int(idx) if idx.ndim == 0 else idx
 
 
