@@ -2166,8 +2166,9 @@ SVI_BEFORE = {"wall_time_s": 683.5, "B-CASNSC-3": 120.5, "ASNSC-CV": 60.9, "ASNS
 
 
 def svi_note(t1: dict) -> list[str]:
-    """Lab note on the transition model's SVI engine (2026-12-17), with the Table I file's
-    figures against :data:`SVI_BEFORE`."""
+    """Lab note on the transition model's SVI engine (2026-12-17): :data:`SVI_BEFORE`
+    against :data:`SVI_AFTER`, then the note on the behaviour labels with the Table I file's
+    figures."""
     text = (
         "Transition fits (lab note, 2026-12-17). The Bayesian categoricals (the transition "
         "model and the behaviour categorical, whose context choice alone cross-fits it ten "
@@ -2180,32 +2181,54 @@ def svi_note(t1: dict) -> list[str]:
         "this machine; `tests/test_transition_model.py` holds them to 1e-10; "
         "`svi_engine=\"pyro\"` keeps the stock path). A B-CASNSC-3 fit on the 218 "
         "synthetic training tracks went from 105 s to 88 s in one process, with the same "
-        "predictions to the bit.")
+        "predictions to the bit. On the synthetic Table I with `--jobs 2` (every figure but "
+        "the times the same as before): wall time "
+        f"{num(SVI_BEFORE['wall_time_s'], 0)} s before, {num(SVI_AFTER['wall_time_s'], 0)} s "
+        "after (the file as of commit c37bb7e); mean fit per fold of B-CASNSC-3 "
+        f"{num(SVI_BEFORE['B-CASNSC-3'], 1)} s before, {num(SVI_AFTER['B-CASNSC-3'], 1)} s "
+        f"after, of ASNSC-CV {num(SVI_BEFORE['ASNSC-CV'], 1)} s before, "
+        f"{num(SVI_AFTER['ASNSC-CV'], 1)} s after.")
+    return [""] + para(text) + labels_note(t1)
+
+
+#: The same figures after the SVI engine (the file as of commit c37bb7e).
+SVI_AFTER = {"wall_time_s": 623.9, "B-CASNSC-3": 99.1, "ASNSC-CV": 53.5, "ASNSC": 21.0,
+             "CASNSC-3": 21.5}
+
+
+def labels_note(t1: dict) -> list[str]:
+    """Lab note on the behaviour labels' work (2026-12-17), with the Table I file's figures
+    against :data:`SVI_AFTER`."""
+    text = (
+        "Behaviour labels (lab note, 2026-12-17). The behaviour categorical's labels compare "
+        "the behaviours' rollouts and the pattern candidates of the models that did not see "
+        "a track, on every training window (some 12000 on the synthetic folds). The labels "
+        "read paths only, and the fit computed more: the held-out models now roll their "
+        "pattern candidates out without the candidates' likelihoods, priors and rollout "
+        "variances (`CASNSC._pattern_paths`, `rollout_entries(variances=False)`; the same "
+        "paths as `predict_batch`, tested bit for bit), `correct_candidate` computes the MHD "
+        "only where two or more candidates pass the angle gate, and the MHD of a batch runs "
+        "in blocks of 2^18 point pairs (in one block it was memory-bound: 5.8 s against "
+        "0.78 s on 12426 windows of two candidates). The labels, the fitted models and the "
+        "predictions are the same bit for bit. In one process a B-CASNSC-3 fit on the 218 "
+        "synthetic training tracks went from 96.7 s to 87.7 s with the first two changes.")
     try:
         after = {"wall_time_s": float(t1["wall_time_s"]),
-                 **{m: mean_fit(t1, m) for m in SVI_BEFORE if m != "wall_time_s"}}
+                 **{m: mean_fit(t1, m) for m in SVI_AFTER if m != "wall_time_s"}}
     except (KeyError, TypeError, Missing):
         return [""] + para(text)
-    text += (f" On the synthetic Table I with `--jobs 2` (`synthetic_table1.json`, every "
+    text += (" On the synthetic Table I with `--jobs 2` (`synthetic_table1.json`, every "
              "figure but the times the same as before): wall time "
-             f"{num(SVI_BEFORE['wall_time_s'], 0)} s before, {num(after['wall_time_s'], 0)} s "
+             f"{num(SVI_AFTER['wall_time_s'], 0)} s before, {num(after['wall_time_s'], 0)} s "
              "after; mean fit per fold of B-CASNSC-3 "
-             f"{num(SVI_BEFORE['B-CASNSC-3'], 1)} s before, {num(after['B-CASNSC-3'], 1)} s "
-             f"after, of ASNSC-CV {num(SVI_BEFORE['ASNSC-CV'], 1)} s before, "
-             f"{num(after['ASNSC-CV'], 1)} s after.")
+             f"{num(SVI_AFTER['B-CASNSC-3'], 1)} s before, {num(after['B-CASNSC-3'], 1)} s "
+             f"after, of ASNSC-CV {num(SVI_AFTER['ASNSC-CV'], 1)} s before, "
+             f"{num(after['ASNSC-CV'], 1)} s after; the rows that fit no categorical took "
+             f"ASNSC {num(after['ASNSC'], 1)} s (was {num(SVI_AFTER['ASNSC'], 1)} s) and "
+             f"CASNSC-3 {num(after['CASNSC-3'], 1)} s (was {num(SVI_AFTER['CASNSC-3'], 1)} s) "
+             "per fold in the same run.")
     if after["wall_time_s"] > 600:
-        text += (" That is above the 10-minute target; the rows that fit no categorical, whose "
-                 f"code did not change, took ASNSC {num(after['ASNSC'], 1)} s (was "
-                 f"{num(SVI_BEFORE['ASNSC'], 1)} s) and CASNSC-3 "
-                 f"{num(after['CASNSC-3'], 1)} s (was {num(SVI_BEFORE['CASNSC-3'], 1)} s) per "
-                 "fold in the same run.")
-    return [""] + para(text)
-    text += (f" On the synthetic Table I with `--jobs 2` (`synthetic_table1.json`): wall time "
-             f"{num(SVI_BEFORE['wall_time_s'], 0)} s before, {num(after['wall_time_s'], 0)} s "
-             "after; mean fit per fold of B-CASNSC-3 "
-             f"{num(SVI_BEFORE['B-CASNSC-3'], 1)} s before, {num(after['B-CASNSC-3'], 1)} s "
-             f"after, of ASNSC-CV {num(SVI_BEFORE['ASNSC-CV'], 1)} s before, "
-             f"{num(after['ASNSC-CV'], 1)} s after.")
+        text += " That is above the 10-minute target."
     return [""] + para(text)
 
 
