@@ -1530,6 +1530,25 @@ def sec_ablation(inp: dict) -> list[str]:
             "corner's context the categorical does not tell when a turn comes. Measured and "
             "left off.")
 
+    def curb_transitions() -> list[str]:
+        m, d = "B-CASNSC-3 curb transitions", "B-CASNSC-3"
+
+        def figs(t: dict, r: str) -> str:
+            return (f"{num(val(t, r, 'accuracy_pct'), 1)}% (turning "
+                    f"{num(val(t, r, 'accuracy_pct', 'turning'), 1)}%), FDE "
+                    f"{num(val(t, r, 'fde_m'), 3)} m, NLL {num(val(t, r, 'nll'), 2)}")
+        parts = [f"{where} {figs(tabs.get(name), m)} against {figs(tabs.get(name), d)}"
+                 for name, where in every_ablation]
+        return bullet(
+            f"`{m}` (`transition_features=(\"signals\", \"curbs\")`: the transition model "
+            "also reads the curb distances at the transition, which predicted the next atom "
+            "of held-out synthetic tracks better, see [the Bayesian transition "
+            "model](#the-bayesian-transition-model-b-casnsc); measured with today's defaults, "
+            "so against the default's row): " + "; ".join(parts) + ". Better next-atom "
+            "log scores did not give better predictions: on the synthetic decision cases the "
+            "turning accuracy and the NLL got worse, on SinD nothing moved beyond the "
+            "third digit (not analysed further). Measured and left off.")
+
     def corner_context() -> list[str]:
         m = "B-CASNSC-3 corner behaviour context"
         within = []
@@ -1745,7 +1764,7 @@ def sec_ablation(inp: dict) -> list[str]:
             "the turning cases most. Measured and left off.")
 
     out += (note(reading) + note(earlier) + note(motion_only) + note(corner_frame) + note(turns)
-            + note(corner_context) + note(chord_speed) + note(training_spread)
+            + note(corner_context) + note(curb_transitions) + note(chord_speed) + note(training_spread)
             + note(observed_spread) + note(auto_speed) + note(default_choice)
             + note(behaviours_first)
             + note(agreement) + note(synthetic) + [""])
