@@ -90,6 +90,7 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
         "B-CASNSC-3 CV mean": lambda: CASNSC(**cv),
         "B-CASNSC-3 -wait": lambda: CASNSC(behaviours=("keep",), **cv),
         "B-CASNSC-3 -behaviours": lambda: CASNSC(behaviours=(), **cv),
+        "B-CASNSC-3 patterns only": lambda: CASNSC(behaviours=(), **b3),
         "B-CASNSC-3 -prior-mean": lambda: CASNSC(prior_mean="zero", **b3),
         "B-CASNSC-3 motion-only behaviours": lambda: CASNSC(behaviour_context=(), **b3),
         "B-CASNSC-3 corner frame": lambda: CASNSC(frame="corner", **b3),
@@ -115,7 +116,7 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
         keep = ("CVM", "B-CASNSC-3") if SMOKE else (
             "CVM", "ASNSC-CV", "B-CASNSC-3", "B-CASNSC-3 mean speed", "B-CASNSC-3 CV mean",
             "B-CASNSC-3 corner frame", "B-CASNSC-3 +turns", "B-CASNSC-3 corner behaviour context",
-            "B-CASNSC-3 curb transitions",
+            "B-CASNSC-3 curb transitions", "B-CASNSC-3 patterns only",
             "B-CASNSC-3 behaviours first", "B-CASNSC-3 pattern agreement",
             "B-CASNSC-3 auto speed observed spread")
         rows = {k: rows[k] for k in keep}

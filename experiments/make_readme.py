@@ -1549,6 +1549,26 @@ def sec_ablation(inp: dict) -> list[str]:
             "turning accuracy and the NLL got worse, on SinD nothing moved beyond the "
             "third digit (not analysed further). Measured and left off.")
 
+    def patterns_only() -> list[str]:
+        m, d = "B-CASNSC-3 patterns only", "B-CASNSC-3"
+
+        def figs(t: dict, r: str) -> str:
+            return (f"{num(val(t, r, 'accuracy_pct'), 1)}% (turning "
+                    f"{num(val(t, r, 'accuracy_pct', 'turning'), 1)}%), FDE "
+                    f"{num(val(t, r, 'fde_m'), 3)} m, NLL {num(val(t, r, 'nll'), 2)}, ECE "
+                    f"{num(val(t, r, 'ece'), 3)}")
+        parts = [f"{where} {figs(tabs.get(name), m)} against {figs(tabs.get(name), d)}"
+                 for name, where in every_ablation]
+        return bullet(
+            f"`{m}` (`behaviours=()`: no keep and no wait, every other default as today's; "
+            "the `-behaviours` row switches them off from the `CV mean` row): "
+            + "; ".join(parts) + ". The behaviours buy the mixture's NLL and calibration "
+            "everywhere and the FDE on SinD, and cost a point of accuracy on the synthetic "
+            "decision cases, where keep dilutes the turns. Without them the synthetic "
+            "accuracy stays below the 63.9% of the earlier defaults' B-CASNSC-3 ([the "
+            "calibration run](#calibration-and-the-true-route-probabilities)): the rest of "
+            "that gap comes from the other changes since, not identified here.")
+
     def corner_context() -> list[str]:
         m = "B-CASNSC-3 corner behaviour context"
         within = []
@@ -1764,7 +1784,8 @@ def sec_ablation(inp: dict) -> list[str]:
             "the turning cases most. Measured and left off.")
 
     out += (note(reading) + note(earlier) + note(motion_only) + note(corner_frame) + note(turns)
-            + note(corner_context) + note(curb_transitions) + note(chord_speed) + note(training_spread)
+            + note(corner_context) + note(curb_transitions) + note(patterns_only)
+            + note(chord_speed) + note(training_spread)
             + note(observed_spread) + note(auto_speed) + note(default_choice)
             + note(behaviours_first)
             + note(agreement) + note(synthetic) + [""])
