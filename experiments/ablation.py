@@ -116,7 +116,7 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
         keep = ("CVM", "B-CASNSC-3") if SMOKE else (
             "CVM", "ASNSC-CV", "B-CASNSC-3", "B-CASNSC-3 mean speed", "B-CASNSC-3 CV mean",
             "B-CASNSC-3 corner frame", "B-CASNSC-3 +turns", "B-CASNSC-3 corner behaviour context",
-            "B-CASNSC-3 curb transitions", "B-CASNSC-3 patterns only",
+            "B-CASNSC-3 curb transitions", "B-CASNSC-3 patterns only", "B-CASNSC-3 -prior-mean",
             "B-CASNSC-3 behaviours first", "B-CASNSC-3 pattern agreement",
             "B-CASNSC-3 auto speed observed spread")
         rows = {k: rows[k] for k in keep}

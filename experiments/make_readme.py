@@ -1559,6 +1559,14 @@ def sec_ablation(inp: dict) -> list[str]:
                     f"{num(val(t, r, 'ece'), 3)}")
         parts = [f"{where} {figs(tabs.get(name), m)} against {figs(tabs.get(name), d)}"
                  for name, where in every_ablation]
+        syn, z = tabs.get("ablation_synthetic_decision.json"), "B-CASNSC-3 -prior-mean"
+        zero = ""
+        if z in {r["method"] for r in syn["rows"]}:
+            same = all(val(syn, z, k) == val(syn, d, k) for k in ("accuracy_pct", "nll", "ece"))
+            zero = ("; nor is it the prior mean: the `-prior-mean` row (the zero mean fixed) "
+                    + ("gives the default's synthetic figures exactly, so `prior_mean=\"auto\"` "
+                       "chose the zero mean on every synthetic fold" if same else
+                       f"gives {figs(syn, z)} on the synthetic cases"))
         return bullet(
             f"`{m}` (`behaviours=()`: no keep and no wait, every other default as today's; "
             "the `-behaviours` row switches them off from the `CV mean` row): "
@@ -1567,7 +1575,7 @@ def sec_ablation(inp: dict) -> list[str]:
             "decision cases, where keep dilutes the turns. Without them the synthetic "
             "accuracy stays below the 63.9% of the earlier defaults' B-CASNSC-3 ([the "
             "calibration run](#calibration-and-the-true-route-probabilities)): the rest of "
-            "that gap comes from the other changes since, not identified here.")
+            "that gap comes from the other changes since, not identified here" + zero + ".")
 
     def corner_context() -> list[str]:
         m = "B-CASNSC-3 corner behaviour context"
