@@ -2249,9 +2249,10 @@ def labels_note(t1: dict) -> list[str]:
     against :data:`SVI_AFTER`."""
     text = (
         "Behaviour labels (lab note, 2026-12-17). The behaviour categorical's labels compare "
-        "the behaviours' rollouts and the pattern candidates of the models that did not see "
-        "a track, on every training window (some 12000 on the synthetic folds). The labels "
-        "read paths only, and the fit computed more: the held-out models now roll their "
+        "the behaviours' rollouts on the training windows (some 12400 in a synthetic fit) "
+        "and, on the windows of the held-out tracks, the pattern candidates of the models "
+        "that did not see them. The labels read paths only, and the fit computed more: the "
+        "held-out models now roll their "
         "pattern candidates out without the candidates' likelihoods, priors and rollout "
         "variances (`CASNSC._pattern_paths`, `rollout_entries(variances=False)`; the same "
         "paths as `predict_batch`, tested bit for bit), `correct_candidate` computes the MHD "
