@@ -91,6 +91,7 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
         "B-CASNSC-3 -wait": lambda: CASNSC(behaviours=("keep",), **cv),
         "B-CASNSC-3 -behaviours": lambda: CASNSC(behaviours=(), **cv),
         "B-CASNSC-3 patterns only": lambda: CASNSC(behaviours=(), **b3),
+        "B-CASNSC-3 five held-out folds": lambda: CASNSC(held_out_folds=5, **b3),
         "B-CASNSC-3 -prior-mean": lambda: CASNSC(prior_mean="zero", **b3),
         "B-CASNSC-3 motion-only behaviours": lambda: CASNSC(behaviour_context=(), **b3),
         "B-CASNSC-3 corner frame": lambda: CASNSC(frame="corner", **b3),

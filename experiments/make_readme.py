@@ -1577,6 +1577,29 @@ def sec_ablation(inp: dict) -> list[str]:
             "calibration run](#calibration-and-the-true-route-probabilities)): the rest of "
             "that gap comes from the other changes since, not identified here" + zero + ".")
 
+    def five_folds() -> list[str]:
+        m, d = "B-CASNSC-3 five held-out folds", "B-CASNSC-3"
+
+        def figs(t: dict, r: str) -> str:
+            return (f"{num(val(t, r, 'accuracy_pct'), 1)}% (turning "
+                    f"{num(val(t, r, 'accuracy_pct', 'turning'), 1)}%, paired against CVM "
+                    f"{paired_cell(paired_val(t, r, 'accuracy_pct', 'turning'), 1)}), FDE "
+                    f"{num(val(t, r, 'fde_m'), 3)} m, NLL {num(val(t, r, 'nll'), 2)}")
+        parts, fit = [], []
+        for rec in RECORDINGS:
+            t = tabs.get(f"ablation_{rec}_sliding.json")
+            parts.append(f"{CITY[rec]} {figs(t, m)} against {figs(t, d)}")
+            fit.append(f"{CITY[rec]} {num(mean_fit(t, m), 1)} s against {num(mean_fit(t, d), 1)} s")
+        return bullet(
+            f"`{m}` (`held_out_folds=5`: five cross-fitted inner models instead of one 80/20 "
+            "split, so that every training track, not a fifth of them, labels the behaviour "
+            "categorical and enters the tempering; SinD only): " + "; ".join(parts)
+            + ". Five times the labelled windows left the turning windows where they were and "
+            "moved the FDE and the NLL by a few hundredths, not all the same way; the mean "
+            "fit per fold took " + ", ".join(fit) + " (separate runs of the ablation, the "
+            "default's before the lighter labels of the lab note below). Measured and left "
+            "off: the default stays one split.")
+
     def corner_context() -> list[str]:
         m = "B-CASNSC-3 corner behaviour context"
         within = []
@@ -1793,6 +1816,7 @@ def sec_ablation(inp: dict) -> list[str]:
 
     out += (note(reading) + note(earlier) + note(motion_only) + note(corner_frame) + note(turns)
             + note(corner_context) + note(curb_transitions) + note(patterns_only)
+            + note(five_folds)
             + note(chord_speed) + note(training_spread)
             + note(observed_spread) + note(auto_speed) + note(default_choice)
             + note(behaviours_first)
