@@ -1530,15 +1530,26 @@ def sec_ablation(inp: dict) -> list[str]:
             "corner's context the categorical does not tell when a turn comes. Measured and "
             "left off.")
 
-    def curb_transitions() -> list[str]:
-        m, d = "B-CASNSC-3 curb transitions", "B-CASNSC-3"
+    def row_figs(t: dict, r: str, ece: bool = False, paired: bool = False) -> str:
+        """Row ``r``'s accuracy (turning[, its paired difference against CVM]), FDE, NLL[,
+        ECE] in table ``t``."""
+        turning = f"turning {num(val(t, r, 'accuracy_pct', 'turning'), 1)}%"
+        if paired:
+            turning += (", paired against CVM "
+                        + paired_cell(paired_val(t, r, "accuracy_pct", "turning"), 1))
+        out = (f"{num(val(t, r, 'accuracy_pct'), 1)}% ({turning}), FDE "
+               f"{num(val(t, r, 'fde_m'), 3)} m, NLL {num(val(t, r, 'nll'), 2)}")
+        return out + (f", ECE {num(val(t, r, 'ece'), 3)}" if ece else "")
 
-        def figs(t: dict, r: str) -> str:
-            return (f"{num(val(t, r, 'accuracy_pct'), 1)}% (turning "
-                    f"{num(val(t, r, 'accuracy_pct', 'turning'), 1)}%), FDE "
-                    f"{num(val(t, r, 'fde_m'), 3)} m, NLL {num(val(t, r, 'nll'), 2)}")
-        parts = [f"{where} {figs(tabs.get(name), m)} against {figs(tabs.get(name), d)}"
-                 for name, where in every_ablation]
+    def against_today(m: str, files, **kw) -> list[str]:
+        """Per ablation file: ``m``'s :func:`row_figs` against the default row's (rows
+        measured with today's defaults)."""
+        return [f"{where} {row_figs(tabs.get(name), m, **kw)} against "
+                f"{row_figs(tabs.get(name), 'B-CASNSC-3', **kw)}" for name, where in files]
+
+    def curb_transitions() -> list[str]:
+        m = "B-CASNSC-3 curb transitions"
+        parts = against_today(m, every_ablation)
         return bullet(
             f"`{m}` (`transition_features=(\"signals\", \"curbs\")`: the transition model "
             "also reads the curb distances at the transition, which predicted the next atom "
@@ -1551,14 +1562,7 @@ def sec_ablation(inp: dict) -> list[str]:
 
     def patterns_only() -> list[str]:
         m, d = "B-CASNSC-3 patterns only", "B-CASNSC-3"
-
-        def figs(t: dict, r: str) -> str:
-            return (f"{num(val(t, r, 'accuracy_pct'), 1)}% (turning "
-                    f"{num(val(t, r, 'accuracy_pct', 'turning'), 1)}%), FDE "
-                    f"{num(val(t, r, 'fde_m'), 3)} m, NLL {num(val(t, r, 'nll'), 2)}, ECE "
-                    f"{num(val(t, r, 'ece'), 3)}")
-        parts = [f"{where} {figs(tabs.get(name), m)} against {figs(tabs.get(name), d)}"
-                 for name, where in every_ablation]
+        parts = against_today(m, every_ablation, ece=True)
         syn, z = tabs.get("ablation_synthetic_decision.json"), "B-CASNSC-3 -prior-mean"
         zero = ""
         if z in {r["method"] for r in syn["rows"]}:
@@ -1566,7 +1570,7 @@ def sec_ablation(inp: dict) -> list[str]:
             zero = ("; nor is it the prior mean: the `-prior-mean` row (the zero mean fixed) "
                     + ("gives the default's synthetic figures exactly, so `prior_mean=\"auto\"` "
                        "chose the zero mean on every synthetic fold" if same else
-                       f"gives {figs(syn, z)} on the synthetic cases"))
+                       f"gives {row_figs(syn, z, ece=True)} on the synthetic cases"))
         return bullet(
             f"`{m}` (`behaviours=()`: no keep and no wait, every other default as today's; "
             "the `-behaviours` row switches them off from the `CV mean` row): "
@@ -1579,17 +1583,10 @@ def sec_ablation(inp: dict) -> list[str]:
 
     def five_folds() -> list[str]:
         m, d = "B-CASNSC-3 five held-out folds", "B-CASNSC-3"
-
-        def figs(t: dict, r: str) -> str:
-            return (f"{num(val(t, r, 'accuracy_pct'), 1)}% (turning "
-                    f"{num(val(t, r, 'accuracy_pct', 'turning'), 1)}%, paired against CVM "
-                    f"{paired_cell(paired_val(t, r, 'accuracy_pct', 'turning'), 1)}), FDE "
-                    f"{num(val(t, r, 'fde_m'), 3)} m, NLL {num(val(t, r, 'nll'), 2)}")
-        parts, fit = [], []
-        for rec in RECORDINGS:
-            t = tabs.get(f"ablation_{rec}_sliding.json")
-            parts.append(f"{CITY[rec]} {figs(t, m)} against {figs(t, d)}")
-            fit.append(f"{CITY[rec]} {num(mean_fit(t, m), 1)} s against {num(mean_fit(t, d), 1)} s")
+        sind = every_ablation[:len(RECORDINGS)]
+        parts = against_today(m, sind, paired=True)
+        fit = [f"{where} {num(mean_fit(tabs.get(name), m), 1)} s against "
+               f"{num(mean_fit(tabs.get(name), d), 1)} s" for name, where in sind]
         return bullet(
             f"`{m}` (`held_out_folds=5`: five cross-fitted inner models instead of one 80/20 "
             "split, so that every training track, not a fifth of them, labels the behaviour "
@@ -2233,8 +2230,7 @@ def fit_note(inp: dict) -> list[str]:
 #: The synthetic Table I before the transition model's SVI steps ran in torch (the file as
 #: of commit 13de967): wall time with ``--jobs 2`` and the mean fit per fold of the rows
 #: that fit Bayesian categoricals.
-SVI_BEFORE = {"wall_time_s": 683.5, "B-CASNSC-3": 120.5, "ASNSC-CV": 60.9, "ASNSC": 20.0,
-              "CASNSC-3": 19.2}
+SVI_BEFORE = {"wall_time_s": 683.5, "B-CASNSC-3": 120.5, "ASNSC-CV": 60.9}
 
 
 def svi_note(t1: dict) -> list[str]:
