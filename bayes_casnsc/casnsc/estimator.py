@@ -37,6 +37,7 @@ from ..features import get_feature_set
 from ..kinematics import ROLLOUT_SPEEDS
 from ..patterns.bank import GPBank, GPEntries, entry_layout
 from ..prediction import BatchPrediction, PredictionSet
+from ..reduction import merge_duplicates as merge_candidates
 from ..scene.scene import Scene
 from ..transitions import TransitionModelConfig, context_feature_names, transition_context
 from ..transitions.counts import candidate_set
@@ -94,6 +95,15 @@ BEHAVIOUR_CONTEXT = ("signals", "curbs")
 #: The named values of ``behaviour_context`` (the same choice: ``"select"`` names it).
 BEHAVIOUR_CONTEXT_CHOICES = ("auto", "select")
 
+
+
+def _check_merge_level(level: Any) -> None:
+    """``merge_duplicates`` is None or a level in (0, 1)."""
+    if level is None:
+        return
+    check_number("merge_duplicates", level, 0.0)
+    if level >= 1.0:
+        raise ParameterError(f"merge_duplicates is a level in (0, 1) (or None: off), got {level!r}")
 
 class CASNSC(Estimator):
     """ASNSC / CASNSC motion predictor (scikit-learn style estimator).
@@ -199,6 +209,12 @@ class CASNSC(Estimator):
         the behaviour labels: ``1`` (default) one model fitted on 80 % of them predicts the
         other 20 %; ``K >= 2`` K models cross-fitted so that every training track is
         predicted once by a model that did not see it (K more fits, K-fold more labels)
+    merge_duplicates : float in (0, 1) or None (default): every prediction set's candidates
+        that no step tells apart at this level are merged into one with their summed weight
+        and moments (:func:`~bayes_casnsc.reduction.merge_duplicates`; after the behaviours,
+        so that "keep going" and the patterns that revert to it become one hypothesis).
+        Measured in ``experiments/README.md`` (the ``merged duplicates`` rows): better
+        calibrated weights, a higher mixture NLL; off by default
     seed : int
     progress : bool, show tqdm progress bars while fitting
 
@@ -246,7 +262,7 @@ class CASNSC(Estimator):
                  behaviour_context: Any = "auto",
                  held_out_folds: int = 1, seed: int = 0,
                  progress: bool = False, behaviour_agreement: bool = False,
-                 behaviour_labels: str = "closest"):
+                 behaviour_labels: str = "closest", merge_duplicates: float | None = None):
         self.feature_set = feature_set
         self.n_atoms = n_atoms
         self.lam = lam
@@ -275,6 +291,7 @@ class CASNSC(Estimator):
         self.behaviour_context = behaviour_context
         self.behaviour_agreement = behaviour_agreement
         self.behaviour_labels = behaviour_labels
+        self.merge_duplicates = merge_duplicates
         self.held_out_folds = held_out_folds
         self.seed = seed
         self.progress = progress
@@ -305,6 +322,7 @@ class CASNSC(Estimator):
         check_number("min_speed", self.min_speed, 0, strict=False)
         check_number("seed", self.seed, -1, integer=True, strict=True)
         check_number("held_out_folds", self.held_out_folds, 1, integer=True, strict=False)
+        _check_merge_level(self.merge_duplicates)
         for name in ("count_prior", "temper", "marginalize_source", "progress",
                      "behaviour_agreement"):
             check_bool(name, getattr(self, name))
@@ -580,6 +598,7 @@ class CASNSC(Estimator):
             return out
         defaults = self._param_defaults()
         over = {"progress": False, "behaviours": (), "held_out_folds": 1,
+                "merge_duplicates": None,  # the tempering reads the unmerged candidates
                 # the first speed and spread: a copy predicts with each other one
                 # (selection.with_rollout); an "auto" here would hold out again, inside
                 "rollout_speed": self._speed_options()[0],
@@ -880,6 +899,10 @@ class CASNSC(Estimator):
                                                     pattern_agreement=agree),
                 self.temperature_)
             lap("behaviours_s")
+        if self.merge_duplicates is not None:
+            _check_merge_level(self.merge_duplicates)  # may be set after the fit
+            pred = merge_candidates(pred, self.merge_duplicates)
+            lap("merge_s")
         if self.novelty_ is not None:
             ell, sup = observation_scores(uni, ll_src, obs, var_last)  # (P,), (P,)
             pred = dataclasses.replace(pred, novelty=torch.as_tensor(ell),
