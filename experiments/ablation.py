@@ -29,15 +29,17 @@ the speed chosen between the two on the inner split's held-out cases (``rollout_
 categorical also reads the share of the patterns' weight that agrees with keeping on
 (``behaviour_agreement=True``); ``behaviours first``: the behaviour categorical's windows
 labelled with a correct behaviour before any pattern candidate
-(``behaviour_labels="behaviours first"``). Every row
+(``behaviour_labels="behaviours first"``); ``merged duplicates``: every prediction set's
+candidates that no step tells apart at the 95 % level merged into one, with their summed
+weight and moments (``merge_duplicates=0.95``, :mod:`bayes_casnsc.reduction`). Every row
 fits with the estimator's
 defaults otherwise (``n_atoms="auto"``) and the same folds and seed. On the synthetic
 intersection, whose fits are 3-4 times slower, only ``CVM``, ``Oracle`` (the simulator's
 route probabilities: the best any predictor can reach), ``ASNSC-CV``, ``B-CASNSC-3``,
 ``B-CASNSC-3 mean speed``, ``B-CASNSC-3 CV mean``, ``B-CASNSC-3 corner frame``,
 ``B-CASNSC-3 +turns``,
-``B-CASNSC-3 corner behaviour context``, ``B-CASNSC-3 behaviours first`` and
-``B-CASNSC-3 pattern agreement``.
+``B-CASNSC-3 corner behaviour context``, ``B-CASNSC-3 behaviours first``,
+``B-CASNSC-3 pattern agreement`` and ``B-CASNSC-3 merged duplicates``.
 
     python experiments/ablation.py [OUT_DIR] [--rows NAME,NAME]
 
@@ -112,6 +114,7 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
         "B-CASNSC-3 behaviours first": lambda: CASNSC(behaviour_labels="behaviours first",
                                                       **b3),
         "B-CASNSC-3 pattern agreement": lambda: CASNSC(behaviour_agreement=True, **b3),
+        "B-CASNSC-3 merged duplicates": lambda: CASNSC(merge_duplicates=0.95, **b3),
     }
     if SMOKE or synthetic_tracks is not None:  # 3-4x slower fits: the headline rows only
         keep = ("CVM", "B-CASNSC-3") if SMOKE else (
@@ -119,7 +122,7 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
             "B-CASNSC-3 corner frame", "B-CASNSC-3 +turns", "B-CASNSC-3 corner behaviour context",
             "B-CASNSC-3 curb transitions", "B-CASNSC-3 patterns only", "B-CASNSC-3 -prior-mean",
             "B-CASNSC-3 behaviours first", "B-CASNSC-3 pattern agreement",
-            "B-CASNSC-3 auto speed observed spread")
+            "B-CASNSC-3 auto speed observed spread", "B-CASNSC-3 merged duplicates")
         rows = {k: rows[k] for k in keep}
         if synthetic_tracks is not None:
             rows = {"CVM": rows.pop("CVM"),

@@ -188,11 +188,15 @@ def load_inputs(results: Path, figures: Path) -> dict:
     turn_path = figures / "turning_hypotheses.json"
     if turn_path.is_file():
         turning = check_bench(turn_path, _read_json(turn_path), ("datasets", "hypotheses"))
+    sharp = None
+    sharp_path = figures / "sharpness.json"
+    if sharp_path.is_file():
+        sharp = check_bench(sharp_path, _read_json(sharp_path), ("rows", "method"))
     figure_files = sorted(p.name for p in figures.iterdir() if p.is_file()) \
         if figures.is_dir() else []
     return {"tables": tables, "bench": bench, "calibration": calibration,
             "posterior_md": posterior_md, "figures": figure_files, "compile": compile_fig,
-            "turning": turning, "behaviour_weights": weights}
+            "turning": turning, "behaviour_weights": weights, "sharpness": sharp}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -427,6 +431,7 @@ FIGURE_COMMANDS = {
                                "experiments/turning_hypotheses.py out/turning`",
     "compile_rollout.json": "`compile_rollout.json` of `python experiments/compile_rollout.py "
                             "out/compile`",
+    "sharpness.json": "`sharpness.json` of `python experiments/sharpness.py out/sharpness`",
 }
 for _rec in RECORDINGS:
     FIGURE_COMMANDS[f"sind_{_rec}_map.png"] = "`python experiments/sind_maps.py`"
@@ -1578,8 +1583,9 @@ def sec_ablation(inp: dict) -> list[str]:
             "everywhere and the FDE on SinD, and cost a point of accuracy on the synthetic "
             "decision cases, where keep dilutes the turns. Without them the synthetic "
             "accuracy stays below the 63.9% of the earlier defaults' B-CASNSC-3 ([the "
-            "calibration run](#calibration-and-the-true-route-probabilities)): the rest of "
-            "that gap comes from the other changes since, not identified here" + zero + ".")
+            "calibration run](#calibration-and-the-true-route-probabilities)), whose ECE was "
+            "higher (0.041): how much of such a gap the sharpness of the weights alone makes "
+            "is measured [below](#accuracy-against-the-sharpness-of-the-weights)" + zero + ".")
 
     def five_folds() -> list[str]:
         m, d = "B-CASNSC-3 five held-out folds", "B-CASNSC-3"
@@ -1811,13 +1817,50 @@ def sec_ablation(inp: dict) -> list[str]:
             "score as keeping on does); on the synthetic intersection it costs accuracy, on "
             "the turning cases most. Measured and left off.")
 
+    def merged() -> list[str]:
+        m = "B-CASNSC-3 merged duplicates"
+        parts = [f"{where} {row_figs(tabs.get(name), m, ece=True, paired=True)}, Brier "
+                 f"{num(val(tabs.get(name), m, 'brier'), 3)} against "
+                 f"{row_figs(tabs.get(name), 'B-CASNSC-3', ece=True, paired=True)}, Brier "
+                 f"{num(val(tabs.get(name), 'B-CASNSC-3', 'brier'), 3)}"
+                 for name, where in every_ablation]
+        sind = every_ablation[:len(RECORDINGS)]
+
+        def where_(test) -> list[str]:
+            return [w for name, w in sind if test(tabs.get(name))]
+
+        fde = where_(lambda t: val(t, m, "fde_m") <= val(t, "CVM", "fde_m"))
+        ece = where_(lambda t: val(t, m, "ece") <= val(t, "CVM", "ece"))
+        nll = where_(lambda t: val(t, m, "nll") > val(t, "CVM", "nll"))
+        cvm = "; ".join(f"{w} FDE {num(val(tabs.get(n), 'CVM', 'fde_m'), 3)} m, NLL "
+                        f"{num(val(tabs.get(n), 'CVM', 'nll'), 2)}, ECE "
+                        f"{num(val(tabs.get(n), 'CVM', 'ece'), 3)}" for n, w in sind)
+        reading = []
+        if fde:
+            reading.append(f"its top-candidate FDE is at or below CVM's in {' and '.join(fde)}")
+        if ece:
+            reading.append(f"its ECE at or below CVM's in {' and '.join(ece)}")
+        if nll:
+            reading.append(f"but its mixture NLL rises above CVM's in {' and '.join(nll)}")
+        return bullet(
+            f"`{m}` (`merge_duplicates=0.95`: in every prediction set the candidates that no "
+            "step tells apart at the 95% level of a chi-square test on their positions become "
+            "one, with their summed weight and their first two moments, "
+            "`bayes_casnsc/reduction.py`; tried because keeping on and the patterns that "
+            "revert to it split one hypothesis's weight, of which the evaluation credits the "
+            "closest only): " + "; ".join(parts) + " (CVM: " + cvm + "). On SinD "
+            + ", ".join(reading) + ". The duplicates were a scale mixture (a tight and a wide "
+            "Gaussian about the same path) whose heavy tails carried the mixture's NLL; one "
+            "Gaussian per group has lighter tails. Left as an option for users who want "
+            "distinct hypotheses with calibrated weights; the default keeps the unmerged set.")
+
     out += (note(reading) + note(earlier) + note(motion_only) + note(corner_frame) + note(turns)
             + note(corner_context) + note(curb_transitions) + note(patterns_only)
             + note(five_folds)
             + note(chord_speed) + note(training_spread)
             + note(observed_spread) + note(auto_speed) + note(default_choice)
             + note(behaviours_first)
-            + note(agreement) + note(synthetic) + [""])
+            + note(agreement) + note(merged) + note(synthetic) + [""])
     out += para(
         "Lab note (2026-12-16). With the constant-velocity prior mean fixed, B-CASNSC-3 lost its "
         "former lead over CVM on the synthetic decision protocol (the `CV mean` row: the keep "
@@ -1847,7 +1890,59 @@ def sec_ablation(inp: dict) -> list[str]:
         "chord instead of the observed heading `d_0` gave 93.9% instead of 95.2% on Chongqing, "
         "so the rollout keeps `d_0`.")
     out += behaviour_weights_section(inp.get("behaviour_weights"))
+    out += sharpness_section(inp.get("sharpness"))
     return out
+
+
+def sharpness_section(fig: dict | None) -> list[str]:
+    """``figures/sharpness.json``: the synthetic scores with the pattern weights sharpened."""
+    out = ["### Accuracy against the sharpness of the weights", ""]
+    if fig is None:
+        return out + missing_figure("sharpness.json")
+    out += para(
+        "`python experiments/sharpness.py`: B-CASNSC-3 (defaults) on the synthetic Table I "
+        "folds; the pattern candidates' weights of every prediction set raised to a power "
+        "`gamma` inside the patterns' share and renormalised (`gamma = 1` is the model; the "
+        "behaviours' weights unchanged), and the same cases scored again. An analysis of the "
+        "test folds: nothing is chosen from it.")
+    strata = sorted({k for r in fig["rows"] for k in r["strata"]})
+    header = (["gamma", "accuracy (%)"] + [f"{k} (%)" for k in strata]
+              + ["Brier", "ECE", "NLL"])
+    body = [[num(r["gamma"], 2), num(r["accuracy_pct"], 1)]
+            + [num(r["strata"][k], 1) for k in strata]
+            + [num(r["brier"], 3), num(r["ece"], 3), num(r["nll"], 3)] for r in fig["rows"]]
+    out += md_table(header, body) + [""]
+
+    def reading() -> list[str]:
+        rows = sorted(fig["rows"], key=lambda r: r["gamma"])
+        one = next(r for r in rows if r["gamma"] == 1.0)
+        best_brier = min(rows, key=lambda r: r["brier"])
+        best_nll = min(rows, key=lambda r: r["nll"])
+        reach = [r for r in rows if r["gamma"] > 1.0 and r["accuracy_pct"] >= 63.9]
+        acc = [r["accuracy_pct"] for r in rows]
+        rises = ("at every step of the grid" if all(a < b for a, b in zip(acc, acc[1:]))
+                 else "over the grid, not at every step")
+        lines = bullet(
+            f"The accuracy rises with the power {rises}, from "
+            f"{num(one['accuracy_pct'], 1)}% at the model's weights to "
+            f"{num(rows[-1]['accuracy_pct'], 1)}% at `gamma = {num(rows[-1]['gamma'], 2)}`: it "
+            "is linear in the weights, so it rewards weight on the most likely direction "
+            "whatever its probability. The proper scores do not: the Brier score is lowest at "
+            f"`gamma = {num(best_brier['gamma'], 2)}` and the mixture NLL at `gamma = "
+            f"{num(best_nll['gamma'], 2)}`, and the ECE goes from {num(one['ece'], 3)} at the "
+            f"model's weights to {num(rows[-1]['ece'], 3)}.")
+        if reach:
+            r = reach[0]
+            lines += bullet(
+                f"The earlier defaults' 63.9% (ECE 0.041) is reached at `gamma = "
+                f"{num(r['gamma'], 2)}` ({num(r['accuracy_pct'], 1)}%, ECE {num(r['ece'], 3)}, "
+                f"Brier {num(r['brier'], 3)} against {num(one['brier'], 3)}): a gap of that "
+                "size in the synthetic accuracy is what a slightly sharper set of weights "
+                "makes, at a worse Brier score. The model's tempering chooses its likelihood "
+                "power by the Brier score of held-out training tracks, which does not pay for "
+                "sharpness; a setting read off this table would be tuned on the test folds.")
+        return lines
+    return out + note(reading) + [""]
 
 
 def behaviour_weights_section(fig: dict | None) -> list[str]:
