@@ -11,8 +11,9 @@ Conventions: candidate ``j`` has the path :math:`\mu_{jh}` (metres) and the isot
 per-axis std :math:`\sigma_{jh}` at steps ``h = 1..H``, and the weight :math:`w_j`.
 
 **Indistinguishable.** Two candidates are indistinguishable at level :math:`\alpha` when, at
-every step, the difference of their positions is within the two-sided :math:`\chi^2_2`
-region of two independent Gaussians,
+every step, the difference of their positions lies within the level-:math:`\alpha` region of
+the difference of two independent isotropic Gaussians (its squared norm over the summed
+per-axis variances is :math:`\chi^2_2`; :math:`q_\alpha` its upper quantile),
 
 .. math::
 
@@ -38,7 +39,8 @@ variance (the mixture's first two moments, per step),
     \sigma_{Gh}^2 = \sum_{j \in G} a_j \Bigl(\sigma_{jh}^2
         + \tfrac12 \lVert \mu_{jh} - \mu_{Gh} \rVert^2\Bigr), \quad a_j = w_j / w_G,
 
-and the leader's atom. A group of one is its candidate unchanged.
+and the leader's atom. A group of one is its candidate unchanged; so is a candidate of weight
+0 (its group's members, if any, count equally). Padding (``mask`` False) is left out.
 
 What it costs is measured (``experiments/README.md``, the ablation's ``merged duplicates``
 rows): the weights of the reduced set are better calibrated as hypotheses, while a single
@@ -84,7 +86,14 @@ def duplicate_groups(paths: torch.Tensor, std: torch.Tensor, weights: torch.Tens
 
     Parameters
     ----------
-    paths : (P, J, H, 2); std : (P, J, H); weights : (P, J); mask : (P, J) bool
+    paths : (P, J, H, 2) tensor
+        Candidate positions (metres).
+    std : (P, J, H) tensor
+        Isotropic per-axis positional std (metres).
+    weights : (P, J) tensor
+        The visiting order (decreasing; ties: the earlier slot).
+    mask : (P, J) bool tensor
+        Real candidates; the others get no group.
     level : float in (0, 1)
 
     Returns
@@ -98,6 +107,8 @@ def duplicate_groups(paths: torch.Tensor, std: torch.Tensor, weights: torch.Tens
     dev = weights.device
     order = torch.argsort(weights.masked_fill(~mask, -math.inf), dim=1, descending=True,
                           stable=True)  # (P, J) slots by decreasing weight
+    paths = torch.where(mask[..., None, None], paths, torch.zeros_like(paths))
+    std = torch.where(mask[..., None], std, torch.zeros_like(std))
     ps = paths.gather(1, order[..., None, None].expand_as(paths))  # (P, J, H, 2)
     var = std.gather(1, order[..., None].expand_as(std)) ** 2  # (P, J, H)
     ms = mask.gather(1, order)  # (P, J)
@@ -125,36 +136,44 @@ def duplicate_groups(paths: torch.Tensor, std: torch.Tensor, weights: torch.Tens
 
 def _merged_batch(pred: BatchPrediction, level: float) -> BatchPrediction:
     P, J, H, _ = pred.paths.shape
-    kw = dict(dtype=pred.paths.dtype, device=pred.paths.device)
+    dtype, dev = pred.paths.dtype, pred.paths.device
+    kw = dict(dtype=dtype, device=dev)
     if J == 0:
         return pred
-    mask = pred.mask & (pred.weights > 0)
-    group = duplicate_groups(pred.paths, pred.std, pred.weights, mask, level)  # (P, J)
-    G = int(group.max()) + 1 if bool(mask.any()) else 1
-    g = group.clamp(min=0)  # padding is added with weight 0 below
-    w = torch.where(mask, pred.weights, torch.zeros_like(pred.weights))  # (P, J)
-    wg = torch.zeros(P, G, **kw).scatter_add(1, g, w)  # (P, G)
-    a = w / wg.gather(1, g).clamp(min=torch.finfo(pred.weights.dtype).tiny)  # (P, J)
-    mu = torch.zeros(P, G, H, 2, **kw).scatter_add(
-        1, g[..., None, None].expand(P, J, H, 2), a[..., None, None] * pred.paths)
-    dev2 = ((pred.paths - mu.gather(1, g[..., None, None].expand(P, J, H, 2))) ** 2).sum(-1)
-    var = torch.zeros(P, G, H, **kw).scatter_add(
-        1, g[..., None].expand(P, J, H), a[..., None] * (pred.std ** 2 + 0.5 * dev2))
-    gmask = wg > 0  # (P, G)
-    # the leader (heaviest member) of each group gives its atom
+    mask = pred.mask
+    paths = torch.where(mask[..., None, None], pred.paths, torch.zeros_like(pred.paths))
+    std = torch.where(mask[..., None], pred.std.to(dtype), torch.zeros(P, J, H, **kw))
+    w = torch.where(mask, pred.weights.to(dtype), torch.zeros(P, J, **kw))  # (P, J)
+    group = duplicate_groups(paths, std, w, mask, level)  # (P, J), -1 padding
+    G = max(int(group.max()) + 1, 1)
+    g = torch.where(group >= 0, group, G)  # padding into a column G dropped below
+    wg = torch.zeros(P, G + 1, **kw).scatter_add(1, g, w)  # (P, G + 1)
+    n = torch.zeros(P, G + 1, **kw).scatter_add(1, g, mask.to(dtype))  # members
+    wg_j, n_j = wg.gather(1, g), n.gather(1, g)  # (P, J)
+    a = torch.where(wg_j > 0, w / torch.where(wg_j > 0, wg_j, 1.0),
+                    mask.to(dtype) / n_j.clamp(min=1.0))  # (P, J) share in its group
+    gj = g[..., None, None].expand(P, J, H, 2)
+    mu = torch.zeros(P, G + 1, H, 2, **kw).scatter_add(1, gj, a[..., None, None] * paths)
+    dev2 = ((paths - mu.gather(1, gj)) ** 2).sum(-1)  # (P, J, H)
+    var = torch.zeros(P, G + 1, H, **kw).scatter_add(
+        1, g[..., None].expand(P, J, H), a[..., None] * (std ** 2 + 0.5 * dev2))
+    mu, var, wg, n = mu[:, :G], var[:, :G], wg[:, :G], n[:, :G]
+    gmask = n > 0  # (P, G)
+    # the leader (first visited, heaviest member) of each group gives its atom
     order = torch.argsort(w.masked_fill(~mask, -math.inf), dim=1, descending=True, stable=True)
-    first = torch.full((P, G), J, dtype=torch.long, device=pred.paths.device)
-    pos = torch.empty_like(order).scatter_(1, order, torch.arange(J, device=order.device)
-                                           .expand(P, J).contiguous())  # rank of each slot
-    first = first.scatter_reduce(1, g, torch.where(mask, pos, J), reduce="amin")
+    rank = torch.empty_like(order).scatter_(
+        1, order, torch.arange(J, device=dev).expand(P, J).contiguous())  # (P, J)
+    first = torch.full((P, G + 1), J, dtype=torch.long, device=dev).scatter_reduce(
+        1, g, torch.where(mask, rank, J), reduce="amin")[:, :G]
     lead_slot = order.gather(1, first.clamp(max=J - 1))  # (P, G)
     atoms = torch.where(gmask, pred.atoms.gather(1, lead_slot), torch.full_like(lead_slot, -1))
-    weights = wg / wg.sum(1, keepdim=True).clamp(min=torch.finfo(wg.dtype).tiny)
-    lp = torch.where(gmask, torch.log(weights.clamp(min=torch.finfo(wg.dtype).tiny)),
+    total = wg.sum(1, keepdim=True)
+    weights = wg / torch.where(total > 0, total, 1.0)
+    lp = torch.where(gmask & (weights > 0), torch.log(weights.clamp(min=torch.finfo(dtype).tiny)),
                      torch.full_like(weights, -math.inf))
-    std = torch.where(gmask[..., None], var.clamp(min=0).sqrt(), torch.zeros_like(var))
+    std_g = torch.where(gmask[..., None], var.clamp(min=0).sqrt(), torch.zeros_like(var))
     return BatchPrediction(
-        paths=mu, std=std, weights=weights, mask=gmask, atoms=atoms,
+        paths=mu, std=std_g, weights=weights, mask=gmask, atoms=atoms,
         log_likelihoods=torch.zeros(P, G, **kw), log_prior=lp, source_atom=pred.source_atom,
         source_log_likelihoods=pred.source_log_likelihoods, p0=pred.p0, t_now=pred.t_now,
         t=pred.t, timing=pred.timing, novelty=pred.novelty, support=pred.support,
@@ -173,10 +192,11 @@ def merge_duplicates(pred: BatchPrediction | PredictionSet, level: float = DEFAU
     Returns
     -------
     The same type with ``G <= J`` candidates per pedestrian (padded to the largest ``G`` in
-    a batch), in the order the groups were opened (by decreasing weight of their leaders). A batch's merged candidates
-    have ``log_likelihoods = 0`` and ``log_prior = log weight``, so that ``weights =
-    softmax(beta ll + log prior)`` still holds for any ``beta``; a set's
-    ``log_likelihoods`` are dropped (None).
+    a batch), in the order the groups were opened (by decreasing weight of their leaders).
+    A merged candidate is no single pattern's: as the behaviours' candidates
+    (:func:`~bayes_casnsc.casnsc.batch.with_behaviours`) it has ``log_likelihoods = 0``, and
+    ``log_prior = log weight``, so that ``weights = softmax(beta ll + log prior)`` still holds
+    for any ``beta``.
     """
     duplicate_radius(level)  # checks the level
     if isinstance(pred, BatchPrediction):
@@ -200,5 +220,5 @@ def merge_duplicates(pred: BatchPrediction | PredictionSet, level: float = DEFAU
         paths=m.paths[0].numpy()[keep], std=m.std[0].numpy()[keep], weights=w / w.sum(),
         atoms=m.atoms[0].numpy()[keep], t=pred.t, t_now=pred.t_now, p0=pred.p0,
         method=pred.method, source_atom=pred.source_atom,
-        source_posterior=pred.source_posterior, log_likelihoods=None, novelty=pred.novelty,
-        support=pred.support, novel=pred.novel, info=dict(pred.info))
+        source_posterior=pred.source_posterior, log_likelihoods=np.zeros(len(w)),
+        novelty=pred.novelty, support=pred.support, novel=pred.novel, info=dict(pred.info))

@@ -167,3 +167,28 @@ def test_estimator_option_merges_its_own_prediction(fitted_bcasnsc3, small_datas
         with pytest.raises(ParameterError, match="merge_duplicates"):
             copy.copy(fitted_bcasnsc3).set_params(merge_duplicates=bad).predict(
                 obs[0], ds.scene, t_now[0])
+
+
+def test_zero_weight_candidates_stay_and_padding_is_inert():
+    from bayes_casnsc.prediction import BatchPrediction
+    s = np.full(H, 0.1)
+    far = _line(90.0, speed=2.0)
+    # a real candidate of weight exactly 0 (float32 softmax underflow) is kept, not dropped
+    got = merge_duplicates(_set([_line(0.0), far, _line(0.0)], [s, s, s], [0.6, 0.0, 0.4]))
+    assert len(got.weights) == 2
+    np.testing.assert_allclose(got.paths[1], far)
+    np.testing.assert_allclose(got.weights, [1.0, 0.0])
+    # a padded slot holding NaN touches no group; float32 paths with float64 weights work
+    paths = torch.as_tensor(np.stack([_line(0.0), _line(0.0), np.full((H, 2), np.nan)]),
+                            dtype=torch.float32)[None]
+    batch = BatchPrediction(
+        paths=paths, std=torch.full((1, 3, H), 0.1), weights=torch.tensor([[0.7, 0.3, 0.0]],
+                                                                           dtype=torch.float64),
+        mask=torch.tensor([[True, True, False]]), atoms=torch.tensor([[3, 4, -1]]),
+        log_likelihoods=torch.zeros(1, 3), log_prior=torch.zeros(1, 3),
+        source_atom=torch.zeros(1, dtype=torch.long), source_log_likelihoods=torch.zeros(1, 1),
+        p0=torch.zeros(1, 2), t_now=torch.zeros(1), t=torch.as_tensor(T, dtype=torch.float32))
+    m = merge_duplicates(batch)
+    assert m.paths.dtype == torch.float32 and bool(torch.isfinite(m.paths).all())
+    assert m.mask.tolist() == [[True]] and m.atoms.tolist() == [[3]]
+    assert torch.allclose(m.paths[0, 0], paths[0, 0])

@@ -96,14 +96,15 @@ BEHAVIOUR_CONTEXT = ("signals", "curbs")
 BEHAVIOUR_CONTEXT_CHOICES = ("auto", "select")
 
 
-
 def _check_merge_level(level: Any) -> None:
     """``merge_duplicates`` is None or a level in (0, 1)."""
     if level is None:
         return
     check_number("merge_duplicates", level, 0.0)
     if level >= 1.0:
-        raise ParameterError(f"merge_duplicates is a level in (0, 1) (or None: off), got {level!r}")
+        raise ParameterError(
+            f"merge_duplicates is a level in (0, 1) (or None: off), got {level!r}")
+
 
 class CASNSC(Estimator):
     """ASNSC / CASNSC motion predictor (scikit-learn style estimator).
