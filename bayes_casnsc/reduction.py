@@ -57,6 +57,7 @@ References
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -102,13 +103,21 @@ def duplicate_groups(paths: torch.Tensor, std: torch.Tensor, weights: torch.Tens
     the order the groups were opened (group 0 holds the heaviest candidate); ``-1`` where
     ``mask`` is False.
     """
+    mask = mask.bool()
+    paths = torch.where(mask[..., None, None], paths, torch.zeros_like(paths))
+    std = torch.where(mask[..., None], std, torch.zeros_like(std))
+    return _grouping(paths, std, weights, mask, level)[0]
+
+
+def _grouping(paths: torch.Tensor, std: torch.Tensor, weights: torch.Tensor,
+              mask: torch.Tensor, level: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """:func:`duplicate_groups` of inputs that are finite where ``mask`` is False, with each
+    group's leader: ``(group, leader)``, ``(P, J)`` long and bool in slot order."""
     r2 = duplicate_radius(level) ** 2
     P, J = weights.shape
     dev = weights.device
     order = torch.argsort(weights.masked_fill(~mask, -math.inf), dim=1, descending=True,
                           stable=True)  # (P, J) slots by decreasing weight
-    paths = torch.where(mask[..., None, None], paths, torch.zeros_like(paths))
-    std = torch.where(mask[..., None], std, torch.zeros_like(std))
     ps = paths.gather(1, order[..., None, None].expand_as(paths))  # (P, J, H, 2)
     var = std.gather(1, order[..., None].expand_as(std)) ** 2  # (P, J, H)
     ms = mask.gather(1, order)  # (P, J)
@@ -130,8 +139,9 @@ def duplicate_groups(paths: torch.Tensor, std: torch.Tensor, weights: torch.Tens
         group[:, i] = torch.where(opens, n_groups, torch.where(ms[:, i] & joins, joined, -1))
         leader[:, i] = opens
         n_groups = n_groups + opens.long()
-    out = torch.full((P, J), -1, dtype=torch.long, device=dev)
-    return out.scatter(1, order, group)  # back to the slots
+    # back to the slots
+    return (torch.full_like(group, -1).scatter(1, order, group),
+            torch.zeros_like(leader).scatter(1, order, leader))
 
 
 def _merged_batch(pred: BatchPrediction, level: float) -> BatchPrediction:
@@ -144,7 +154,7 @@ def _merged_batch(pred: BatchPrediction, level: float) -> BatchPrediction:
     paths = torch.where(mask[..., None, None], pred.paths, torch.zeros_like(pred.paths))
     std = torch.where(mask[..., None], pred.std.to(dtype), torch.zeros(P, J, H, **kw))
     w = torch.where(mask, pred.weights.to(dtype), torch.zeros(P, J, **kw))  # (P, J)
-    group = duplicate_groups(paths, std, w, mask, level)  # (P, J), -1 padding
+    group, leader = _grouping(paths, std, w, mask, level)  # (P, J), -1 padding
     G = max(int(group.max()) + 1, 1)
     g = torch.where(group >= 0, group, G)  # padding into a column G dropped below
     wg = torch.zeros(P, G + 1, **kw).scatter_add(1, g, w)  # (P, G + 1)
@@ -160,12 +170,9 @@ def _merged_batch(pred: BatchPrediction, level: float) -> BatchPrediction:
     mu, var, wg, n = mu[:, :G], var[:, :G], wg[:, :G], n[:, :G]
     gmask = n > 0  # (P, G)
     # the leader (first visited, heaviest member) of each group gives its atom
-    order = torch.argsort(w.masked_fill(~mask, -math.inf), dim=1, descending=True, stable=True)
-    rank = torch.empty_like(order).scatter_(
-        1, order, torch.arange(J, device=dev).expand(P, J).contiguous())  # (P, J)
-    first = torch.full((P, G + 1), J, dtype=torch.long, device=dev).scatter_reduce(
-        1, g, torch.where(mask, rank, J), reduce="amin")[:, :G]
-    lead_slot = order.gather(1, first.clamp(max=J - 1))  # (P, G)
+    slots = torch.arange(J, device=dev).expand(P, J)
+    lead_slot = torch.zeros(P, G + 1, dtype=torch.long, device=dev).scatter(
+        1, torch.where(leader, g, G), slots)[:, :G]  # (P, G); the others into column G
     atoms = torch.where(gmask, pred.atoms.gather(1, lead_slot), torch.full_like(lead_slot, -1))
     total = wg.sum(1, keepdim=True)
     weights = wg / torch.where(total > 0, total, 1.0)
@@ -216,9 +223,6 @@ def merge_duplicates(pred: BatchPrediction | PredictionSet, level: float = DEFAU
     m = _merged_batch(batch, level)
     keep = m.mask[0].numpy()
     w = m.weights[0].numpy()[keep]
-    return PredictionSet(
-        paths=m.paths[0].numpy()[keep], std=m.std[0].numpy()[keep], weights=w / w.sum(),
-        atoms=m.atoms[0].numpy()[keep], t=pred.t, t_now=pred.t_now, p0=pred.p0,
-        method=pred.method, source_atom=pred.source_atom,
-        source_posterior=pred.source_posterior, log_likelihoods=np.zeros(len(w)),
-        novelty=pred.novelty, support=pred.support, novel=pred.novel, info=dict(pred.info))
+    return dataclasses.replace(
+        pred, paths=m.paths[0].numpy()[keep], std=m.std[0].numpy()[keep], weights=w / w.sum(),
+        atoms=m.atoms[0].numpy()[keep], log_likelihoods=np.zeros(len(w)), info=dict(pred.info))

@@ -945,6 +945,12 @@ def strata_of(fig: dict) -> dict:
     return _Strata({d["name"]: _Strata(d["strata"]) for d in fig["datasets"]})
 
 
+def figure_head(title: str, fig: dict | None, name: str, intro: str) -> list[str]:
+    """A figure section's heading and first paragraph: ``intro``, or, without the figure,
+    the paragraph that says ``figures/{name}`` is missing (:func:`missing_figure`)."""
+    return [f"### {title}", ""] + (missing_figure(name) if fig is None else para(intro))
+
+
 def missing_figure(name: str) -> list[str]:
     """The paragraph that stands for a missing ``figures/`` note: what writes it."""
     return para(f"`figures/{name}` is missing: it is the {FIGURE_COMMANDS[name]}; copy it "
@@ -959,10 +965,8 @@ HYPOTHESIS_NAMES = {"crossing": "crossing", "curb_align": "curb alignment",
 def turning_section(fig: dict | None) -> list[str]:
     """``figures/turning_hypotheses.json``: which map hypotheses could be right where CVM is
     not, per data set and stratum."""
-    out = ["### What a map could add on the turning windows", ""]
-    if fig is None:
-        return out + missing_figure("turning_hypotheses.json")
-    out += para(
+    out = figure_head(
+        "What a map could add on the turning windows", fig, "turning_hypotheses.json",
         "A predictor gains on CVM only on windows where one of its candidates points the right "
         "way (within 40 degrees) when CVM's does not; no weighting can gain elsewhere. "
         "`python experiments/turning_hypotheses.py` counts, with no model fitted, how often "
@@ -974,6 +978,8 @@ def turning_section(fig: dict | None) -> list[str]:
         "`+gain` (right where CVM is wrong: the most a perfect weighting could add) and "
         "`-cost` (offered and wrong where CVM is right: where weight given to it loses); "
         "`offered` counts the windows that have the hypothesis (a crosswalk within reach).")
+    if fig is None:
+        return out
     hyps = [h for h in fig["hypotheses"] if h != "keep"]
     header = ["data", "stratum", "windows (tracks)", "CVM right"] + [
         f"{HYPOTHESIS_NAMES.get(h, h)}: offered, +gain / -cost" for h in hyps]
@@ -1896,15 +1902,15 @@ def sec_ablation(inp: dict) -> list[str]:
 
 def sharpness_section(fig: dict | None) -> list[str]:
     """``figures/sharpness.json``: the synthetic scores with the pattern weights sharpened."""
-    out = ["### Accuracy against the sharpness of the weights", ""]
-    if fig is None:
-        return out + missing_figure("sharpness.json")
-    out += para(
+    out = figure_head(
+        "Accuracy against the sharpness of the weights", fig, "sharpness.json",
         "`python experiments/sharpness.py`: B-CASNSC-3 (defaults) on the synthetic Table I "
         "folds; the pattern candidates' weights of every prediction set raised to a power "
         "`gamma` inside the patterns' share and renormalised (`gamma = 1` is the model; the "
         "behaviours' weights unchanged), and the same cases scored again. An analysis of the "
         "test folds: nothing is chosen from it.")
+    if fig is None:
+        return out
     strata = sorted({k for r in fig["rows"] for k in r["strata"]})
     header = (["gamma", "accuracy (%)"] + [f"{k} (%)" for k in strata]
               + ["Brier", "ECE", "NLL"])
@@ -1948,16 +1954,16 @@ def sharpness_section(fig: dict | None) -> list[str]:
 def behaviour_weights_section(fig: dict | None) -> list[str]:
     """``figures/behaviour_weights.json``: B-CASNSC-3's weight by kind of candidate and
     stratum."""
-    out = ["### Where the weight goes", ""]
-    if fig is None:
-        return out + missing_figure("behaviour_weights.json")
-    out += para(
+    out = figure_head(
+        "Where the weight goes", fig, "behaviour_weights.json",
         "`python experiments/behaviour_weights.py`: B-CASNSC-3 (defaults) on the Table I "
         "folds, each prediction set's weight split by what proposed the candidate (keep, "
         "wait, the motion patterns): the mean weight of each kind and its part of the set's "
         "accuracy (the weight of its candidates within 40 degrees of the true end point; the "
         "parts sum to the accuracy), beside the accuracy of the pattern candidates alone "
         "(their weights renormalised) and of the keep candidate alone (constant velocity).")
+    if fig is None:
+        return out
     header = ["data", "stratum", "cases (tracks)", "weight keep / wait / patterns",
               "accuracy (%)", "of it: keep / wait / patterns", "patterns alone (%)",
               "keep alone (%)"]

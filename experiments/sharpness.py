@@ -66,9 +66,7 @@ def scores(cases: list[dict], gamma: float) -> dict:
         by_stratum.setdefault(c["stratum"], []).append(a)
         brier.append(float(M.brier_score(w, c["correct"])))
         nll.append(float(M.mixture_nll(c["paths"], c["std"], w, c["future"])))
-        hit = np.zeros(len(w))
-        if c["correct"] >= 0:
-            hit[c["correct"]] = 1.0
+        hit = M.candidate_hits(w, c["correct"])
         conf += list(w[w > 0])
         hits += list(hit[w > 0])
     return {"gamma": gamma, "accuracy_pct": float(np.mean(acc)),
