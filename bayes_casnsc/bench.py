@@ -258,20 +258,23 @@ def _reference_figures(model, wins, scene, batch_ms_per_ped: float) -> dict[str,
 
 @contextlib.contextmanager
 def _bank_in_use(model, bank):
-    """Predict with ``bank`` (e.g. a fast-variance bank) instead of the model's cached one.
-
-    The override is an attribute of this model instance only and is removed on exit. (Once
-    :meth:`CASNSC.predict_batch` takes ``variance=`` this can call it instead.)
-    """
+    """Predict with ``bank`` (e.g. a fast-variance bank built with a scheme that
+    ``predict_batch(variance="fast")`` does not take) instead of the model's cached one: the
+    bank stands in the fitted state's cache under the exact float64 CPU key for the
+    duration, and the cached bank is put back on exit."""
+    cache = model.state_.cache.banks
+    key = (torch.float64, str(torch.device("cpu")), "exact", None)
+    saved = cache.pop(key, None)
     keys = sorted(model.gps_)
     index = {k: g for g, k in enumerate(keys)}
     uni = [k for k in range(model.n_atoms_) if (k, k) in model.gps_]
-    state = (bank, index, uni, bank.subset([index[(k, k)] for k in uni]))
-    model._bank_state = lambda *args, **kwargs: state
+    cache[key] = (bank, index, uni, bank.subset([index[(k, k)] for k in uni]))
     try:
         yield
     finally:
-        del model._bank_state
+        cache.pop(key, None)
+        if saved is not None:
+            cache[key] = saved
 
 
 def _padded(t, J: int, fill: float = 0.0) -> np.ndarray:

@@ -25,9 +25,7 @@ pattern candidates' std (``speed_spread="training"``; SinD only); ``chord speed 
 spread``: the same with the speed error read from each observation's mean and chord speeds
 (``speed_spread="observed"``; SinD only); ``auto speed observed spread``: that spread always,
 the speed chosen between the two on the inner split's held-out cases (``rollout_speed="auto"``,
-``speed_spread="observed"``; SinD and synthetic); ``pattern agreement``: the behaviour
-categorical also reads the share of the patterns' weight that agrees with keeping on
-(``behaviour_agreement=True``); ``behaviours first``: the behaviour categorical's windows
+``speed_spread="observed"``; SinD and synthetic); ``behaviours first``: the behaviour categorical's windows
 labelled with a correct behaviour before any pattern candidate
 (``behaviour_labels="behaviours first"``); ``merged duplicates``: every prediction set's
 candidates that no step tells apart at the 95 % level merged into one, with their summed
@@ -38,8 +36,10 @@ intersection, whose fits are 3-4 times slower, only ``CVM``, ``Oracle`` (the sim
 route probabilities: the best any predictor can reach), ``ASNSC-CV``, ``B-CASNSC-3``,
 ``B-CASNSC-3 mean speed``, ``B-CASNSC-3 CV mean``, ``B-CASNSC-3 corner frame``,
 ``B-CASNSC-3 +turns``,
-``B-CASNSC-3 corner behaviour context``, ``B-CASNSC-3 behaviours first``,
-``B-CASNSC-3 pattern agreement`` and ``B-CASNSC-3 merged duplicates``.
+``B-CASNSC-3 corner behaviour context``, ``B-CASNSC-3 behaviours first`` and
+``B-CASNSC-3 merged duplicates``. (The row ``B-CASNSC-3 pattern agreement`` of the committed
+files was measured with an option since removed: it gave nothing, see
+``experiments/README.md``.)
 
     python experiments/ablation.py [OUT_DIR] [--rows NAME,NAME]
 
@@ -113,7 +113,6 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
             rollout_speed="auto", speed_spread="observed", **b3),
         "B-CASNSC-3 behaviours first": lambda: CASNSC(behaviour_labels="behaviours first",
                                                       **b3),
-        "B-CASNSC-3 pattern agreement": lambda: CASNSC(behaviour_agreement=True, **b3),
         "B-CASNSC-3 merged duplicates": lambda: CASNSC(merge_duplicates=0.95, **b3),
     }
     if SMOKE or synthetic_tracks is not None:  # 3-4x slower fits: the headline rows only
@@ -121,7 +120,7 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
             "CVM", "ASNSC-CV", "B-CASNSC-3", "B-CASNSC-3 mean speed", "B-CASNSC-3 CV mean",
             "B-CASNSC-3 corner frame", "B-CASNSC-3 +turns", "B-CASNSC-3 corner behaviour context",
             "B-CASNSC-3 curb transitions", "B-CASNSC-3 patterns only", "B-CASNSC-3 -prior-mean",
-            "B-CASNSC-3 behaviours first", "B-CASNSC-3 pattern agreement",
+            "B-CASNSC-3 behaviours first",
             "B-CASNSC-3 auto speed observed spread", "B-CASNSC-3 merged duplicates")
         rows = {k: rows[k] for k in keep}
         if synthetic_tracks is not None:

@@ -1,7 +1,9 @@
-"""experiments/README.md is generated from the result JSONs by experiments/make_readme.py."""
+"""experiments/README.md is generated from the result JSONs by experiments/make_readme.py,
+its prose from the templates in experiments/templates/."""
 
 import importlib.util
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -13,6 +15,7 @@ REPO = Path(__file__).resolve().parents[1]
 SCRIPT = REPO / "experiments" / "make_readme.py"
 RESULTS = REPO / "experiments" / "results"
 FIGURES = REPO / "experiments" / "figures"
+TEMPLATES = REPO / "experiments" / "templates"
 COMMITTED = REPO / "experiments" / "README.md"
 
 
@@ -55,8 +58,9 @@ def test_generated_file_says_so():
 
 def test_check_reports_a_stale_file(tmp_path):
     stale = tmp_path / "README.md"
-    stale.write_text(COMMITTED.read_text(encoding="utf-8").replace("63.9", "99.9"),
-                     encoding="utf-8")
+    text = COMMITTED.read_text(encoding="utf-8")
+    assert "| 61.3 [" in text  # B-CASNSC-3's synthetic accuracy in Table I
+    stale.write_text(text.replace("| 61.3 [", "| 99.9 [", 1), encoding="utf-8")
     res = run("--check", "--out", str(stale))
     assert res.returncode == 1
     assert "out of date" in res.stderr and "make_readme.py" in res.stderr
@@ -66,6 +70,101 @@ def _results_copy(tmp_path: Path) -> Path:
     d = tmp_path / "results"
     shutil.copytree(RESULTS, d)
     return d
+
+
+def test_readme_is_concise():
+    assert len(COMMITTED.read_bytes()) < 40_000
+
+
+def test_a_value_a_sentence_needs_fails_check_naming_it(tmp_path):
+    """Known answer: without the paired differences of B-CASNSC-3 on Chongqing (which the
+    results contract does not require), the sentence quoting its turning-window difference
+    cannot be written; --check fails and names the value, as does a plain generation."""
+    results = _results_copy(tmp_path)
+    path = results / "sind_6_22_NR_1_sliding.json"
+    data = json.loads(path.read_text(encoding="utf-8"))
+    next(r for r in data["rows"] if r["method"] == "B-CASNSC-3").pop("paired")
+    path.write_text(json.dumps(data), encoding="utf-8")
+    for args in (("--check", "--out", str(COMMITTED)), ("--out", str(tmp_path / "R.md"))):
+        res = run("--results", str(results), *args)
+        assert res.returncode == 2, res.stderr
+        assert "missing" in res.stderr and "sind_6_22_NR_1_sliding.json" in res.stderr
+        assert "B-CASNSC-3 › paired" in res.stderr and ".md.j2:" in res.stderr
+        assert "Traceback" not in res.stderr
+    assert not (tmp_path / "R.md").exists()
+
+
+def test_a_missing_note_fails_naming_it(tmp_path):
+    figures = tmp_path / "figures"
+    shutil.copytree(FIGURES, figures)
+    (figures / "sharpness.json").unlink()
+    res = run("--figures", str(figures), "--check")
+    assert res.returncode == 2 and "figures/sharpness.json (missing)" in res.stderr
+
+
+def test_a_row_of_other_defaults_is_no_value_of_the_text(make_readme):
+    """A row measured before today's defaults is not in the context: a sentence quoting it
+    fails instead of printing it."""
+    inputs = make_readme.load_inputs(RESULTS, FIGURES)
+    t = make_readme.context(inputs)["T"]["abl_cq"]
+    assert t["B-CASNSC-3"]["nll"] > 0
+    with pytest.raises(make_readme.MissingValue, match="B-CASNSC-3 CV mean"):
+        t["B-CASNSC-3 CV mean"]
+
+
+def test_no_row_measured_with_other_defaults_is_shown(make_readme):
+    """Every row that current_rows drops (or every row of a file it drops whole) is absent
+    from the page's tables, and the page says nothing is stale."""
+    text = COMMITTED.read_text(encoding="utf-8")
+    inputs = make_readme.load_inputs(RESULTS, FIGURES)
+    shown = set(re.findall(r"^\| ([^|]+?) \|", text, flags=re.M))
+    dropped = set()
+    for name, data in inputs["tables"].items():
+        kept = {r["method"] for r in make_readme.current_rows(name, data)["rows"]}
+        dropped |= {r["method"] for r in data["rows"]} - kept
+    assert "B-CASNSC-3 CV mean" in dropped and "B-CASNSC-3 +turns" in dropped
+    assert "B-CASNSC-3 -prior-mean" in shown  # current on the synthetic folds only
+    # a method dropped everywhere is in no table; one current somewhere shows there only
+    everywhere = {m for m in dropped if all(
+        m not in {r["method"] for r in make_readme.current_rows(n, d)["rows"]}
+        for n, d in inputs["tables"].items())}
+    assert not everywhere & shown
+    for phrase in ("not rerun since", "measured with the previous default",
+                   "written before the estimator default"):
+        assert phrase not in text
+
+
+def test_the_earlier_files_rows_that_are_shown_equal_todays(make_readme):
+    """The rows shown from files written before today's defaults are the paper's models,
+    which no change reaches: their scores in the calibration run equal today's Table I."""
+    cal = json.loads((RESULTS / "synthetic_calibration_table1.json").read_text("utf-8"))
+    now = json.loads((RESULTS / "synthetic_table1.json").read_text("utf-8"))
+    for method in make_readme.EARLIER["synthetic_calibration.json"]:
+        a, b = (next(r for r in t["rows"] if r["method"] == method) for t in (cal, now))
+        for key in ("accuracy_pct", "fde_m", "nll", "brier", "ece"):
+            assert a[key] == pytest.approx(b[key], rel=1e-9, abs=1e-12)
+
+
+def _prose(template: str) -> str:
+    """A template's prose: without Jinja expressions, tags and comments, code spans, links'
+    targets and citations."""
+    text = re.sub(r"\{\{.*?\}\}|\{%.*?%\}|\{#.*?#\}", " ", template, flags=re.S)
+    text = re.sub(r"`[^`]*`", " ", text)
+    text = re.sub(r"\]\([^)]*\)", "]", text)
+    return re.sub(r"et al\.,?( [A-Z]+)? \d{4}", " ", text)
+
+
+def test_no_number_in_the_prose_is_a_literal():
+    """Every number a sentence states comes from the context: the templates' prose holds no
+    digit outside names such as CASNSC-3 (known answer: the check finds a planted one)."""
+    number = re.compile(r"(?<![\w\-/.])\d+(?:\.\d+)?(?![\w\-/])")
+    assert number.findall(_prose("CASNSC-3 and `x=0.95` got {{ a|n(1) }}% but 63.9% once"))\
+        == ["63.9"]
+    templates = sorted(TEMPLATES.glob("*.md.j2"))
+    assert len(templates) >= 8
+    for path in templates:
+        found = number.findall(_prose(path.read_text(encoding="utf-8")))
+        assert not found, f"{path.name}: literal numbers {found}"
 
 
 def test_malformed_json_fails_clearly(tmp_path):

@@ -19,9 +19,9 @@ candidates ``p(pattern | c)`` times their own weights.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -46,7 +46,7 @@ from .rollouts import (
 )
 from .selection import CONTEXT_FOLDS, choose_context, fit_categorical, held_out_log_scores
 
-__all__ = ["BEHAVIOUR_ATOMS", "BehaviourPrediction", "BehaviourModel"]
+__all__ = ["BEHAVIOUR_ATOMS", "BehaviourPrediction", "BehaviourModel", "PatternPaths"]
 
 #: The ``atoms`` code of each behaviour's candidate in a prediction set (``-1`` is padding
 #: or "not atom-based").
@@ -58,6 +58,22 @@ TURN_SIGN = {"left": 1.0, "right": -1.0}
 def _turns(behaviours: Sequence[str]) -> bool:
     """Whether ``behaviours`` include a turn (its rollouts, profile and signed turn)."""
     return bool(set(TURN_SIGN) & set(behaviours))
+
+
+class PatternPaths(Protocol):
+    """The held-out pattern candidates the labels compare (the predictor's
+    :class:`~bayes_casnsc.casnsc.heldout.HeldOutPatterns`).
+
+    Attributes
+    ----------
+    tracks : TrackSet, the tracks whose windows train the categorical
+    """
+
+    tracks: Any
+
+    def paths(self, cases: Sequence) -> list:
+        """Per case (windows of :attr:`tracks`), the ``(J_n, H, 2)`` pattern candidates of a
+        model that did not see its track (None where none did)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,14 +110,6 @@ class BehaviourModel(Estimator):
     select_context : bool, choose between ``context`` and the observed motion alone on the
         labelled windows (the one-standard-error rule on cross-fitted log scores,
         :mod:`.selection`) instead of always reading ``context``
-    pattern_scores : bool, the categorical also reads how well and how near the predictor's
-        motion patterns explain the window (:data:`~.features.PATTERN_FEATURES`): given at
-        fit for the label windows (by the patterns of a model that did not see them) and at
-        predict
-    pattern_agreement : bool, the categorical also reads how much of the patterns' weight
-        agrees with keeping on (:func:`~.features.pattern_agreement`): given at fit for the
-        label windows (by a model that did not see them, with the weights the predictor will
-        give) and at predict
     label_rule : how a label window is labelled against the held-out pattern candidates,
         ``"closest"`` (default) or ``"behaviours first"`` (:data:`~.labels.LABEL_RULES`)
 
@@ -130,15 +138,12 @@ class BehaviourModel(Estimator):
     def __init__(self, behaviours: Sequence[str] = ("keep", "wait"),
                  context: Sequence[str] = (), config: TransitionModelConfig | None = None,
                  dt: float = DEFAULT_DT, obs_s: float = DEFAULT_OBS_S,
-                 horizon_s: float = DEFAULT_FUTURE_S, pattern_scores: bool = False,
-                 select_context: bool = False, seed: int = 0, pattern_agreement: bool = False,
-                 label_rule: str = "closest"):
+                 horizon_s: float = DEFAULT_FUTURE_S, select_context: bool = False,
+                 seed: int = 0, label_rule: str = "closest"):
         self.behaviours = behaviours
         self.label_rule = label_rule
-        self.pattern_agreement = pattern_agreement
         self.select_context = select_context
         self.seed = seed
-        self.pattern_scores = pattern_scores
         self.context = context
         self.config = config
         self.dt = dt
@@ -152,10 +157,8 @@ class BehaviourModel(Estimator):
     def _H(self) -> int:
         return int(round(self.horizon_s / self.dt))
 
-    def fit(self, tracks: Any, scene: Scene | None = None, label_tracks: Any = None,
-            pattern_candidates: Callable[[list], list] | None = None,
-            pattern_scores: Callable[[list], np.ndarray] | None = None,
-            pattern_agreement: Callable[[list], np.ndarray] | None = None) -> BehaviourModel:
+    def fit(self, tracks: Any, scene: Scene | None = None,
+            held_out: PatternPaths | None = None) -> BehaviourModel:
         """Fit the rollouts on every window of ``tracks``, then the categorical on labelled
         windows.
 
@@ -163,17 +166,11 @@ class BehaviourModel(Estimator):
         ----------
         tracks : TrackSet or list of Track, the windows of the rollouts' ``tau`` and spreads
         scene : Scene, needed when ``context`` names groups
-        label_tracks : tracks whose windows train the categorical (default ``tracks``)
-        pattern_candidates : callable ``cases -> list of (J_n, H, 2) arrays``, the pattern
-            candidates of a model fitted without ``label_tracks``; windows where no candidate
-            is correct are left out (:func:`~.labels.behaviour_labels`). Without it the
-            labels compare the behaviours only.
-        pattern_scores : callable ``cases -> (N, 2) array``, the same model's
-            ``(pattern_ll, pattern_support)`` of the label windows (needed when the model's
-            ``pattern_scores`` is true)
-        pattern_agreement : callable ``cases -> (N,) array``, the same model's
-            :func:`~.features.pattern_agreement` of the label windows (needed when the model's
-            ``pattern_agreement`` is true)
+        held_out : PatternPaths or None: its ``tracks`` are the windows that train the
+            categorical, labelled against its ``paths(cases)``, the pattern candidates of
+            models that did not see them; windows where no candidate is correct are left out
+            (:func:`~.labels.behaviour_labels`). Without it the categorical is trained on
+            the windows of ``tracks``, labelled by the behaviours alone.
 
         Returns
         -------
@@ -188,15 +185,6 @@ class BehaviourModel(Estimator):
         if context and scene is None:
             raise DataError(f"the behaviour context {context} needs a scene; pass one or "
                             "context=()")
-        if label_tracks is not None and pattern_candidates is None:
-            raise DataError("label_tracks needs pattern_candidates (the labels of the "
-                            "training windows are used otherwise)")
-        if bool(self.pattern_scores) != (pattern_scores is not None):
-            raise DataError("pattern_scores=True needs the pattern_scores callable at fit, and "
-                            "the callable needs pattern_scores=True")
-        if bool(self.pattern_agreement) != (pattern_agreement is not None):
-            raise DataError("pattern_agreement=True needs the pattern_agreement callable at "
-                            "fit, and the callable needs pattern_agreement=True")
         cases = training_windows(as_trackset(tracks), self.obs_s, self.horizon_s, self.dt)
         if not cases:
             raise DataError(
@@ -224,14 +212,14 @@ class BehaviourModel(Estimator):
                                                    stop, stops)
         self.turn_ = self._turn_spread(labels, behaviours, rolled, fut, turn)
         lab_cases = cases
-        if label_tracks is not None:
-            lab_cases = training_windows(as_trackset(label_tracks), self.obs_s, self.horizon_s,
-                                         self.dt)
-        if pattern_candidates is not None and lab_cases:
+        if held_out is not None:
+            lab_cases = training_windows(as_trackset(held_out.tracks), self.obs_s,
+                                         self.horizon_s, self.dt)
+        if held_out is not None and lab_cases:
             xy = np.stack([c.window.observed.xy for c in lab_cases])
             t_now = np.array([c.window.t_now for c in lab_cases])
             labels = behaviour_labels(lab_cases, self._rollouts(xy, behaviours, tau, turn),
-                                      pattern_candidates(lab_cases), self.label_rule)
+                                      held_out.paths(lab_cases), self.label_rule)
             self.label_source_ = "held-out patterns"
         else:
             self.label_source_ = "behaviours only"
@@ -239,9 +227,6 @@ class BehaviourModel(Estimator):
         self.n_unlabelled_ = int((~use).sum())
         if not use.any():
             raise DataError("no labelled window: no candidate is correct on any label window")
-        scores = None if pattern_scores is None else np.asarray(pattern_scores(lab_cases))[use]
-        agree = (None if pattern_agreement is None
-                 else np.asarray(pattern_agreement(lab_cases), dtype=np.float64)[use])
         lab_cases = [c for c, u in zip(lab_cases, use) if u]
         labels, xy, t_now = labels[use], xy[use], t_now[use]
         signed = _turns(behaviours)
@@ -249,20 +234,17 @@ class BehaviourModel(Estimator):
         self.context_scores_ = {}
         if self.select_context and context:
             options = [(), context]
-            feats = [window_features(xy, t_now, self.dt, scene, o, scores, signed, agree)
-                     for o in options]
-            held = [held_out_log_scores(
-                X, labels, track, feature_names(o, bool(self.pattern_scores), signed,
-                                                agree is not None),
-                len(cats), self.config, CONTEXT_FOLDS, self.seed)
-                for o, X in zip(options, feats)]
+            feats = [window_features(xy, t_now, self.dt, scene, o, signed) for o in options]
+            held = [held_out_log_scores(X, labels, track, feature_names(o, signed), len(cats),
+                                        self.config, CONTEXT_FOLDS, self.seed)
+                    for o, X in zip(options, feats)]
             choice = choose_context(options, held, track)
             context, self.context_scores_ = choice.chosen, choice.scores
             X = feats[options.index(context)]
         else:
-            X = window_features(xy, t_now, self.dt, scene, context, scores, signed, agree)
+            X = window_features(xy, t_now, self.dt, scene, context, signed)
         self.context_ = context
-        names = feature_names(context, bool(self.pattern_scores), signed, agree is not None)
+        names = feature_names(context, signed)
         self.categorical_, self.feature_mean_, self.feature_scale_ = fit_categorical(
             X, labels, track, names, len(cats), self.config)
         self.categories_ = cats
@@ -313,19 +295,14 @@ class BehaviourModel(Estimator):
     def _standardise(self, X: np.ndarray) -> np.ndarray:
         return (X - self.feature_mean_) / self.feature_scale_
 
-    def predict(self, xy: np.ndarray, t_now: np.ndarray, scene: Scene | None = None,
-                pattern_scores: np.ndarray | None = None,
-                pattern_agreement: np.ndarray | None = None) -> BehaviourPrediction:
+    def predict(self, xy: np.ndarray, t_now: np.ndarray, scene: Scene | None = None
+                ) -> BehaviourPrediction:
         """The categories' probabilities and the behaviours' rollouts of ``P`` windows.
 
         Parameters
         ----------
         xy : (P, n, 2) observed positions (uniform step ``dt``); t_now : (P,) times
         scene : Scene, when the model reads context
-        pattern_scores : (P, 2) ``(pattern_ll, pattern_support)`` of the windows, when the
-            model reads them
-        pattern_agreement : (P,) :func:`~.features.pattern_agreement` of the windows'
-            pattern candidates, when the model reads it
 
         Returns
         -------
@@ -334,17 +311,8 @@ class BehaviourModel(Estimator):
         self._check_fitted()
         xy = np.asarray(xy, dtype=np.float64)
         t_now = np.asarray(t_now, dtype=np.float64).reshape(-1)
-        if bool(self.pattern_scores) != (pattern_scores is not None):
-            raise DataError(f"this behaviour model {'reads' if self.pattern_scores else 'does not read'}"
-                            " the patterns' scores: pass pattern_scores (P, 2) exactly when it does")
-        if bool(self.pattern_agreement) != (pattern_agreement is not None):
-            raise DataError(f"this behaviour model "
-                            f"{'reads' if self.pattern_agreement else 'does not read'} the "
-                            "patterns' agreement: pass pattern_agreement (P,) exactly when it "
-                            "does")
         behaviours = self.categories_[:-1]
-        X = window_features(xy, t_now, self.dt, scene, self.context_, pattern_scores,
-                            _turns(behaviours), pattern_agreement)
+        X = window_features(xy, t_now, self.dt, scene, self.context_, _turns(behaviours))
         proba = self.categorical_.predict_proba(0, self._standardise(X))  # (P, C)
         spread = {"keep": self.keep_std_, "wait": self.wait_.std}
         if self.turn_ is not None:
@@ -364,8 +332,6 @@ class BehaviourModel(Estimator):
                 "select_context": bool(self.select_context), "seed": int(self.seed),
                 "context_chosen": list(self.context_),
                 "context_scores": {k: dict(v) for k, v in self.context_scores_.items()},
-                "pattern_scores": bool(self.pattern_scores),
-                "pattern_agreement": bool(self.pattern_agreement),
                 "dt": self.dt, "obs_s": self.obs_s, "horizon_s": self.horizon_s,
                 "categorical": self.categorical_.to_state(),
                 "feature_mean": self.feature_mean_.tolist(),
@@ -383,14 +349,17 @@ class BehaviourModel(Estimator):
     @classmethod
     def from_state(cls, state: dict) -> BehaviourModel:
         """Rebuild a model written by :meth:`to_state`."""
+        for gone in ("pattern_scores", "pattern_agreement"):
+            if state.get(gone):
+                raise DataError(f"this behaviour model reads the patterns' {gone[8:]}, an "
+                                "input measured and removed in bayes_casnsc 0.1 (it did not "
+                                "improve the predictions); refit the model")
         cat = BayesianTransitionModel.from_state(state["categorical"])
         model = cls(behaviours=tuple(state["behaviours"]), context=tuple(state["context"]),
                     config=cat.config, dt=state["dt"], obs_s=state["obs_s"],
                     horizon_s=state["horizon_s"],
-                    pattern_scores=bool(state.get("pattern_scores", False)),
                     select_context=bool(state.get("select_context", False)),
-                    seed=int(state.get("seed", 0)),
-                    pattern_agreement=bool(state.get("pattern_agreement", False)))
+                    seed=int(state.get("seed", 0)))
         model.categorical_ = cat
         model.context_ = tuple(state.get("context_chosen", state["context"]))
         model.context_scores_ = {str(k): dict(v) for k, v in
@@ -406,9 +375,7 @@ class BehaviourModel(Estimator):
             float(turn[0]), float(turn[1]), np.asarray(turn[2], dtype=np.float64),
             int(turn[3]), int(turn[4]))
         model.categories_ = check_behaviours(model.behaviours) + (PATTERN,)
-        model.feature_names_ = feature_names(
-            model.context_, model.pattern_scores, _turns(model.categories_),
-            bool(model.pattern_agreement))
+        model.feature_names_ = feature_names(model.context_, _turns(model.categories_))
         model.label_counts_ = {str(k): int(v) for k, v in state["label_counts"]}
         model.n_windows_ = int(state["n_windows"])
         model.n_unlabelled_ = int(state["n_unlabelled"])

@@ -1,9 +1,9 @@
 """The candidate rows of a batched prediction and their log prior (Algorithm 1, line 12).
 
-Each pedestrian has one or more source atoms (``k_hat``, or with source marginalisation the
-top of its tempered source posterior, :func:`source_sets`); each source ``k`` contributes one
-row per candidate next atom of the candidate set (:func:`~bayes_casnsc.transitions.counts.candidate_set`,
-through :meth:`CASNSC.candidates`). The rows carry their pedestrian, source, next atom, GP
+Each pedestrian has its source atom ``k_hat`` (:func:`source_sets`); each source ``k``
+contributes one row per candidate next atom of the candidate set
+(:func:`~bayes_casnsc.transitions.counts.candidate_set`, through
+:meth:`~.predictor.Predictor.candidates`). The rows carry their pedestrian, source, next atom, GP
 pattern and log prior as one :class:`CandidateRows` table.
 """
 
@@ -13,18 +13,11 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
-import torch
 
-from ..transitions.counts import count_log_prior
+from ..transitions.counts import candidate_set, count_log_prior
 
-__all__ = ["CandidateRows", "source_sets", "candidate_rows", "count_row_log_prior",
-           "bayes_row_log_prior", "MAX_SOURCES", "MIN_SOURCE_POSTERIOR"]
-
-#: Source marginalisation keeps at most this many source atoms per pedestrian ...
-MAX_SOURCES = 3
-#: ... each with a tempered posterior of at least this much.
-MIN_SOURCE_POSTERIOR = 1e-3
-
+__all__ = ["CandidateRows", "source_sets", "candidate_support", "candidate_rows",
+           "count_row_log_prior", "bayes_row_log_prior"]
 
 @dataclass(frozen=True, eq=False)
 class CandidateRows:
@@ -58,29 +51,20 @@ class CandidateRows:
         return replace(self, log_prior=np.asarray(log_prior, dtype=np.float64))
 
 
-def source_sets(k_hat: np.ndarray, ll_src: torch.Tensor, temperature: float,
-                marginalize: bool) -> list[list[tuple[int, float]]]:
-    """Per pedestrian, the source atoms whose candidates are rolled out, with their log weight.
+def source_sets(k_hat: np.ndarray) -> list[list[tuple[int, float]]]:
+    """Per pedestrian, the source atoms whose candidates are rolled out, with their log
+    weight: ``[(k_hat, 0.0)]``, the paper's argmax (``k_hat (P,)``)."""
+    return [[(int(k), 0.0)] for k in k_hat]
 
-    ``[(k_hat, 0.0)]`` (the paper's argmax), or with ``marginalize`` every atom of tempered
-    posterior ``softmax(beta log P(t' | GP^uni_k))`` of at least ``MIN_SOURCE_POSTERIOR``,
-    at most the top ``MAX_SOURCES``, renormalised.
 
-    Parameters
-    ----------
-    k_hat : (P,) argmax source atoms; ll_src : (P, K) source log likelihoods
-    """
-    if not marginalize:
-        return [[(int(k), 0.0)] for k in k_hat]
-    logp = torch.log_softmax(float(temperature) * ll_src.double(), dim=1).cpu().numpy()
-    out = []
-    for i in range(logp.shape[0]):
-        top = [int(k) for k in np.argsort(-logp[i])[:MAX_SOURCES]
-               if logp[i, k] >= np.log(MIN_SOURCE_POSTERIOR)]
-        top = top or [int(k_hat[i])]
-        lz = np.logaddexp.reduce(logp[i, top])
-        out.append([(k, float(logp[i, k] - lz)) for k in top])
-    return out
+def candidate_support(transitions: np.ndarray, ends: np.ndarray,
+                      gps: Mapping[tuple[int, int], object]) -> dict[int, list[int]]:
+    """``{k: candidates of k}`` of every atom with a unitary pattern
+    (:func:`~bayes_casnsc.transitions.counts.candidate_set` over the patterns ``gps``): the
+    supports of the Bayesian transition model."""
+    K = int(transitions.shape[0])
+    return {k: candidate_set(transitions, ends, k, has_pattern=lambda i, j: (i, j) in gps)
+            for k in range(K) if (k, k) in gps}
 
 
 def candidate_rows(sources: Sequence[Sequence[tuple[int, float]]],

@@ -275,11 +275,12 @@ def observation_scores(uni, ll_src: Any, obs, var_last: Any = None
 
 def window_scores(model, observed: Sequence[Track], scene: Scene | None,
                   t_now: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`observation_scores` of observed windows under a fitted CASNSC ``model``."""
+    """:func:`observation_scores` of observed windows under ``model``, the
+    :class:`~.predictor.Predictor` of a fitted state (``CASNSC.predictor()``)."""
     import torch
 
     with torch.inference_mode():
-        state, obs, (ll, var_last) = model._observe_sources(list(observed), scene, t_now,
+        state, obs, (ll, var_last) = model.observe_sources(list(observed), scene, t_now,
                                                             torch.float64, "cpu", 64.0)
         return observation_scores(state[3], ll, obs, var_last)
 
@@ -287,7 +288,8 @@ def window_scores(model, observed: Sequence[Track], scene: Scene | None,
 def fit_model_novelty(model, tracks: TrackSet, scene: Scene | None,
                       held_out: Sequence[tuple[object, TrackSet]] = (),
                       quantile: float = DEFAULT_QUANTILE) -> Novelty | None:
-    """The novelty thresholds of a fitted CASNSC ``model`` (:class:`Novelty`).
+    """The novelty thresholds of ``model``, the :class:`~.predictor.Predictor` of a fitted
+    state (:class:`Novelty`).
 
     Fitted on windows the scoring model did not see where there are some: each inner model
     of ``held_out`` (:func:`~.tempering.inner_split`) scores the windows of its held-out

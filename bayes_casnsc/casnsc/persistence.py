@@ -8,7 +8,7 @@ feature sets must be registered before loading a model that uses them.
 from __future__ import annotations
 
 import os
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +21,11 @@ from ..exceptions import DataError
 from ..patterns.gp import GPPosterior
 from ..transitions import BayesianTransitionModel, TransitionModelConfig
 from .novelty import Novelty
+from .params import fit_plan
+from .priors import BayesPrior
+from .selection import SelectionResult
+from .state import FittedState, RolloutRule
+from .tempering import Tempering
 
 __all__ = ["MODEL_FORMAT", "model_state", "save_model", "load_model"]
 
@@ -38,8 +43,17 @@ def _params_state(params: dict[str, Any]) -> dict[str, Any]:
     return params
 
 
+#: Parameters of earlier versions, measured and removed (their default kept nothing).
+REMOVED_PARAMS = ("marginalize_source", "behaviour_agreement")
+
+
 def _params_from_state(params: dict[str, Any]) -> dict[str, Any]:
     params = dict(params)
+    for name in REMOVED_PARAMS:
+        if params.pop(name, False):
+            raise DataError(f"this model was fitted with {name}=True, an option measured and "
+                            "removed (it did not improve the predictions, "
+                            "experiments/README.md); refit it without")
     if params.get("transition_config") is not None:
         params["transition_config"] = TransitionModelConfig(**params["transition_config"])
     if "transition_features" in params:
@@ -51,36 +65,37 @@ def _params_from_state(params: dict[str, Any]) -> dict[str, Any]:
 
 
 def model_state(model) -> dict[str, Any]:
-    """The state dict of a fitted model (parameters and every fitted attribute)."""
+    """The state dict of a fitted model: its parameters and its one fitted value
+    (:class:`~.state.FittedState`), as plain values and tensors."""
+    st = model.state_
+    t, sel = st.tempering, st.selection
     return {
         "format": MODEL_FORMAT,
         "params": _params_state(model.get_params()),
-        "grid": model.grid_.to_dict(),
-        "atoms": model.atoms_,
-        "codes": model.codes_,
-        "labels": [torch.from_numpy(np.asarray(x)) for x in model.labels_],
-        "transitions": torch.from_numpy(model.transitions_),
-        "ends": torch.from_numpy(model.ends_),
-        "gps": {f"{i},{j}": gp.to_state() for (i, j), gp in model.gps_.items()},
-        "n_train_tracks": model.n_train_tracks_,
-        "fit_time_s": model.fit_time_s_,
-        "temperature": float(model.temperature_),
-        "std_scale": float(model.std_scale_),
-        "std_scale_scores": {str(k): float(v) for k, v in model.std_scale_scores_.items()},
-        "speed_std": (None if model.speed_std_ is None
-                      else [float(v) for v in model.speed_std_]),
-        "temperature_scores": {str(k): float(v) for k, v in model.temperature_scores_.items()},
-        "transition_model": (None if model.transition_model_ is None
-                             else model.transition_model_.to_state()),
-        "behaviour_model": (None if model.behaviour_model_ is None
-                            else model.behaviour_model_.to_state()),
-        "prior_mean": model.prior_mean_,
-        "provenance": model.provenance_,
-        "novelty": None if model.novelty_ is None else model.novelty_.to_dict(),
-        "selection_scores": model.selection_scores_,
-        "rollout_speed": model.rollout_speed_,
-        "speed_spread": model.speed_spread_,
-        "speed_scores": model.speed_scores_,
+        "grid": st.grid.to_dict(),
+        "atoms": st.atoms,
+        "codes": st.codes,
+        "labels": [torch.from_numpy(np.asarray(x)) for x in st.labels],
+        "transitions": torch.from_numpy(st.transitions),
+        "ends": torch.from_numpy(st.ends),
+        "gps": {f"{i},{j}": gp.to_state() for (i, j), gp in st.gps.items()},
+        "n_train_tracks": st.n_train_tracks,
+        "fit_time_s": st.fit_time_s,
+        "temperature": float(t.temperature),
+        "std_scale": float(t.std_scale),
+        "std_scale_scores": {str(k): float(v) for k, v in t.std_scale_scores.items()},
+        "speed_std": None if st.speed_std is None else [float(v) for v in st.speed_std],
+        "temperature_scores": {str(k): float(v) for k, v in t.temperature_scores.items()},
+        "transition_model": None if st.prior.model is None else st.prior.model.to_state(),
+        "behaviour_model": (None if st.behaviour_model is None
+                            else st.behaviour_model.to_state()),
+        "prior_mean": st.prior_mean,
+        "provenance": st.provenance,
+        "novelty": None if st.novelty is None else st.novelty.to_dict(),
+        "selection_scores": sel.prior_scores,
+        "rollout_speed": st.rule.speed,
+        "speed_spread": st.rule.spread,
+        "speed_scores": sel.rule_scores,
     }
 
 
@@ -134,37 +149,39 @@ def load_model(cls, path: str | os.PathLike):
 def _from_state(cls, state: dict[str, Any]):
     model = cls(**_params_from_state(state["params"]))
     model._validate_params()
-    model.grid_ = GridSpec(**state["grid"])
-    model.atoms_ = state["atoms"]
-    model.codes_ = state["codes"]
-    model.labels_ = [x.numpy() for x in state["labels"]]
-    model.transitions_ = state["transitions"].numpy()
-    model.ends_ = state["ends"].numpy()
-    model.gps_ = {}
+    plan = fit_plan(model.get_params())
+    transitions, ends = state["transitions"].numpy(), state["ends"].numpy()
+    prior = plan.prior
+    tm = state.get("transition_model")
+    if isinstance(prior, BayesPrior):
+        prior = replace(prior, model=None if tm is None else BayesianTransitionModel.from_state(tm))
+    else:
+        prior = replace(prior, transitions=transitions, ends=ends)
+    gps = {}
     for key, st in state["gps"].items():
         i, j = (int(v) for v in key.split(","))
-        model.gps_[(i, j)] = GPPosterior.from_state(st)
-    model.n_train_tracks_ = state["n_train_tracks"]
-    model.fit_time_s_ = state["fit_time_s"]
-    model.temperature_ = float(state.get("temperature", 1.0))
-    model.temperature_scores_ = {float(k): v for k, v in
-                                 state.get("temperature_scores", {}).items()}
-    model.std_scale_ = float(state.get("std_scale", 1.0))
-    model.std_scale_scores_ = {float(k): v for k, v in state.get("std_scale_scores", {}).items()}
+        gps[(i, j)] = GPPosterior.from_state(st)
     sp = state.get("speed_std")  # older files: no spread (the option did not exist)
-    model.speed_std_ = None if sp is None else np.asarray(sp, dtype=np.float64)
-    tm = state.get("transition_model")
-    model.transition_model_ = None if tm is None else BayesianTransitionModel.from_state(tm)
     bm = state.get("behaviour_model")
-    model.behaviour_model_ = None if bm is None else BehaviourModel.from_state(bm)
-    # files written before the "auto" choice: the default option
-    model.prior_mean_ = state.get("prior_mean", model._prior_options()[0])
-    model.selection_scores_ = state.get("selection_scores", {})
-    # files written before rollout_speed="auto": the rule of the parameter
-    model.rollout_speed_ = state.get("rollout_speed", model._speed_options()[0])
-    model.speed_spread_ = state.get("speed_spread", model._spread_options()[0])
-    model.speed_scores_ = state.get("speed_scores", {})
-    model.provenance_ = state.get("provenance", {})  # older files: nothing to check against
     nov = state.get("novelty")
-    model.novelty_ = None if nov is None else Novelty.from_dict(nov)
+    # files written before the "auto" choices: the first option
+    rule = RolloutRule(state.get("rollout_speed", plan.rules[0].speed),
+                       state.get("speed_spread", plan.rules[0].spread))
+    prior_mean = state.get("prior_mean", plan.prior_means[0])
+    model.state_ = FittedState(
+        grid=GridSpec(**state["grid"]), atoms=state["atoms"], codes=state["codes"],
+        labels=[x.numpy() for x in state["labels"]], transitions=transitions, ends=ends,
+        gps=gps, prior=prior, prior_mean=prior_mean, rule=rule,
+        tempering=Tempering(
+            float(state.get("temperature", 1.0)),
+            {float(k): v for k, v in state.get("temperature_scores", {}).items()},
+            float(state.get("std_scale", 1.0)),
+            {float(k): v for k, v in state.get("std_scale_scores", {}).items()}),
+        speed_std=None if sp is None else np.asarray(sp, dtype=np.float64),
+        behaviour_model=None if bm is None else BehaviourModel.from_state(bm),
+        novelty=None if nov is None else Novelty.from_dict(nov),
+        selection=SelectionResult(prior_mean, rule, prior_scores=state.get("selection_scores", {}),
+                                  rule_scores=state.get("speed_scores", {})),
+        provenance=state.get("provenance", {}),  # older files: nothing to check against
+        n_train_tracks=state["n_train_tracks"], fit_time_s=state["fit_time_s"])
     return model

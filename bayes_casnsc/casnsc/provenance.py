@@ -39,23 +39,24 @@ def model_provenance(model, tracks: TrackSet, scene: Scene | None) -> dict[str, 
             "extent": extent, "n_tracks": len(tracks), "parts": pooled_parts(scene)}
 
 
-def check_scene(model, scene: Scene | None) -> list[str]:
+def check_scene(provenance: dict, cache: dict, scene: Scene | None) -> list[str]:
     """Warn (:class:`~bayes_casnsc.exceptions.SceneMismatchWarning`) when ``scene`` is not
-    the scene ``model`` was fitted on; returns the differences (empty when it is, when it is
-    one of the intersections of the pooled scene it was fitted on, when either has no scene, or for model files without a fingerprint). Checked once per scene
-    object (the result is kept on the model)."""
-    stored = (getattr(model, "provenance_", None) or {}).get("scene")
+    the scene of a model's ``provenance`` (:func:`model_provenance`); returns the
+    differences (empty when it is, when it is one of the intersections of the pooled scene
+    the model was fitted on, when either has no scene, or for model files without a
+    fingerprint). Checked once per scene object: the result is kept in ``cache`` (the
+    state's :class:`~.state.StateCache`)."""
+    stored = (provenance or {}).get("scene")
     if scene is None or stored is None:
         return []
-    cache = model.__dict__.setdefault("_scene_checks", {})
     hit = cache.get(id(scene))
     if hit is not None and hit[0] is scene:
         return hit[1]
     actual = scene_fingerprint(scene)
     diffs = compare_fingerprints(stored, actual)
     # a model fitted on a pooled scene is at home on each of its parts as given
-    parts = [p["fingerprint"] for p in (getattr(model, "provenance_", None) or {}).get(
-        "parts", ()) if p.get("fingerprint")]
+    parts = [p["fingerprint"] for p in (provenance or {}).get("parts", ())
+             if p.get("fingerprint")]
     if diffs and any(not compare_fingerprints(fp, actual) for fp in parts):
         diffs = []
     cache[id(scene)] = (scene, diffs)
@@ -63,5 +64,5 @@ def check_scene(model, scene: Scene | None) -> list[str]:
         warnings.warn(f"this model was fitted on scene {stored.get('scene_id')!r} and predicts "
                       f"on {scene.scene_id!r}, which differs: {'; '.join(diffs)}. Its "
                       "patterns and transitions describe the training scene (a transfer: "
-                      "see `bayes-casnsc transfer`)", SceneMismatchWarning, stacklevel=3)
+                      "see `bayes-casnsc transfer`)", SceneMismatchWarning, stacklevel=4)
     return diffs

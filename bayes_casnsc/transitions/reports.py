@@ -1,10 +1,14 @@
 """Reports of a fitted :class:`~.bayes.BayesianTransitionModel`: the Markdown table of its
-context weights and the plot of a context effect."""
+context weights and the plot of a context effect.
+
+The functions read a fitted model through its public methods only (``w_summary``,
+``predict_proba``, ``feature_names_``), so this module does not import :mod:`.bayes`, which
+imports it for :meth:`~.bayes.BayesianTransitionModel.summary_markdown`."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -12,13 +16,10 @@ from ..exceptions import ParameterError
 from .context import check_phi
 from .data import check_source
 
-if TYPE_CHECKING:
-    from .bayes import BayesianTransitionModel
-
 __all__ = ["summary_markdown", "plot_context_effect"]
 
 
-def summary_markdown(model: BayesianTransitionModel, min_source_rows: int = 0,
+def summary_markdown(model: Any, min_source_rows: int = 0,
                      only_credible: bool = False, max_rows: int | None = None) -> str:
     """The :meth:`~.bayes.BayesianTransitionModel.w_summary` table of ``model`` in Markdown,
     followed by the pooled scales ``tau_f`` (with pooling).
@@ -54,7 +55,7 @@ def summary_markdown(model: BayesianTransitionModel, min_source_rows: int = 0,
     return "\n".join(lines) + "\n"
 
 
-def _effect_contexts(model: BayesianTransitionModel, k: int, feature: str, values: np.ndarray,
+def _effect_contexts(model: Any, k: int, feature: str, values: np.ndarray,
                      base_phi: np.ndarray | None,
                      link: Mapping[str, float] | None) -> np.ndarray:
     """The contexts ``(m, p)`` of :func:`plot_context_effect` along ``values``."""
@@ -71,7 +72,7 @@ def _effect_contexts(model: BayesianTransitionModel, k: int, feature: str, value
     return phi
 
 
-def plot_context_effect(model: BayesianTransitionModel, k: int, feature: str,
+def plot_context_effect(model: Any, k: int, feature: str,
                         values: Sequence[float] = (-1.0, 0.0, 1.0),
                         base_phi: np.ndarray | None = None,
                         link: Mapping[str, float] | None = None, ax: Any = None,
