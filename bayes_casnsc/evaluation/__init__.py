@@ -7,6 +7,12 @@ at module level):
     Metrics of a predicted set of weighted candidate trajectories.
 :mod:`~bayes_casnsc.evaluation.protocols`
     Test cases (``decision`` and ``sliding`` protocols, strata) and the K-fold split by track.
+:mod:`~bayes_casnsc.evaluation.intent`
+    Intent classes (straight, left, right, stop) of true and predicted futures, a set's
+    intent probabilities and their scores (log score, Brier, ECE, reliability).
+:mod:`~bayes_casnsc.evaluation.spatial`
+    Calibration in space: highest-density-region coverage and the energy score of the
+    predictive mixture.
 :mod:`~bayes_casnsc.evaluation.scoring`
     Per-case metrics of a prediction and the records of a fitted model.
 :mod:`~bayes_casnsc.evaluation.tables`
@@ -25,6 +31,15 @@ from .cross_validation import (
     evaluate_transfer,
     leave_one_scene_out,
 )
+from .intent import (
+    INTENTS,
+    intent_brier,
+    intent_class,
+    intent_ece,
+    intent_log_score,
+    intent_probabilities,
+    intent_reliability,
+)
 from .protocols import (
     PROTOCOLS,
     STOP_SPEED,
@@ -39,6 +54,7 @@ from .protocols import (
     sliding_cases,
 )
 from .scoring import METRIC_KEYS, evaluate_case, score_cases
+from .spatial import energy_score, hdr_coverage
 from .tables import (
     PAIRED_KEYS,
     method_records,
@@ -55,6 +71,11 @@ __all__ = [
     # protocols
     "Case", "PROTOCOLS", "STRATA", "STOP_SPEED", "case_stratum", "future_mean_speed",
     "decision_cases", "sliding_cases", "make_cases", "cases_by_track", "kfold_split",
+    # intent
+    "INTENTS", "intent_class", "intent_probabilities", "intent_log_score", "intent_brier",
+    "intent_ece", "intent_reliability",
+    # spatial
+    "hdr_coverage", "energy_score",
     # scoring
     "METRIC_KEYS", "evaluate_case", "score_cases",
     # tables
