@@ -186,7 +186,7 @@ def cmd_reproduce(args) -> int:
 
 #: The default rows of ``transfer``: the methods whose features do not depend on where the
 #: intersection lies in world coordinates.
-TRANSFER_METHODS = ("CVM", "CASNSC-3", "B-CASNSC-3")
+TRANSFER_METHODS = ("CVM", "Base rates", "CASNSC-3", "B-CASNSC-3")
 
 
 def cmd_transfer(args) -> int:

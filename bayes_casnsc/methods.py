@@ -1,7 +1,8 @@
 """The methods of the comparison table and their light ("quick") fit sizes.
 
 The rows are constant velocity (``CVM``), on simulated data the route oracle (``Oracle``),
-CASNSC with each table feature set (row names from
+the training data's intent class frequencies beside constant velocity's path (``Base rates``,
+:class:`~bayes_casnsc.baselines.BaseRates`), CASNSC with each table feature set (row names from
 the feature-set registry: :attr:`~bayes_casnsc.features.FeatureSet.method_name`), ``ASNSC-CV``
 (ASNSC with the constant-velocity prior mean and the keep-going behaviour: needs no map) and
 B-CASNSC-3, the project's model (CASNSC-3 features, the Bayesian transition model, the
@@ -79,7 +80,7 @@ def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool =
     methods : dict row name -> zero-argument factory of an unfitted estimator
     skipped : one line per skipped row
     """
-    from .baselines import ConstantVelocity
+    from .baselines import BaseRates, ConstantVelocity
     from .casnsc import CASNSC
     from .features import get_feature_set
 
@@ -103,6 +104,8 @@ def standard_methods(quick: bool = False, seed: int = 0, scene_available: bool =
         from .data.synthetic import RouteOracle
 
         methods["Oracle"] = lambda: RouteOracle(tracks=oracle_tracks, **cvm_kw)
+    methods["Base rates"] = lambda: BaseRates(**cvm_kw, **{k: v for k, v in horizons.items()
+                                                           if k == "obs_s"})
     skipped = []
     bayes_row = None
     for fs_name in TABLE_FEATURE_SETS:

@@ -8,7 +8,10 @@ number of cases and the mean fit time. :func:`results_table` is the JSON documen
 comparison: one row per method, with the rows per stratum under ``strata``, and for every
 method but the reference (``CVM``) its paired difference against the reference on the same
 cases (``paired``: :data:`PAIRED_KEYS`, track-clustered bootstrap interval,
-:func:`~bayes_casnsc.evaluation.metrics.paired_difference`).
+:func:`~bayes_casnsc.evaluation.metrics.paired_difference`), and against the training data's
+class frequencies (``Base rates``, :data:`BASE_RATES`) in ``paired_base_rates``, of the same
+shape. The intent's top-class ECE (``intent_ece``) pools the cases' ``(probability, hit)``
+pairs as ``ece`` does, and ``coverage_curve`` is the mean coverage of each level per step.
 """
 
 from __future__ import annotations
@@ -21,13 +24,16 @@ import numpy as np
 from . import metrics as M
 from .scoring import METRIC_KEYS
 
-__all__ = ["PAIRED_KEYS", "REFERENCE", "paired_summary", "method_records", "pooled_ece", "summarize_records", "reliability_pairs",
+__all__ = ["PAIRED_KEYS", "REFERENCE", "BASE_RATES", "paired_summary", "method_records", "pooled_ece", "summarize_records", "reliability_pairs",
            "results_table", "table_markdown"]
 
 #: The metrics whose paired difference against the reference a table reports.
-PAIRED_KEYS = ("accuracy_pct", "fde_m", "ade_m", "nll", "brier")
+PAIRED_KEYS = ("accuracy_pct", "fde_m", "ade_m", "nll", "brier", "intent_log_score",
+               "intent_brier", "energy_score")
 #: The reference row of the paired differences.
 REFERENCE = "CVM"
+#: The second reference: the training folds' intent class frequencies.
+BASE_RATES = "Base rates"
 
 #: Bootstrap resamples of the ECE (each pools every case's pairs, so fewer than the means).
 _ECE_BOOT_MAX = 500
@@ -78,11 +84,17 @@ def summarize_records(records: Sequence[dict], method: str, stratum: str | None 
         s = M.summarize(vals, n_boot=n_boot, seed=seed)
         out[key] = s["mean"]
         ci[key] = s["ci95"]
-    pairs = [r.get("calib", []) for r in rows]
-    if rows and all(pairs):
-        out["ece"], ci["ece"] = pooled_ece(pairs, n_boot, seed)
-    else:
-        out["ece"] = None
+    for key, name in (("calib", "ece"), ("intent_calib", "intent_ece")):
+        pairs = [r.get(key, []) for r in rows]
+        if rows and all(pairs):
+            out[name], ci[name] = pooled_ece(pairs, n_boot, seed)
+        else:
+            out[name] = None
+    curves = [r["coverage_curve"] for r in rows if r.get("coverage_curve")]
+    if curves and all(c["t_s"] == curves[0]["t_s"] for c in curves):
+        out["coverage_curve"] = {k: (curves[0][k] if k == "t_s" else
+                                     np.mean([c[k] for c in curves], axis=0).tolist())
+                                 for k in curves[0]}
     out["ci95"] = ci
     out["fit_time_s"] = float(np.mean(fit_times)) if len(fit_times) else None
     return out
@@ -127,7 +139,7 @@ def results_table(records: Sequence[dict], methods: Sequence[str], *, dataset: s
     Each row gets ``strata`` (a summary per stratum) for the ``sliding`` protocol or
     whenever the records have more than one stratum, and, when the reference ``CVM`` is among
     the methods, every other row gets ``paired`` (:func:`paired_summary`, overall and under
-    ``paired["strata"]`` per stratum).
+    ``paired["strata"]`` per stratum); likewise ``paired_base_rates`` against ``Base rates``.
     """
     fit_time_s = fit_time_s or {}
     strata = sorted({r["stratum"] for r in records})
@@ -138,10 +150,11 @@ def results_table(records: Sequence[dict], methods: Sequence[str], *, dataset: s
         if protocol == "sliding" or len(strata) > 1:
             row["strata"] = {s: summarize_records(records, m, s, n_boot, seed, times)
                              for s in strata}
-        if m != REFERENCE and REFERENCE in methods:
-            row["paired"] = paired_summary(records, m, REFERENCE, None, n_boot, seed)
-            row["paired"]["strata"] = {s: paired_summary(records, m, REFERENCE, s, n_boot, seed)
-                                       for s in strata}
+        for ref, key in ((REFERENCE, "paired"), (BASE_RATES, "paired_base_rates")):
+            if m != ref and ref in methods:
+                row[key] = paired_summary(records, m, ref, None, n_boot, seed)
+                row[key]["strata"] = {s: paired_summary(records, m, ref, s, n_boot, seed)
+                                      for s in strata}
         rows.append(row)
     return {"dataset": dataset, "protocol": protocol,
             "n_cases": len({r["case_id"] for r in records}), "folds": folds, "seed": seed,
@@ -152,6 +165,10 @@ _MD_COLUMNS = (("accuracy_pct", "Accuracy (%)", 1), ("mhd_m", "MHD (m)", 2),
                ("auc_m2", "AUC (m²)", 1), ("ade_m", "ADE (m)", 2), ("fde_m", "FDE (m)", 2),
                ("nll", "NLL", 2), ("brier", "Brier", 3), ("ece", "ECE", 3),
                ("time_s", "Time (s)", 4))
+#: The intent and spatial columns (a second table of each block).
+_MD_CALIBRATION = (("intent_log_score", "Intent log score", 3), ("intent_brier", "Intent Brier", 3),
+                   ("intent_ece", "Intent ECE", 3), ("coverage_80", "Cover. 80%", 3),
+                   ("coverage_95", "Cover. 95%", 3), ("energy_score", "Energy score (m)", 3))
 
 
 def _md_cell(row: Mapping[str, Any], key: str, nd: int) -> str:
@@ -165,12 +182,15 @@ def _md_cell(row: Mapping[str, Any], key: str, nd: int) -> str:
 
 
 def _md_block(rows: Sequence[Mapping[str, Any]], title: str) -> str:
-    head = "| Method | n | " + " | ".join(c[1] for c in _MD_COLUMNS) + " |"
-    sep = "|---|---|" + "---|" * len(_MD_COLUMNS)
-    lines = [f"**{title}**", "", head, sep]
-    for r in rows:
-        lines.append(f"| {r['method']} | {r['n_cases']} | "
-                     + " | ".join(_md_cell(r, k, nd) for k, _, nd in _MD_COLUMNS) + " |")
+    lines = [f"**{title}**"]
+    for cols in (_MD_COLUMNS, _MD_CALIBRATION):
+        if not any(r.get(k) is not None for r in rows for k, _, _ in cols):
+            continue
+        lines += ["", "| Method | n | " + " | ".join(c[1] for c in cols) + " |",
+                  "|---|---|" + "---|" * len(cols)]
+        for r in rows:
+            lines.append(f"| {r['method']} | {r['n_cases']} | "
+                         + " | ".join(_md_cell(r, k, nd) for k, _, nd in cols) + " |")
     return "\n".join(lines)
 
 
@@ -181,16 +201,18 @@ def _paired_cell(p: Mapping[str, Any] | None, nd: int) -> str:
     return f"{p['diff']:+.{nd}f} [{lo:+.{nd}f}, {hi:+.{nd}f}]"
 
 
-def _paired_block(rows: Sequence[Mapping[str, Any]], strata: Sequence[str]) -> str:
-    ref = rows[0]["paired"]["vs"]
+def _paired_block(rows: Sequence[Mapping[str, Any]], strata: Sequence[str],
+                  key: str = "paired") -> str:
+    ref = rows[0][key]["vs"]
     cols = [("accuracy_pct", "Δ accuracy (points)", 1), ("fde_m", "Δ FDE (m)", 2),
-            ("nll", "Δ NLL", 2)]
+            ("nll", "Δ NLL", 2), ("intent_log_score", "Δ intent log score", 3),
+            ("intent_brier", "Δ intent Brier", 3), ("energy_score", "Δ energy score", 3)]
     head = "| Method | stratum | n | " + " | ".join(c[1] for c in cols) + " |"
     lines = [f"**paired differences against {ref}** (method − {ref}; 95% bootstrap CI over "
              "tracks)", "", head, "|---|---|---|" + "---|" * len(cols)]
     for r in rows:
-        for s, p in [("all", r["paired"])] + [(s, r["paired"].get("strata", {}).get(s))
-                                              for s in strata]:
+        for s, p in [("all", r[key])] + [(s, r[key].get("strata", {}).get(s))
+                                         for s in strata]:
             if p:
                 lines.append(f"| {r['method']} | {s} | {p['n_cases']} | "
                              + " | ".join(_paired_cell(p.get(k), nd) for k, _, nd in cols)
@@ -209,9 +231,10 @@ def table_markdown(table: Mapping[str, Any]) -> str:
     for s in strata:
         out += ["", _md_block([r["strata"][s] for r in table["rows"]
                                if s in r.get("strata", {})], f"stratum: {s}")]
-    paired = [r for r in table["rows"] if r.get("paired")]
-    if paired:
-        out += ["", _paired_block(paired, strata)]
+    for key in ("paired", "paired_base_rates"):
+        paired = [r for r in table["rows"] if r.get(key)]
+        if paired:
+            out += ["", _paired_block(paired, strata, key)]
     if table.get("skipped"):
         out += ["", "Skipped: " + "; ".join(table["skipped"])]
     return "\n".join(out) + "\n"
