@@ -348,7 +348,7 @@ def cmd_predict(args) -> int:
     t_now = float(tr.t[0] + model.obs_s) if args.t_now is None else float(args.t_now)
     obs = tr.slice_time(t_now - model.obs_s, t_now)
     pred = model.predict(obs, data.scene, t_now)
-    d = pred.to_dict()
+    d = with_intent(pred.to_dict(), obs.xy, model.dt)
     d["track_id"] = args.track_id
     text = predictions_csv([d]) if fmt == "csv" else json.dumps(d)  # fmt: from the suffix
     if args.out:
@@ -362,6 +362,23 @@ def cmd_predict(args) -> int:
         _prediction_figure(args.figure, model, pred, obs, tr, t_now, data)
         print(f"wrote {args.figure}")
     return 0
+
+
+def with_intent(record: dict, observed_xy: np.ndarray, dt: float) -> dict:
+    """A prediction set's dict with its intent: ``intent_<class>`` (the weights summed per
+    class of the candidates' mean paths, :func:`~bayes_casnsc.evaluation.intent.
+    intent_probabilities`, the probabilities the evaluation scores) and each candidate's
+    class ``intent_class``, the classes of :data:`~bayes_casnsc.evaluation.intent.INTENTS`
+    judged against the observation ``observed_xy (n, 2)``."""
+    from .evaluation.intent import INTENTS, intent_class, intent_probabilities
+
+    paths, w = np.asarray(record["paths"]), np.asarray(record["weights"])
+    obs = np.asarray(observed_xy, dtype=np.float64)
+    proba = intent_probabilities(obs, paths, w, dt)
+    out = dict(record)
+    out.update({f"intent_{c}": float(p) for c, p in zip(INTENTS, proba)})
+    out["intent_class"] = [INTENTS[int(k)] for k in intent_class(obs, paths, dt)]
+    return out
 
 
 #: The output formats of ``predict --all``.
@@ -466,7 +483,8 @@ def _predict_all(args, model, data, fmt: str) -> int:
         raise DataError(f"no track of {data.name} is observed for {model.obs_s} s at "
                         f"t_now={args.t_now}")
     sets = model.predict_sets(obs, data.scene, times)
-    records = [dict(ps.to_dict(), track_id=tid) for tid, ps in zip(ids, sets)]
+    records = [dict(with_intent(ps.to_dict(), o.xy, model.dt), track_id=tid)
+               for tid, ps, o in zip(ids, sets, obs)]
     if fmt == "csv":
         text = predictions_csv(records)
     else:

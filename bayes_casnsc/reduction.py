@@ -211,11 +211,12 @@ def merge_duplicates(pred: BatchPrediction | PredictionSet, level: float = DEFAU
     if not isinstance(pred, PredictionSet):
         raise ParameterError("merge_duplicates takes a BatchPrediction or a PredictionSet, "
                              f"got {type(pred).__name__}")
-    t = lambda x: torch.as_tensor(np.asarray(x, dtype=np.float64))[None]  # noqa: E731
+    # copies: a set's arrays may be read-only, which torch cannot wrap
+    t = lambda x: torch.tensor(np.asarray(x, dtype=np.float64))[None]  # noqa: E731
     J = len(pred.weights)
     batch = BatchPrediction(
         paths=t(pred.paths), std=t(pred.std), weights=t(pred.weights),
-        mask=torch.ones(1, J, dtype=torch.bool), atoms=torch.as_tensor(pred.atoms)[None].long(),
+        mask=torch.ones(1, J, dtype=torch.bool), atoms=torch.tensor(np.asarray(pred.atoms))[None].long(),
         log_likelihoods=torch.zeros(1, J, dtype=torch.float64),
         log_prior=torch.log(t(pred.weights)), source_atom=torch.tensor([pred.source_atom]),
         source_log_likelihoods=torch.zeros(1, 1, dtype=torch.float64), p0=t(pred.p0),

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from bayes_casnsc.cli import CSV_COLUMNS, main, predictions_csv
+from bayes_casnsc.evaluation.intent import INTENTS
 from bayes_casnsc.features import get_feature_set
 from bayes_casnsc.methods import QUICK, standard_methods
 
@@ -14,9 +15,9 @@ SMALL = "synthetic:seed=2,n_train=40,n_test=10"
 
 def test_standard_methods_rows_and_quick_sizes():
     methods, skipped = standard_methods(quick=True, seed=3)
-    names = ["CVM"] + [get_feature_set(f).method_name
-                       for f in ("asnsc", "casnsc1", "casnsc2", "casnsc3")]
-    assert list(methods) == names[:2] + ["ASNSC-CV"] + names[2:] + ["B-CASNSC-3"]
+    names = ["CVM", "Base rates"] + [get_feature_set(f).method_name
+                                     for f in ("asnsc", "casnsc1", "casnsc2", "casnsc3")]
+    assert list(methods) == names[:3] + ["ASNSC-CV"] + names[3:] + ["B-CASNSC-3"]
     cv = methods["ASNSC-CV"]()
     assert cv.prior_mean == "constant_velocity" and cv.behaviours == ("keep",)
     assert skipped == []
@@ -35,7 +36,7 @@ def test_standard_methods_rows_and_quick_sizes():
 
 def test_standard_methods_without_a_scene_skip_the_context_rows():
     methods, skipped = standard_methods(scene_available=False)
-    assert list(methods) == ["CVM", "ASNSC", "ASNSC-CV"]  # ASNSC-CV needs no map
+    assert list(methods) == ["CVM", "Base rates", "ASNSC", "ASNSC-CV"]  # ASNSC-CV needs no map
     assert len(skipped) == 3 and all("needs a scene" in s for s in skipped)
     assert skipped[0].startswith("CASNSC-1:")
 
@@ -44,12 +45,18 @@ def test_standard_methods_without_a_scene_skip_the_context_rows():
 def test_reproduce_writes_the_results_contract(tmp_path, capsys):
     out = tmp_path / "out"
     rc = main(["reproduce", "--data", SMALL, "--quick", "--folds", "2", "--out", str(out),
-               "--no-progress", "--methods", "CVM,Oracle,ASNSC"])
+               "--no-progress", "--methods", "CVM,Oracle,Base rates,ASNSC"])
     assert rc == 0
     table = json.loads((out / "table1.json").read_text())
     assert {"dataset", "protocol", "n_cases", "folds", "seed", "rows"} <= set(table)
     assert table["protocol"] == "decision" and table["folds"] == 2
-    assert [r["method"] for r in table["rows"]] == ["CVM", "Oracle", "ASNSC"]
+    assert [r["method"] for r in table["rows"]] == ["CVM", "Oracle", "Base rates", "ASNSC"]
+    asnsc = table["rows"][3]
+    for key in ("intent_log_score", "intent_brier", "intent_ece", "coverage_80",
+                "coverage_95", "energy_score"):  # the results contract's intent and space keys
+        assert np.isfinite(asnsc[key]) and key in asnsc["strata"]["turning"]
+    assert asnsc["paired"]["vs"] == "CVM" and asnsc["paired_base_rates"]["vs"] == "Base rates"
+    assert "intent_log_score" in asnsc["paired_base_rates"]["strata"]["turning"]
     cvm, oracle = table["rows"][:2]  # the simulator's truth: the best any predictor reaches
     assert oracle["nll"] < cvm["nll"] and oracle["ece"] < cvm["ece"]
     for row in table["rows"]:
@@ -62,13 +69,21 @@ def test_reproduce_writes_the_results_contract(tmp_path, capsys):
     assert "| CVM |" in capsys.readouterr().out
 
 
-@pytest.mark.slow
-def test_fit_predict_and_csv_without_scene(tmp_path, capsys):
-    assert main(["simulate", "--out", str(tmp_path), "--n-train", "30", "--n-test", "5"]) == 0
-    csv = tmp_path / "tracks.csv"
-    model = tmp_path / "m.pt"
+@pytest.fixture(scope="module")
+def csv_model(tmp_path_factory):
+    """``simulate`` (30 + 5 tracks) and ``fit --n-atoms 8`` on its CSV, once for the tests
+    that read the model: ``(tracks.csv, m.pt)``."""
+    folder = tmp_path_factory.mktemp("csv_model")
+    assert main(["simulate", "--out", str(folder), "--n-train", "30", "--n-test", "5"]) == 0
+    csv, model = folder / "tracks.csv", folder / "m.pt"
     assert main(["fit", "--data", f"csv:{csv}", "--n-atoms", "8", "--model-out", str(model),
                  "--no-progress"]) == 0
+    return csv, model
+
+
+@pytest.mark.slow
+def test_fit_predict_and_csv_without_scene(csv_model, tmp_path, capsys):
+    csv, model = csv_model
     capsys.readouterr()
     assert main(["info", str(model)]) == 0
     info = json.loads(capsys.readouterr().out)
@@ -136,17 +151,15 @@ def _sets_from_csv_rows(rows):
             "std": [[float(grid[j, h]["std"]) for h in range(1, H + 1)] for j in range(J)],
             **({} if "novel" not in rs[0] else {
                 "novelty": float(rs[0]["novelty"]), "support": float(rs[0]["support"]),
-                "novel": rs[0]["novel"] == "True"})})
+                "novel": rs[0]["novel"] == "True"}),
+            **{f"intent_{c}": float(rs[0][f"intent_{c}"]) for c in INTENTS},
+            "intent_class": [r["intent_class"] for r in first]})
     return sets
 
 
 @pytest.mark.slow
-def test_predict_all_writes_long_csv_equal_to_the_json_lines(tmp_path, capsys):
-    assert main(["simulate", "--out", str(tmp_path), "--n-train", "30", "--n-test", "5"]) == 0
-    data = f"csv:{tmp_path / 'tracks.csv'}"
-    model = tmp_path / "m.pt"
-    assert main(["fit", "--data", data, "--n-atoms", "8", "--model-out", str(model),
-                 "--no-progress"]) == 0
+def test_predict_all_writes_long_csv_equal_to_the_json_lines(csv_model, tmp_path, capsys):
+    data, model = f"csv:{csv_model[0]}", csv_model[1]
     predict = ["predict", "--model", str(model), "--data", data, "--all"]
     assert main(predict + ["--out", str(tmp_path / "all.jsonl")]) == 0
     capsys.readouterr()
@@ -161,7 +174,7 @@ def test_predict_all_writes_long_csv_equal_to_the_json_lines(tmp_path, capsys):
     sets = [json.loads(x) for x in (tmp_path / "all.jsonl").read_text().splitlines()]
     columns, rows = _read_csv(tmp_path / "all.csv")
     assert columns == [*CSV_COLUMNS, "p0_x", "p0_y", "method", "source_atom", "novelty",
-                       "support", "novel"]
+                       "support", "novel", *(f"intent_{c}" for c in INTENTS), "intent_class"]
     assert len(rows) == sum(len(s["weights"]) * len(s["t"]) for s in sets)
     weights = defaultdict(dict)
     for r in rows:
@@ -172,6 +185,10 @@ def test_predict_all_writes_long_csv_equal_to_the_json_lines(tmp_path, capsys):
     assert [s["track_id"] for s in rebuilt] == [s["track_id"] for s in sets]
     for got, want in zip(rebuilt, sets):
         assert got == want  # floats round-trip exactly
+    for s_ in sets:  # the intent is the weights summed per candidate class
+        for c in INTENTS:
+            w = sum(wt for wt, k in zip(s_["weights"], s_["intent_class"]) if k == c)
+            assert s_[f"intent_{c}"] == pytest.approx(w, abs=1e-12)
 
 
 def test_predictions_csv_adds_the_per_prediction_fields_it_finds():

@@ -106,3 +106,25 @@ def test_table_has_the_intent_and_spatial_keys_and_both_references(small_dataset
     assert set(br["paired"]["strata"]) == set(br["strata"])
     md = table_markdown(table)
     assert "Intent log score" in md and "paired differences against Base rates" in md
+
+
+def test_merged_scoring_counts_duplicates_as_one_hypothesis():
+    """Two indistinguishable candidates on the truth split the weight: matched to one, the
+    Brier score calls half of it wrong; merged for the scoring, the one hypothesis is right.
+    The prediction itself is unchanged."""
+    from bayes_casnsc.evaluation.scoring import merged_keys
+    from bayes_casnsc.prediction import PredictionSet
+
+    tracks = _tracks()
+    case = sliding_cases(tracks)[0]
+    cvm = ConstantVelocity().fit().predict(case.window.observed, None, case.window.t_now)
+    far = cvm.paths[0] + np.array([0.0, 30.0]) * cvm.t[:, None] / cvm.t[-1]
+    pred = PredictionSet(paths=np.stack([cvm.paths[0], cvm.paths[0] + 1e-3, far]),
+                         std=np.repeat(cvm.std, 3, 0), weights=np.array([0.45, 0.45, 0.1]),
+                         atoms=np.array([-2, 3, 4]), t=cvm.t, t_now=cvm.t_now, p0=cvm.p0)
+    rec = evaluate_case(pred, case)
+    assert rec["brier"] > 0.5  # the matched candidate holds 0.45
+    assert rec["brier_merged"] == pytest.approx((1 - 0.9) ** 2 + 0.1 ** 2)
+    assert sorted(w for w, _ in rec["calib_merged"]) == pytest.approx([0.1, 0.9])
+    assert merged_keys(pred, case) == {k: rec[k] for k in ("brier_merged", "calib_merged")}
+    np.testing.assert_array_equal(pred.weights, [0.45, 0.45, 0.1])

@@ -35,8 +35,9 @@ __all__ = ["METRIC_KEYS", "INTENT_KEYS", "SPATIAL_KEYS", "COVERAGE_LEVELS", "COV
 INTENT_KEYS = ("intent_log_score", "intent_brier")
 SPATIAL_KEYS = ("coverage_50", "coverage_80", "coverage_95", "energy_score")
 #: The per-case scalar metrics that tables summarise (mean and bootstrap interval).
-METRIC_KEYS = ("accuracy_pct", "mhd_m", "auc_m2", "time_s", "ade_m", "fde_m", "min_ade_m",
-               "min_fde_m", "nll", "brier", "brier_min_fde_m") + INTENT_KEYS + SPATIAL_KEYS
+METRIC_KEYS = (("accuracy_pct", "mhd_m", "auc_m2", "time_s", "ade_m", "fde_m", "min_ade_m",
+               "min_fde_m", "nll", "brier", "brier_min_fde_m", "brier_merged") + INTENT_KEYS
+               + SPATIAL_KEYS)
 #: The highest-density regions whose coverage is scored.
 COVERAGE_LEVELS = (0.5, 0.8, 0.95)
 #: The steps (seconds after ``t_now``) of the coverage curve and the energy score; the last
@@ -132,7 +133,27 @@ def evaluate_case(pred, case: Case) -> dict[str, Any]:
     spatial keys (``coverage_50``, ``coverage_80``, ``coverage_95`` at the horizon's end,
     ``coverage_curve``, ``energy_score``) of :func:`calibration_keys`.
     """
-    return _paper_keys(pred, case) | calibration_keys([pred], [case])[0]
+    return _paper_keys(pred, case) | merged_keys(pred, case) | calibration_keys([pred], [case])[0]
+
+
+def merged_keys(pred, case: Case, level: float = 0.95) -> dict[str, Any]:
+    """The candidate-matched Brier score and ECE pairs of a set whose indistinguishable
+    candidates are merged for the scoring only (:func:`~bayes_casnsc.reduction.
+    merge_duplicates` at ``level``: "keep going" and the patterns that revert to it are one
+    hypothesis, whose summed weight is then scored as one): ``brier_merged`` and
+    ``calib_merged`` (pooled into ``ece_merged`` by the tables). The prediction itself is not
+    changed."""
+    from ..reduction import merge_duplicates
+
+    merged = merge_duplicates(pred, level)
+    fut, p0 = case.window.future.xy, case.window.observed.xy[-1]
+    w = np.asarray(merged.weights, dtype=np.float64)
+    keep = w > 0
+    paths, w = np.asarray(merged.paths)[keep], w[keep] / w[keep].sum()
+    correct = int(M.correct_candidate(paths, w, p0, fut))
+    hits = M.candidate_hits(w, correct)
+    return {"brier_merged": float(M.brier_score(w, correct)),
+            "calib_merged": [(float(a), bool(h)) for a, h in zip(w, hits)]}
 
 
 def _paper_keys(pred, case: Case) -> dict[str, Any]:
@@ -171,6 +192,7 @@ def score_cases(model, name: str, fold: int, cases: Sequence[Case], scene: Scene
         rec = {"method": name, "fold": fold, "case_id": c.case_id, "track_id": c.track_id,
                "stratum": c.stratum, "time_s": time.perf_counter() - t1}
         rec.update(_paper_keys(pred, c))
+        rec.update(merged_keys(pred, c))
         records.append(rec)
         preds.append(pred)
         if on_prediction is not None:

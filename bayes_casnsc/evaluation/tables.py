@@ -84,7 +84,8 @@ def summarize_records(records: Sequence[dict], method: str, stratum: str | None 
         s = M.summarize(vals, n_boot=n_boot, seed=seed)
         out[key] = s["mean"]
         ci[key] = s["ci95"]
-    for key, name in (("calib", "ece"), ("intent_calib", "intent_ece")):
+    for key, name in (("calib", "ece"), ("calib_merged", "ece_merged"),
+                      ("intent_calib", "intent_ece")):
         pairs = [r.get(key, []) for r in rows]
         if rows and all(pairs):
             out[name], ci[name] = pooled_ece(pairs, n_boot, seed)
@@ -166,7 +167,8 @@ _MD_COLUMNS = (("accuracy_pct", "Accuracy (%)", 1), ("mhd_m", "MHD (m)", 2),
                ("nll", "NLL", 2), ("brier", "Brier", 3), ("ece", "ECE", 3),
                ("time_s", "Time (s)", 4))
 #: The intent and spatial columns (a second table of each block).
-_MD_CALIBRATION = (("intent_log_score", "Intent log score", 3), ("intent_brier", "Intent Brier", 3),
+_MD_CALIBRATION = (("ece_merged", "ECE merged", 3),
+                   ("intent_log_score", "Intent log score", 3), ("intent_brier", "Intent Brier", 3),
                    ("intent_ece", "Intent ECE", 3), ("coverage_80", "Cover. 80%", 3),
                    ("coverage_95", "Cover. 95%", 3), ("energy_score", "Energy score (m)", 3))
 
