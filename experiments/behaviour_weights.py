@@ -40,9 +40,13 @@ from bayes_casnsc.behaviours.model import BEHAVIOUR_ATOMS
 from bayes_casnsc.evaluation import cross_validate
 from bayes_casnsc.evaluation import metrics as M
 from bayes_casnsc.evaluation.protocols import STRATA
-from bayes_casnsc.methods import QUICK, quick_transitions
+from bayes_casnsc.transitions import TransitionModelConfig
 
 SMOKE = "CI" in os.environ
+#: Fit sizes of the smoke run (``CI``), lighter than the quick ones: it checks that the script
+#: runs end to end, not its numbers.
+SMOKE_FIT = dict(n_atoms=6, gp_iters=5, max_points_per_gp=40, dict_max_iter=20,
+                 transition_config=TransitionModelConfig(svi_steps=60, num_samples=40))
 REPO = Path(__file__).resolve().parents[1]
 #: The accuracy criterion's angle (degrees), as in Table I.
 MAX_ANGLE = 40.0
@@ -92,7 +96,7 @@ def summarise(rows: list[dict]) -> dict:
 
 
 def run(name: str, tracks, scene, protocol: str) -> dict:
-    kw = dict(QUICK, seed=0, transition_config=quick_transitions()) if SMOKE else dict(seed=0)
+    kw = dict(SMOKE_FIT, seed=0) if SMOKE else dict(seed=0)
     rows: list[dict] = []
     fits: list = []
 

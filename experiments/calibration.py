@@ -29,11 +29,21 @@ from bayes_casnsc.evaluation import cross_validate, table_markdown  # noqa: E402
 from bayes_casnsc.evaluation import metrics as M  # noqa: E402
 from bayes_casnsc.methods import standard_methods  # noqa: E402
 from bayes_casnsc.plotting import plot_reliability  # noqa: E402
+from bayes_casnsc.transitions import TransitionModelConfig  # noqa: E402
 
 SMOKE = "CI" in os.environ
+#: Fit sizes of the smoke run (``CI``), lighter than the quick ones: it checks that the script
+#: runs end to end, not its numbers.
+SMOKE_FIT = dict(n_atoms=6, gp_iters=5, max_points_per_gp=40, dict_max_iter=20)
 METHODS = ("CVM", "ASNSC", "CASNSC-3", "B-CASNSC-3")
 #: The row whose fitted likelihood temperature is reported per fold.
 TEMPERED = "B-CASNSC-3"
+
+
+def smoke_sized(factory, bayes: bool):
+    """``factory`` with :data:`SMOKE_FIT` (and, for the Bayesian row, fewer SVI steps)."""
+    pyro = dict(transition_config=TransitionModelConfig(svi_steps=60, num_samples=40))
+    return lambda: factory().set_params(**SMOKE_FIT, **(pyro if bayes else {}))
 
 
 def route_gaps(pred, track, geometry) -> np.ndarray:
@@ -105,6 +115,9 @@ def main(out: Path, data_spec: str = "synthetic", folds: int = 5, seed: int = 0)
     geometry = DEFAULT_GEOMETRY if data_spec.startswith("synthetic") else None
     methods, _ = standard_methods(quick=SMOKE, seed=seed)
     methods = {k: methods[k] for k in METHODS}
+    if SMOKE:
+        methods = {k: f if k == "CVM" else smoke_sized(f, bayes=k == TEMPERED)
+                   for k, f in methods.items()}
     res, gaps, betas = run_cv(data, tracks, methods, folds, seed, geometry)
     table = res.table()
     (out / "table1.json").write_text(json.dumps(table, indent=1))

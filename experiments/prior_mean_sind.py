@@ -22,15 +22,17 @@ from pathlib import Path
 
 from bayes_casnsc import CASNSC, ConstantVelocity
 from bayes_casnsc.evaluation import cross_validate, table_markdown
-from bayes_casnsc.methods import QUICK
 
 SMOKE = "CI" in os.environ
+#: Fit sizes of the smoke run (``CI``), lighter than the quick ones: it checks that the script
+#: runs end to end, not its numbers.
+SMOKE_FIT = dict(n_atoms=6, gp_iters=5, max_points_per_gp=40, dict_max_iter=20)
 REPO = Path(__file__).resolve().parents[1]
 RECORDINGS = ("Chongqing/6_22_NR_1", "Changchun/changchun_pudong_507_009")
 
 
 def methods(seed: int = 0) -> dict:
-    kw = dict(QUICK, seed=seed) if SMOKE else dict(seed=seed)
+    kw = dict(SMOKE_FIT, seed=seed) if SMOKE else dict(seed=seed)
     cv = dict(prior_mean="constant_velocity")
     bayes = dict(transition_model="bayes")
     rows = {

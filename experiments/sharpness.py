@@ -35,9 +35,13 @@ from bayes_casnsc import CASNSC
 from bayes_casnsc.data.spec import load_data_spec
 from bayes_casnsc.evaluation import cross_validate
 from bayes_casnsc.evaluation import metrics as M
-from bayes_casnsc.methods import QUICK, quick_transitions
+from bayes_casnsc.transitions import TransitionModelConfig
 
 SMOKE = "CI" in os.environ
+#: Fit sizes of the smoke run (``CI``), lighter than the quick ones: it checks that the script
+#: runs end to end, not its numbers.
+SMOKE_FIT = dict(n_atoms=6, gp_iters=5, max_points_per_gp=40, dict_max_iter=20,
+                 transition_config=TransitionModelConfig(svi_steps=60, num_samples=40))
 REPO = Path(__file__).resolve().parents[1]
 #: The powers on the pattern weights (1: the model's own).
 GAMMAS = (0.75, 1.0, 1.1, 1.25, 1.5, 2.0, 3.0)
@@ -80,7 +84,7 @@ def main(argv: list[str]) -> int:
     out.mkdir(parents=True, exist_ok=True)
     data = load_data_spec("synthetic")
     tracks = data.tracks.subset(data.tracks.ids[:40]) if SMOKE else data.tracks
-    kw = dict(QUICK, seed=0, transition_config=quick_transitions()) if SMOKE else dict(seed=0)
+    kw = dict(SMOKE_FIT, seed=0) if SMOKE else dict(seed=0)
     cases: list[dict] = []
 
     def on_prediction(fold, method, case, pred):

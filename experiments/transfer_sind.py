@@ -25,6 +25,9 @@ from bayes_casnsc.evaluation import evaluate_transfer, table_markdown
 from bayes_casnsc.methods import standard_methods
 
 SMOKE = "CI" in os.environ
+#: Fit sizes of the smoke run (``CI``), lighter than the quick ones: it checks that the script
+#: runs end to end, not its numbers.
+SMOKE_FIT = dict(n_atoms=6, gp_iters=5, max_points_per_gp=40, dict_max_iter=20)
 REPO = Path(__file__).resolve().parents[1]
 RECORDINGS = ("Chongqing/6_22_NR_1", "Changchun/changchun_pudong_507_009")
 
@@ -52,6 +55,9 @@ def main(argv: list[str]) -> int:
     # its keep-going behaviour carries over
     names = ("CVM", "CASNSC-3") if SMOKE else ("CVM", "ASNSC-CV", "CASNSC-3", "B-CASNSC-3")
     methods = {k: methods[k] for k in names}
+    if SMOKE:
+        methods = {k: f if k == "CVM" else (lambda f=f: f().set_params(**SMOKE_FIT))
+                   for k, f in methods.items()}
     if not SMOKE:  # B-CASNSC-3 with one option changed (the ablation's rows of these names):
         # the behaviour categorical without the scene context (as ASNSC-CV's) or always with
         # it (the default chooses on its labelled windows), the paper's mean speed without a

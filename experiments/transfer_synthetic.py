@@ -19,6 +19,9 @@ from bayes_casnsc.evaluation import evaluate_transfer, table_markdown
 from bayes_casnsc.methods import standard_methods
 
 SMOKE = "CI" in os.environ
+#: Fit sizes of the smoke run (``CI``), lighter than the quick ones: it checks that the script
+#: runs end to end, not its numbers.
+SMOKE_FIT = dict(n_atoms=6, gp_iters=5, max_points_per_gp=40, dict_max_iter=20)
 
 if __name__ == "__main__":
     out = Path(sys.argv[1] if len(sys.argv) > 1 else "out/transfer")
@@ -30,6 +33,9 @@ if __name__ == "__main__":
     methods, _ = standard_methods(quick=SMOKE)
     rows = ("CVM", "ASNSC", "CASNSC-3") + (() if SMOKE else ("ASNSC-CV", "B-CASNSC-3"))
     methods = {k: methods[k] for k in rows}
+    if SMOKE:
+        methods = {k: f if k == "CVM" else (lambda f=f: f().set_params(**SMOKE_FIT))
+                   for k, f in methods.items()}
     # the best any predictor can reach on the target: the simulator's route probabilities
     methods = {"CVM": methods.pop("CVM"),
                "Oracle": lambda: RouteOracle(tracks=test, geometry=TRANSFER_GEOMETRY),
