@@ -63,9 +63,12 @@ from bayes_casnsc import CASNSC, ConstantVelocity
 from bayes_casnsc.data.spec import load_data_spec
 from bayes_casnsc.data.synthetic import RouteOracle
 from bayes_casnsc.evaluation import cross_validate, table_markdown
-from bayes_casnsc.methods import QUICK, quick_transitions
+from bayes_casnsc.transitions import TransitionModelConfig
 
 SMOKE = "CI" in os.environ
+#: Fit sizes of the smoke run (``CI``), lighter than the quick ones: it checks that the script
+#: runs end to end, not its numbers.
+SMOKE_FIT = dict(n_atoms=6, gp_iters=5, max_points_per_gp=40, dict_max_iter=20)
 REPO = Path(__file__).resolve().parents[1]
 RECORDINGS = ("Chongqing/6_22_NR_1", "Changchun/changchun_pudong_507_009")
 #: The estimator defaults a row was measured with (``defaults`` of each row, so that a
@@ -78,9 +81,10 @@ JOBS = int(os.environ.get("BAYES_CASNSC_JOBS", "2"))
 def methods(seed: int = 0, synthetic_tracks=None) -> dict:
     """The rows by name; ``synthetic_tracks``: the simulated tracks (their ``Oracle`` row and
     the headline rows only)."""
-    kw = dict(QUICK, seed=seed) if SMOKE else dict(seed=seed)
+    kw = dict(SMOKE_FIT, seed=seed) if SMOKE else dict(seed=seed)
     b3 = dict(feature_set="casnsc3", transition_model="bayes", **kw,
-              **(dict(transition_config=quick_transitions()) if SMOKE else {}))
+              **(dict(transition_config=TransitionModelConfig(svi_steps=60, num_samples=40))
+                 if SMOKE else {}))
     cv = dict(b3, prior_mean="constant_velocity")
     rows = {
         "CVM": ConstantVelocity,

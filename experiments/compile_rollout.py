@@ -44,9 +44,11 @@ from bayes_casnsc.casnsc import batch as B
 from bayes_casnsc.casnsc.rollout import rollout_entries, rollout_step
 from bayes_casnsc.data.synthetic import make_dataset
 from bayes_casnsc.features import get_feature_set
-from bayes_casnsc.methods import QUICK
 
 SMOKE = "CI" in os.environ
+#: Fit sizes of the smoke run (``CI``), lighter than the quick ones: it checks that the script
+#: runs end to end, not its numbers.
+SMOKE_FIT = dict(n_atoms=6, gp_iters=5, max_points_per_gp=40, dict_max_iter=20)
 #: inductor (C++ code generation) for the measurement; the smoke run only traces the graphs
 #: (dynamo with the eager backend: a cold inductor compile alone takes ~25 s)
 BACKEND = "eager" if SMOKE else "inductor"
@@ -161,7 +163,7 @@ def main(argv: list[str]) -> int:
     out_dir = Path(argv[0]) if argv else REPO / "out" / "compile_rollout"
     torch.set_num_threads(2)
     ds = make_dataset(seed=0, n_train=30 if SMOKE else 218, n_test=10 if SMOKE else 55)
-    model = CASNSC(feature_set="casnsc3", seed=0, **(QUICK if SMOKE else {})).fit(
+    model = CASNSC(feature_set="casnsc3", seed=0, **(SMOKE_FIT if SMOKE else {})).fit(
         ds.train, ds.scene)
     windows = []
     for tr in ds.test:
