@@ -2,10 +2,10 @@
 table, the refusals, and the one-line install hint without Dask."""
 
 import argparse
-import os
 import sys
 
 import pytest
+from conftest import CV_KW
 
 from bayes_casnsc import ConstantVelocity
 from bayes_casnsc.cli import main
@@ -14,7 +14,6 @@ from bayes_casnsc.evaluation.cross_validation import DASK_INSTALL_HINT
 from bayes_casnsc.exceptions import ParameterError
 
 SMALL = "synthetic:seed=2,n_train=40,n_test=10"
-KW = dict(protocol="sliding", folds=2, seed=1, max_cases_per_fold=8)
 TIMINGS = ("time_s", "fit_time_s")
 
 
@@ -47,7 +46,7 @@ def no_dask(monkeypatch):
 def test_scheduler_without_dask_names_the_extra(no_dask, small_dataset):
     with pytest.raises(ParameterError, match="Dask is not installed") as err:
         cross_validate({"CVM": ConstantVelocity}, small_dataset.train[:20], small_dataset.scene,
-                       scheduler="tcp://127.0.0.1:8786", **KW)
+                       scheduler="tcp://127.0.0.1:8786", **CV_KW)
     assert DASK_INSTALL_HINT in str(err.value)
     assert DASK_INSTALL_HINT == 'pip install "bayes_casnsc[dask]"'
 
@@ -73,7 +72,7 @@ def test_scheduler_with_jobs_is_refused(tmp_path, capsys, small_dataset):
     assert "--scheduler tcp://127.0.0.1:8786 and --jobs 2" in capsys.readouterr().err
     with pytest.raises(ParameterError, match="give jobs=1 with a scheduler"):
         cross_validate({"CVM": ConstantVelocity}, small_dataset.train[:20], small_dataset.scene,
-                       jobs=2, scheduler="tcp://127.0.0.1:8786", **KW)
+                       jobs=2, scheduler="tcp://127.0.0.1:8786", **CV_KW)
 
 
 def test_reproduce_scheduler_default_is_the_environment_unless_jobs():
@@ -93,37 +92,31 @@ def test_scheduler_argument_is_checked(small_dataset):
     tracks = small_dataset.train[:20]
     with pytest.raises(ParameterError, match="got int"):
         cross_validate({"CVM": ConstantVelocity}, tracks, small_dataset.scene, scheduler=8786,
-                       **KW)
+                       **CV_KW)
     with pytest.raises(ParameterError, match="empty string"):
         cross_validate({"CVM": ConstantVelocity}, tracks, small_dataset.scene, scheduler=" ",
-                       **KW)
+                       **CV_KW)
     with pytest.raises(ParameterError, match="use jobs=1 with hooks"):
         cross_validate({"CVM": ConstantVelocity}, tracks, small_dataset.scene,
-                       scheduler="tcp://127.0.0.1:8786", on_fit=lambda *a: None, **KW)
+                       scheduler="tcp://127.0.0.1:8786", on_fit=lambda *a: None, **CV_KW)
 
 
 @pytest.mark.slow
-def test_jobs_and_a_dask_cluster_give_the_serial_table(small_dataset, one_torch_thread,
-                                                       monkeypatch, capsys):
+def test_jobs_and_a_dask_cluster_give_the_serial_table(small_dataset, cv_methods,
+                                                       serial_and_jobs2_cv, one_torch_thread,
+                                                       capsys):
     distributed = pytest.importorskip("distributed")
-    from bayes_casnsc import CASNSC
-    from bayes_casnsc.methods import QUICK
 
-    tracks = small_dataset.train[:40]
-    methods = {"CVM": ConstantVelocity,
-               "ASNSC": lambda: CASNSC(feature_set="asnsc", seed=0, **QUICK)}
-    serial = cross_validate(methods, tracks, small_dataset.scene, **KW)
-    with monkeypatch.context() as m:
-        m.setattr(os, "cpu_count", lambda: 2)  # jobs=2 -> one torch thread each, as serial
-        par = cross_validate(methods, tracks, small_dataset.scene, jobs=2, **KW)
+    tracks, methods = small_dataset.train[:40], cv_methods
+    serial, par = serial_and_jobs2_cv  # the same folds serial and with jobs=2, computed once
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
         dask = cross_validate(methods, tracks, small_dataset.scene,
-                              scheduler=cluster.scheduler_address, **KW)
+                              scheduler=cluster.scheduler_address, **CV_KW)
         with distributed.Client(cluster) as client:
             capsys.readouterr()
             cvm = cross_validate({"CVM": ConstantVelocity}, tracks, small_dataset.scene,
-                                 scheduler=client, progress=True, **KW)
+                                 scheduler=client, progress=True, **CV_KW)
             assert client.status == "running"  # a given client is left open
             assert "2/2" in capsys.readouterr().err  # the bar counts the completed tasks
     expected = _without_timings(serial.table())

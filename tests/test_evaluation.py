@@ -2,6 +2,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import CV_KW
 
 from bayes_casnsc import ConstantVelocity
 from bayes_casnsc.data.tracks import Track
@@ -254,24 +255,16 @@ def test_paired_difference_interval_widens_when_cases_cluster():
 
 
 @pytest.mark.slow
-def test_parallel_folds_give_the_serial_records(small_dataset):
-    from bayes_casnsc import CASNSC
-
-    tracks = small_dataset.train[:40]
-    methods = {"CVM": ConstantVelocity,
-               "ASNSC": lambda: CASNSC(n_atoms=6, gp_iters=5, max_points_per_gp=40,
-                                       dict_max_iter=20)}
-    kw = dict(protocol="sliding", folds=2, seed=1, max_cases_per_fold=15)
-    serial = cross_validate(methods, tracks, small_dataset.scene, **kw)
-    par = cross_validate(methods, tracks, small_dataset.scene, jobs=2, **kw)
+def test_parallel_folds_give_the_serial_records(small_dataset, cv_methods, serial_and_jobs2_cv):
+    serial, par = serial_and_jobs2_cv
     key = lambda r: (r["method"], r["fold"], r["case_id"])  # noqa: E731
     a, b = sorted(serial.records, key=key), sorted(par.records, key=key)
-    assert [key(r) for r in a] == [key(r) for r in b]
+    assert len(a) > 0 and [key(r) for r in a] == [key(r) for r in b]
     for ra, rb in zip(a, b):
         assert ra["accuracy_pct"] == pytest.approx(rb["accuracy_pct"], abs=1e-6)
         assert ra["fde_m"] == pytest.approx(rb["fde_m"], abs=1e-6)
     assert set(par.first_fold.models) == {"CVM", "ASNSC"}
     assert len(par.fit_time_s["ASNSC"]) == 2
     with pytest.raises(ParameterError, match="use jobs=1 with hooks"):
-        cross_validate(methods, tracks, small_dataset.scene, jobs=2,
-                       on_fit=lambda *a: None, **kw)
+        cross_validate(cv_methods, small_dataset.train[:40], small_dataset.scene, jobs=2,
+                       on_fit=lambda *a: None, **CV_KW)

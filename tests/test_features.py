@@ -119,14 +119,12 @@ def _moved_scene(scene, tf, R):
     return Scene(SceneMap.from_dict(d), scene.signals, scene_id="moved")
 
 
-def test_casnsc3_predictions_follow_a_rigid_motion_of_the_scene(small_dataset):
+def test_casnsc3_predictions_follow_a_rigid_motion_of_the_scene(small_dataset, fitted_casnsc3,
+                                                               fitted_asnsc):
     """The same fitted CASNSC-3 model, applied to a rotated and translated copy of the scene
-    and of the observed track, predicts the moved paths with the same weights."""
-    from bayes_casnsc import CASNSC
-
-    ds = small_dataset
-    model = CASNSC(feature_set="casnsc3", n_atoms=10, gp_iters=10, max_points_per_gp=80,
-                   dict_max_iter=40).fit(ds.train, ds.scene)
+    and of the observed track, predicts the moved paths with the same weights (the session's
+    fitted models: the invariance holds for any fit, whatever its sizes)."""
+    ds, model = small_dataset, fitted_casnsc3
     theta, shift = 0.4, np.array([30.0, -12.0])
     R = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
 
@@ -142,8 +140,7 @@ def test_casnsc3_predictions_follow_a_rigid_motion_of_the_scene(small_dataset):
         np.testing.assert_allclose(b.paths, tf(a.paths), atol=1e-5)
         np.testing.assert_allclose(b.std, a.std, atol=1e-6)
     # ASNSC (world positions and velocities) is not invariant
-    asnsc = CASNSC(feature_set="asnsc", n_atoms=10, gp_iters=10, max_points_per_gp=80,
-                   dict_max_iter=40).fit(ds.train, ds.scene)
+    asnsc = fitted_asnsc
     win = ds.test[0].window(ds.test[0].info["decision_time"])
     a = asnsc.predict(win.observed, ds.scene, win.t_now)
     b = asnsc.predict(win.observed.replace(xy=tf(win.observed.xy)), moved, win.t_now)
