@@ -94,28 +94,25 @@ def test_std_scale_fitted_on_inner_split(fitted_bcasnsc3, small_dataset):
     assert CASNSC(feature_set="casnsc3").get_params()["temper"] is True
 
 
-def test_marginalized_source_atoms(fitted_bcasnsc3, small_dataset):
-    """With marginalize_source, candidates of several source atoms share the weight, each
-    source weighted by its tempered posterior; one kept source gives the argmax result."""
-    import copy
+def test_model_files_with_removed_options_are_refused_by_name(fitted_bcasnsc3, tmp_path):
+    """``marginalize_source`` and ``behaviour_agreement`` were measured and removed: a model
+    file fitted with either on is refused naming it, one with either off (as every file
+    written with the defaults) loads and predicts as before."""
+    from bayes_casnsc.exceptions import DataError
 
-    m, ds = fitted_bcasnsc3, small_dataset
-    marg = copy.copy(m)
-    marg.marginalize_source = True
-    wins = [_window(ds, i) for i in range(6)]
-    args = ([w.observed for w in wins], ds.scene, [w.t_now for w in wins])
-    a, b = m.predict_batch(*args), marg.predict_batch(*args)
-    torch.testing.assert_close(b.weights.sum(1), torch.ones(len(wins), dtype=b.weights.dtype))
-    logp = torch.log_softmax(m.temperature_ * a.source_log_likelihoods, dim=1)
-    for i in range(len(wins)):
-        kept = [k for k in torch.argsort(-logp[i])[:3].tolist() if logp[i, k] >= np.log(1e-3)]
-        n_rows = sum(len(m.candidates(k)) for k in kept)
-        assert int(b.mask[i].sum()) == n_rows + 2  # and keep, wait
-        if len(kept) == 1:
-            np.testing.assert_allclose(b.weights[i][b.mask[i]].numpy(),
-                                       a.weights[i][a.mask[i]].numpy(), atol=1e-12)
+    path = fitted_bcasnsc3.save(tmp_path / "m.pt")
+    state = torch.load(path, weights_only=True)
+    for name in ("marginalize_source", "behaviour_agreement"):
+        on = state | {"params": state["params"] | {name: True}}
+        torch.save(on, tmp_path / f"{name}.pt")
+        with pytest.raises(DataError, match=name):
+            CASNSC.load(tmp_path / f"{name}.pt")
+        off = state | {"params": state["params"] | {name: False}}
+        torch.save(off, tmp_path / f"{name}_off.pt")
+        m = CASNSC.load(tmp_path / f"{name}_off.pt")
+        assert m.get_params() == fitted_bcasnsc3.get_params()
     with pytest.raises(TypeError, match="marginalize_source"):
-        CASNSC(marginalize_source="yes").fit(ds.train[:30])
+        CASNSC(marginalize_source=True)
 
 
 def test_inner_split_holds_out_a_fifth_or_cross_fits(small_dataset):

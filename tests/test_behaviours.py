@@ -21,6 +21,7 @@ from bayes_casnsc.behaviours.rollouts import (
     fit_turn_profile,
     turn_paths,
 )
+from bayes_casnsc.casnsc.params import behaviour_context
 from bayes_casnsc.data.tracks import Track, TrackSet
 from bayes_casnsc.exceptions import DataError, NotFittedError, ParameterError
 from bayes_casnsc.features import get_feature_set
@@ -279,9 +280,9 @@ def test_state_roundtrip_and_errors(fitted_behaviours):
 def test_paper_rows_have_no_behaviours_and_the_project_model_has_both():
     from bayes_casnsc import CASNSC
 
-    assert CASNSC()._behaviours == () and not CASNSC()._heading_prior
+    assert CASNSC()._plan.behaviours == () and not CASNSC()._heading_prior
     b = CASNSC(feature_set="casnsc3", transition_model="bayes")
-    assert b._behaviours == ("keep", "wait") and b._heading_prior
+    assert b._plan.behaviours == ("keep", "wait") and b._heading_prior
     cv = CASNSC(prior_mean="constant_velocity", behaviours=("keep",))
     assert cv.method == "ASNSC-CV"
     assert CASNSC(feature_set="casnsc3", prior_mean="constant_velocity",
@@ -350,7 +351,8 @@ def test_behaviour_context_is_a_parameter(small_dataset, tmp_path):
     assert m2.behaviour_context == ("signals",)
     assert m2.behaviour_model_.feature_names_ == names
     # "auto" with a scene-free feature set reads no context; a context needs the scene
-    assert CASNSC(**kw)._behaviour_context(get_feature_set("asnsc")) == ()
+    assert behaviour_context(CASNSC(**kw).behaviour_context,
+                             get_feature_set("asnsc").needs_scene) == ()
     with pytest.raises(ParameterError, match="reads the scene"):
         CASNSC(behaviour_context=("curbs",), **kw).fit(small_dataset.train)
     with pytest.raises(ParameterError, match="no effect"):
@@ -381,128 +383,46 @@ def test_held_out_pattern_candidates_enter_the_labels():
         behaviour_labels(cases, paths, truth[:3])
 
 
-def test_categorical_reads_the_patterns_scores():
-    """With ``pattern_scores=True`` the categorical conditions on how well the patterns
-    explain a window: here a pattern that foresees every turn and scores turning windows as
-    supported (support 0) against -1 elsewhere, so that the same kinematics give a larger
-    ``p(pattern)`` when the patterns support the window."""
-    tracks = _tracks(6)
+class _Foreseeing:
+    """A :class:`~bayes_casnsc.behaviours.model.PatternPaths` of known answers: the true
+    future as the one pattern candidate of the turners, a path 50 m off for the rest."""
 
-    def candidates(cases):  # the true future for the turners, a path far off for the rest
+    def __init__(self, tracks):
+        self.tracks = tracks
+        self.asked = 0
+
+    def paths(self, cases):
+        self.asked += 1
         return [c.window.future.xy[None] if str(c.track_id).startswith("turn")
                 else c.window.future.xy[None] + 50.0 for c in cases]
 
-    def scores(cases):
-        return np.array([[-1.0, 0.0 if str(c.track_id).startswith("turn") else -1.0]
-                         for c in cases])
 
-    bm = BehaviourModel(config=FAST, pattern_scores=True).fit(
-        tracks, label_tracks=tracks, pattern_candidates=candidates, pattern_scores=scores)
-    assert bm.feature_names_[-2:] == ("pattern_ll", "pattern_support")
-    cases = training_windows(_tracks(2, seed=9), 2.5, 5.0, DT)
-    xy = np.stack([c.window.observed.xy for c in cases])
-    t = np.zeros(len(xy))
-    on = bm.predict(xy, t, pattern_scores=np.tile([-1.0, 0.0], (len(xy), 1)))
-    off = bm.predict(xy, t, pattern_scores=np.tile([-1.0, -1.0], (len(xy), 1)))
-    assert on.proba[:, -1].mean() > off.proba[:, -1].mean() + 0.2
-    with pytest.raises(DataError, match="pattern_scores"):
-        bm.predict(xy, t)  # the scores it was fitted with are needed
-    with pytest.raises(DataError, match="pattern_scores"):
-        BehaviourModel(config=FAST).fit(tracks, label_tracks=tracks,
-                                        pattern_candidates=candidates, pattern_scores=scores)
-    back = BehaviourModel.from_state(bm.to_state())
-    assert back.pattern_scores and back.feature_names_ == bm.feature_names_
-    np.testing.assert_allclose(
-        back.predict(xy, t, pattern_scores=np.tile([-1.0, 0.0], (len(xy), 1))).proba,
-        on.proba, atol=1e-12)
+def test_held_out_patterns_label_the_windows_of_their_tracks():
+    """The categorical's windows are those of the held-out object's tracks, labelled against
+    its paths (asked once): patterns that foresee every turn take the turners' windows, and
+    the label source says so; without the object the behaviours alone label the windows."""
+    tracks, label_tracks = _tracks(6), _tracks(4, seed=3)
+    held = _Foreseeing(label_tracks)
+    bm = BehaviourModel(config=FAST).fit(tracks, held_out=held)
+    assert held.asked == 1 and bm.label_source_ == "held-out patterns"
+    n_label = len(training_windows(label_tracks, 2.5, 5.0, DT))
+    assert bm.n_windows_ + bm.n_unlabelled_ == n_label
+    assert bm.label_counts_["pattern"] > 0
+    alone = BehaviourModel(config=FAST).fit(tracks)
+    assert alone.label_source_ == "behaviours only"
+    assert alone.n_windows_ + alone.n_unlabelled_ == len(training_windows(tracks, 2.5, 5.0, DT))
 
 
-def test_pattern_agreement_has_known_answers():
-    from bayes_casnsc.behaviours.features import pattern_agreement
-
-    xy = np.stack([np.c_[np.arange(26) * 0.1, np.zeros(26)]] * 3)  # walking +x at 1 m/s
-    xy[2] = xy[2][-1]  # the third stands still
-    ends = np.array([[[7.5, 0.0], [2.5, 5.0], [7.5, 1.0], [0.0, 0.0]]] * 3)  # (P, J, 2)
-    w = np.array([[0.6, 0.3, 0.1, 0.0],  # 0 and 11 deg agree, 90 deg does not; padding 0
-                  [0.0, 0.0, 0.0, 0.0],  # no pattern weight: nothing disagrees
-                  [0.6, 0.3, 0.1, 0.0]])
-    np.testing.assert_allclose(pattern_agreement(xy, ends, w, DT), [0.7, 1.0, 1.0])
-    # unnormalised weights give the same share; a candidate that ends where it starts does
-    # not agree
-    np.testing.assert_allclose(pattern_agreement(xy[:1], ends[:1], 2 * w[:1], DT), [0.7])
-    still = ends[:1].copy()
-    still[0, 0] = xy[0, -1]
-    np.testing.assert_allclose(pattern_agreement(xy[:1], still, w[:1], DT), [0.1])
-
-
-def test_categorical_reads_the_patterns_agreement():
-    """With ``pattern_agreement=True`` keeping on loses weight where the patterns turn: here
-    patterns that foresee every turn and disagree with keeping on there (agreement 0), and
-    lie far off elsewhere (agreement 1, keeping on correct), so that the same kinematics
-    give a smaller ``p(keep)`` at low agreement."""
-    tracks = _tracks(6)
-
-    def candidates(cases):  # the true future for the turners, a path far off for the rest
-        return [c.window.future.xy[None] if str(c.track_id).startswith("turn")
-                else c.window.future.xy[None] + 50.0 for c in cases]
-
-    def agreement(cases):
-        return np.array([0.0 if str(c.track_id).startswith("turn") else 1.0 for c in cases])
-
-    bm = BehaviourModel(config=FAST, pattern_agreement=True).fit(
-        tracks, label_tracks=tracks, pattern_candidates=candidates, pattern_agreement=agreement)
-    assert bm.feature_names_[-1] == "pattern_agreement"
-    cases = training_windows(_tracks(2, seed=9), 2.5, 5.0, DT)
-    xy = np.stack([c.window.observed.xy for c in cases])
-    t = np.zeros(len(xy))
-    keep = bm.categories_.index("keep")
-    low = bm.predict(xy, t, pattern_agreement=np.zeros(len(xy))).proba[:, keep]
-    high = bm.predict(xy, t, pattern_agreement=np.ones(len(xy))).proba[:, keep]
-    assert high.mean() > low.mean() + 0.1
-    with pytest.raises(DataError, match="pattern_agreement"):
-        bm.predict(xy, t)
-    with pytest.raises(DataError, match="pattern_agreement"):
-        BehaviourModel(config=FAST).fit(tracks, label_tracks=tracks,
-                                        pattern_candidates=candidates,
-                                        pattern_agreement=agreement)
-    back = BehaviourModel.from_state(bm.to_state())
-    assert back.pattern_agreement and back.feature_names_ == bm.feature_names_
-    np.testing.assert_allclose(back.predict(xy, t, pattern_agreement=np.ones(len(xy))).proba[
-        :, keep], high, atol=1e-12)
-
-
-def test_the_estimator_reads_its_own_patterns_agreement(small_dataset, tmp_path):
-    from conftest import TEST_FIT
-
-    from bayes_casnsc import CASNSC
-    from bayes_casnsc.behaviours.features import pattern_agreement
-
-    ds = small_dataset
-    m = CASNSC(feature_set="casnsc3", transition_model="bayes", behaviour_agreement=True,
-               transition_config=FAST, **TEST_FIT).fit(ds.train, ds.scene)
-    bm = m.behaviour_model_
-    assert bm.pattern_agreement and bm.feature_names_[-1] == "pattern_agreement"
-    wins = [tr.window(tr.t[0] + t0) for tr in ds.test[:6] for t0 in (3.0, 5.0)
-            if tr.t[0] + t0 <= tr.t[-1]]
-    obs, tn = [w.observed for w in wins], [w.t_now for w in wins]
-    sets = m.predict_sets(obs, ds.scene, tn)
-    for s in sets:
-        np.testing.assert_allclose(s.weights.sum(), 1.0, atol=1e-9)
-    # the agreement it reads is that of its own pattern candidates, behaviours left out
-    plain = CASNSC.load(m.save(tmp_path / "a.pt"))
-    plain.behaviour_model_ = None
-    pats = plain.predict_batch(obs, ds.scene, tn)
-    xy = np.stack([o.xy[-26:] for o in obs])
-    a = pattern_agreement(xy, pats.paths[:, :, -1].numpy(), pats.weights.numpy(), m.dt)
-    assert a.min() < a.max()  # the windows differ: the feature is not a constant
-    want = bm.predict(xy, np.asarray(tn), ds.scene, pattern_agreement=a).proba[:, 0]
-    got = np.array([s.weights[list(s.atoms).index(-2)] for s in sets])
-    np.testing.assert_allclose(got, want, atol=1e-9)
-    loaded = CASNSC.load(tmp_path / "a.pt")
-    np.testing.assert_allclose(loaded.predict_sets(obs, ds.scene, tn)[0].weights,
-                               sets[0].weights, atol=1e-12)
-    with pytest.raises(ParameterError, match="no effect"):
-        CASNSC(behaviour_agreement=True)._validate_params()  # no behaviours with the counts
+def test_removed_pattern_inputs_are_refused_by_name():
+    """The patterns' scores and agreement as inputs of the categorical were measured and
+    removed: a model state that reads them is refused, naming the input."""
+    bm = BehaviourModel(config=FAST).fit(_tracks(3))
+    for gone in ("pattern_scores", "pattern_agreement"):
+        state = bm.to_state() | {gone: True}
+        with pytest.raises(DataError, match=gone[8:]):
+            BehaviourModel.from_state(state)
+    back = BehaviourModel.from_state(bm.to_state() | {"pattern_agreement": False})
+    assert back.feature_names_ == bm.feature_names_
 
 
 def test_the_estimator_passes_its_label_rule_on(small_dataset, fitted_bcasnsc3):

@@ -52,7 +52,6 @@ def test_clone_refits_to_the_same_predictions(fitted_casnsc3, small_dataset):
 
 
 @pytest.mark.parametrize("kw, bad", [
-    (dict(marginalize_source=True), "marginalize_source"),
     (dict(temper=False), "temper"),
     (dict(transition_features=("signals", "curbs")), "transition_features"),
     (dict(transition_config=TransitionModelConfig(svi_steps=10)), "transition_config"),

@@ -129,9 +129,9 @@ def test_pattern_paths_are_the_predictions_paths(model, small_dataset, request):
     wins = decision_windows(small_dataset, 20)
     obs, tn = [w.observed for w in wins], [w.t_now for w in wins]
     b = m.predict_batch(obs, small_dataset.scene, tn)
-    got = m._pattern_paths(obs, small_dataset.scene, tn)
+    got = m.predictor().pattern_paths(obs, small_dataset.scene, tn)
     assert len(got) == len(wins) > 5
-    nb = len(m._behaviours)  # the behaviours' candidates come first
+    nb = len(m._plan.behaviours)  # the behaviours' candidates come first
     assert nb == (2 if model == "fitted_bcasnsc3" else 0)
     for r, p in enumerate(got):
         np.testing.assert_array_equal(p, b.paths[r, nb:].numpy()[b.mask[r, nb:].numpy()])

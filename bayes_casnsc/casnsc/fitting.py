@@ -71,8 +71,7 @@ def auto_n_atoms(n_tracks: int) -> int:
         \qquad K_{max} = 24,
 
     so that each atom is backed by about four tracks: with one or two tracks per atom every
-    pattern is a memorised track and every transition is seen once (measured on SinD, see
-    ``experiments/README.md``). A rule of the training-set size only, never of test data.
+    pattern is a memorised track and every transition is seen once. A rule of the training-set size only, never of test data.
     """
     n = int(n_tracks)
     return int(min(MAX_AUTO_ATOMS, max(min(4, n), n // TRACKS_PER_ATOM)))

@@ -20,8 +20,8 @@ constant-velocity prior mean the patterns model residuals from the heading, and
 ``f`` has no data. The GPs are fitted on residuals from the causal heading (the 0.5 s chord at
 each training sample); adding the residuals to the rollout's own moving chord instead of
 ``d_0`` would match training more closely, but it let the patterns turn where pedestrians
-walk on and gained little where they turn, so ``d_0`` stays (the measurement is in
-``experiments/README.md``, "The project's model and its ablation"). The
+walk on and gained little where they turn, so ``d_0`` stays (measured on the synthetic
+intersection and SinD when the option existed). The
 variance is the GP's predictive velocity variance including the noise that models heading
 wander (DPGP's ``sparseGP_trajPredict`` adds ``dt^2 var`` per step).
 

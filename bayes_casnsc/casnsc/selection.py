@@ -42,7 +42,8 @@ transition model shared), the joint choice and the tempering of the choice, retu
 
 The behaviours are not chosen this way: scoring them needs a behaviour categorical
 cross-fitted inside the held-out tracks, which made a fit five times slower, and on every
-data set measured their held-out NLL gain was large (``experiments/README.md``).
+data set measured the model without them has a much larger mixture NLL (the
+``patterns only`` rows of ``experiments/README.md``).
 """
 
 from __future__ import annotations

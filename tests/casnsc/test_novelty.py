@@ -91,15 +91,15 @@ def test_support_from_the_source_stage_equals_predicting_the_last_sample(fitted_
 
     wins = [tr.window(tr.t[0] + 3.0) for tr in small_dataset.test[:6]]
     observed, t_now = [w.observed for w in wins], [w.t_now for w in wins]
-    _, sup = window_scores(fitted_casnsc3, observed, small_dataset.scene, t_now)
+    _, sup = window_scores(fitted_casnsc3.predictor(), observed, small_dataset.scene, t_now)
     with torch.inference_mode():
-        (_, _, _, uni), obs, _ = fitted_casnsc3._observe_sources(
+        (_, _, _, uni), obs, _ = fitted_casnsc3.predictor().observe_sources(
             observed, small_dataset.scene, t_now, torch.float64, "cpu", 64.0)
         direct = support_scores(uni, obs.X[:, -1])
     np.testing.assert_allclose(sup, direct, rtol=0, atol=1e-12)
     assert np.all((sup <= 0) & (sup >= -1))
     with torch.inference_mode():  # without the source stage's variances: predicted again
-        _, obs_, (ll, _) = fitted_casnsc3._observe_sources(
+        _, obs_, (ll, _) = fitted_casnsc3.predictor().observe_sources(
             observed, small_dataset.scene, t_now, torch.float64, "cpu", 64.0)
         np.testing.assert_allclose(observation_scores(uni, ll, obs_)[1], direct, atol=1e-12)
     pred = fitted_casnsc3.predict_batch(observed, small_dataset.scene, t_now)

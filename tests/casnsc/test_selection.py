@@ -1,10 +1,22 @@
 """``prior_mean="auto"`` and ``rollout_speed="auto"``: chosen on held-out training tracks."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from bayes_casnsc import CASNSC
-from bayes_casnsc.casnsc.selection import choose_prior_mean
+from bayes_casnsc.casnsc.predictor import Predictor
+from bayes_casnsc.casnsc.selection import HeldOutSelector, choose_prior_mean
+from bayes_casnsc.casnsc.state import RolloutRule
+from bayes_casnsc.casnsc.tempering import Tempering
+
+
+def _selector(model, prior_means):
+    """The held-out selector of ``model``'s fit, over ``prior_means`` and the first rule."""
+    return HeldOutSelector(model._stages(model._plan), tuple(prior_means),
+                           (RolloutRule("mean", "none"),), tempered=False, folds=1,
+                           seed=model.seed)
 
 
 def _cases(acc, nll):
@@ -62,7 +74,30 @@ def test_auto_prior_mean_is_chosen_and_persisted(fitted_bcasnsc3, fitted_asnsc, 
     assert m2.prior_mean_ == m.prior_mean_ and m2.selection_scores_ == m.selection_scores_
     # the paper's rows (count weights) keep the zero mean, with nothing chosen
     assert fitted_asnsc.prior_mean_ == "zero" and fitted_asnsc.selection_scores_ == {}
-    assert CASNSC(transition_model="bayes", prior_mean="zero")._prior_options() == ("zero",)
+    assert CASNSC(transition_model="bayes", prior_mean="zero")._plan.prior_means == ("zero",)
+
+
+def test_cv_results_is_one_table_of_every_choice(fitted_bcasnsc3, fitted_asnsc):
+    """``cv_results_`` holds the prior-mean and rollout figures of the selection, the
+    tempering grids and the behaviour context, one chosen option per stage, in columns of
+    equal length; the prior-mean rows are ``selection_scores_``."""
+    m = fitted_bcasnsc3
+    t = m.cv_results_
+    n = len(t["stage"])
+    assert n > 0 and all(len(v) == n for v in t.values())
+    stages = set(t["stage"])
+    assert {"prior mean", "rollout", "temperature", "std scale"} <= stages
+    for st in stages:
+        assert sum(c for s_, c in zip(t["stage"], t["chosen"]) if s_ == st) == 1, st
+    rows = {o: i for i, (s_, o) in enumerate(zip(t["stage"], t["option"])) if s_ == "prior mean"}
+    assert set(rows) == set(m.selection_scores_)
+    for o, i in rows.items():
+        assert t["nll"][i] == m.selection_scores_[o]["nll"]
+        assert t["chosen"][i] == (o == m.prior_mean_)
+    beta = [float(o) for s_, o, c in zip(t["stage"], t["option"], t["chosen"])
+            if s_ == "temperature" and c]
+    assert beta == [m.temperature_]
+    assert fitted_asnsc.cv_results_["stage"] == []  # the paper's row chooses nothing
 
 
 def test_inner_models_share_the_dictionary_and_transition_model(fitted_bcasnsc3,
@@ -76,17 +111,18 @@ def test_inner_models_share_the_dictionary_and_transition_model(fitted_bcasnsc3,
 
     m = fitted_bcasnsc3
     tracks = prepare_tracks(small_dataset.train, m.dt, m.min_segment)
-    held = m._held_out(tracks, small_dataset.scene, ("constant_velocity", "zero"))
+    held = _selector(m, ("constant_velocity", "zero")).inner_models(
+        tracks, small_dataset.scene, m.n_atoms_)
     (cv, val), (zero, val0) = held["constant_velocity"][0], held["zero"][0]
     assert val.ids == val0.ids
-    assert zero.transition_model_ is cv.transition_model_ and zero.atoms_ is cv.atoms_
-    assert not hasattr(cv, "_stage") and not hasattr(zero, "_stage")
-    assert cv.prior_mean_ == "constant_velocity" and zero.prior_mean_ == "zero"
+    assert zero.state.prior.model is cv.state.prior.model and zero.state.atoms is cv.state.atoms
+    assert cv.state.prior_mean == "constant_velocity" and zero.state.prior_mean == "zero"
+    assert zero.state.tempering == Tempering() and zero.state.behaviour_model is None
     inner, val1 = inner_split(tracks, m.seed, 1)[0]
     assert val1.ids == val.ids
     scratch = CASNSC(**(m.get_params() | dict(prior_mean="zero", temper=False, behaviours=(),
+                                              rollout_speed="mean", speed_spread="none",
                                               progress=False)))
-    scratch._inner_model = True
     scratch.fit(inner, small_dataset.scene)
     cases = validation_cases(val, small_dataset.scene, zero)
     obs, tn = [c.window.observed for c in cases], [c.window.t_now for c in cases]
@@ -143,19 +179,23 @@ def test_auto_rollout_choices_hold_out_once(small_dataset, monkeypatch):
 
     from bayes_casnsc.transitions import TransitionModelConfig
 
+    from bayes_casnsc.casnsc import stages
+
     calls = []
-    original = CASNSC._held_out
+    original = stages.StageFitter.state
 
     def counted(self, *args, **kwargs):
-        calls.append(self.get_params()["rollout_speed"])
+        calls.append(args[3])  # the rollout rule of each fitted state
         return original(self, *args, **kwargs)
 
-    monkeypatch.setattr(CASNSC, "_held_out", counted)
-    CASNSC(feature_set="casnsc3", transition_model="bayes", behaviours=(),
-           prior_mean="constant_velocity",
-           transition_config=TransitionModelConfig(svi_steps=50, num_samples=20),
-           **TEST_FIT).fit(small_dataset.train[:60], small_dataset.scene)
-    assert calls == ["auto"]
+    monkeypatch.setattr(stages.StageFitter, "state", counted)
+    m = CASNSC(feature_set="casnsc3", transition_model="bayes", behaviours=(),
+               prior_mean="constant_velocity",
+               transition_config=TransitionModelConfig(svi_steps=50, num_samples=20),
+               **TEST_FIT).fit(small_dataset.train[:60], small_dataset.scene)
+    # one inner state (one split, one prior mean) with the first rule, then the final one
+    assert calls == [RolloutRule("mean", "none"), m.state_.rule]
+    assert len(m.speed_scores_) == 4
 
 
 def test_auto_rollout_is_the_papers_for_the_count_model(small_dataset):
@@ -170,7 +210,8 @@ def test_auto_rollout_is_the_papers_for_the_count_model(small_dataset):
     assert (m.rollout_rule, m.spread_rule) == ("mean", "none")
     assert m.fit_cost() == CASNSC(feature_set="casnsc3", rollout_speed="mean",
                                   speed_spread="none").fit_cost()
-    assert CASNSC(feature_set="casnsc3", rollout_speed="chord")._speed_options() == ("chord",)
+    assert CASNSC(feature_set="casnsc3", rollout_speed="chord")._plan.rules == (
+        RolloutRule("chord", "none"),)
 
 
 def test_scores_and_spread_read_from_one_prediction_equal_predicting_again(small_dataset):
@@ -179,11 +220,7 @@ def test_scores_and_spread_read_from_one_prediction_equal_predicting_again(small
     spread's std, the tempering chosen on it, and the held-out accuracy and NLL."""
     from conftest import TEST_FIT
 
-    from bayes_casnsc.casnsc.selection import (
-        held_out_scores,
-        scores_from_cases,
-        with_rollout,
-    )
+    from bayes_casnsc.casnsc.selection import scores_from_cases
     from bayes_casnsc.casnsc.tempering import (
         held_out_cases,
         tempering_from_cases,
@@ -196,11 +233,16 @@ def test_scores_and_spread_read_from_one_prediction_equal_predicting_again(small
                prior_mean="constant_velocity", rollout_speed="mean", speed_spread="none",
                transition_config=TransitionModelConfig(svi_steps=50, num_samples=20),
                **TEST_FIT).fit(tracks, scene)
-    held = m._held_out(tracks, scene, ("constant_velocity",))["constant_velocity"]
+    held = _selector(m, ("constant_velocity",)).inner_models(
+        tracks, scene, m.n_atoms_)["constant_velocity"]
     assert held
+
+    def with_rule(pairs, speed, spread):
+        return [(p.with_rule(RolloutRule(speed, spread)), v) for p, v in pairs]
+
     for speed in ("mean", "chord"):
-        none = held_out_cases(with_rollout(held, speed, "none"), scene)
-        pairs = with_rollout(held, speed, "observed")
+        none = held_out_cases(with_rule(held, speed, "none"), scene)
+        pairs = with_rule(held, speed, "observed")
         direct = held_out_cases(pairs, scene)
         derived = with_observed_spread(none)
         assert len(direct) == len(derived) > 0
@@ -210,7 +252,13 @@ def test_scores_and_spread_read_from_one_prediction_equal_predicting_again(small
         assert any((a.std > c.std + 1e-6).any() for a, c in zip(derived, none))
         temp = tempering_from_cases(derived)
         assert temp == tempering_from_cases(direct)
-        fast, slow = scores_from_cases(derived, temp), held_out_scores(pairs, scene, temp)
+        # predicting again with the tempering in the state: its weights are softmax(beta ll
+        # + lp) of its own candidates and its std is scaled, so read with beta and factor 1
+        tempered = [(Predictor(dataclasses.replace(p.state, tempering=temp), p.config), v)
+                    for p, v in pairs]
+        slow = scores_from_cases(held_out_cases(tempered, scene),
+                                 Tempering(temp.temperature, std_scale=1.0))
+        fast = scores_from_cases(derived, temp)
         assert fast.keys() == slow.keys()
         for k in fast:
             np.testing.assert_allclose(fast[k], slow[k], rtol=1e-9, atol=1e-9)
