@@ -26,8 +26,7 @@ from .exceptions import BayesCasnscError, DataError, NotFittedError, ParameterEr
 from .features import FeatureSet, available_feature_sets, get_feature_set, register_feature_set
 from .prediction import PredictionSet
 from .scene import Scene, SceneMap, SignalState, SignalTimeline
-
-__version__ = "0.1.0"
+from .version import __version__ as __version__
 
 __all__ = [
     "BayesCasnscError", "CASNSC", "ConstantVelocity", "DataError", "FeatureSet",

@@ -278,7 +278,7 @@ def cmd_fit(args) -> int:
 
 def model_info(model) -> dict:
     """What a fitted model holds, as plain values (``bayes-casnsc info``)."""
-    from . import __version__
+    from .version import __version__
 
     info = {"method": model.method, "feature_set": model.feature_set,
             "n_atoms": model.n_atoms_, "n_gp_patterns": len(model.gps_),

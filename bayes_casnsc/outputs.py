@@ -108,7 +108,7 @@ class RunFolder:
                                 "choose another folder")
 
     def _save(self, **changes: Any) -> None:
-        from . import __version__
+        from .version import __version__
 
         self._manifest.update(changes)
         self._manifest.update(command=self.command, arguments=self.arguments,

@@ -30,7 +30,7 @@ def model_provenance(model, tracks: TrackSet, scene: Scene | None) -> dict[str, 
     ``feature_set``, ``version`` (of bayes_casnsc), ``extent`` (``[xmin, ymin, xmax, ymax]``
     of the training samples, metres), ``n_tracks`` and ``parts`` (the intersections of a
     pooled scene, :func:`~bayes_casnsc.data.pooling.pooled_parts`; [] otherwise)."""
-    from .. import __version__
+    from ..version import __version__
 
     xy = np.concatenate([tr.xy for tr in tracks]) if len(tracks) else np.zeros((0, 2))
     extent = ([float(v) for v in (*xy.min(0), *xy.max(0))] if len(xy) else [])
