@@ -1,14 +1,12 @@
 """Generate ``experiments/README.md`` from the result files.
 
-Every measured number in the generated file is read from ``experiments/results/*.json`` (the
-Table I files of ``bayes-casnsc reproduce`` and the experiment scripts, ``bench.json`` of
-``bayes-casnsc bench``) or from the notes in ``experiments/figures/``. The tables are computed
-here; the prose is in ``experiments/templates/*.md.j2`` (Jinja2 with ``StrictUndefined``), and
-every number a sentence quotes is a value of the template context, read from those files: a
-value a sentence needs that is missing fails the generation (and ``--check``) with its name.
-Only rows that hold for the current estimator defaults are shown (:func:`current_rows`).
-Inputs are read in sorted order and numbers are formatted with fixed precision, so the output
-is a pure function of the inputs.
+Every measured number is read from ``experiments/results/*.json`` (the Table I files of
+``bayes-casnsc reproduce`` and the experiment scripts, ``bench.json``) or the notes in
+``experiments/figures/``. The tables are computed here; the prose is in
+``experiments/templates/*.md.j2`` (Jinja2, ``StrictUndefined``), where every number a sentence
+quotes is a context value: a missing one fails the generation (and ``--check``) by name. Only
+rows that hold for the current defaults are shown (:func:`current_rows`); the output is a pure
+function of the inputs (sorted reads, fixed precision).
 
     python experiments/make_readme.py            # write experiments/README.md
     python experiments/make_readme.py --check    # exit 1 if the file differs from the output
@@ -58,7 +56,10 @@ BENCH_REQUIRED = ("predict_single_ms", "predict_batch_ms_per_ped", "fit_s", "dev
 #: protocols, strata and metrics); definitions of the measurement, not measured values.
 DEFINITIONS = {"obs_s": 2.5, "horizon_s": 5, "angle_deg": 40, "stop_speed": 0.3,
                "turn_deg": 30, "ci_pct": 95, "min_std_m": 0.1, "ece_bins": 10, "auc_min_pct": 1,
-               "cvm_std": "0.05 + 0.3 t", "chord_s": 0.5}
+               "cvm_std": "0.05 + 0.3 t", "chord_s": 0.5, "intent_floor": "1e-3",
+               "coverage_levels": "50, 80 and 95", "coverage_steps": "1 to 5 s",
+               "spatial_samples": 1000, "merge_level_pct": 95, "coverage_tol_pts": 5,
+               "intent_ece_target": 0.05}
 
 #: Short names of the result files in the templates.
 FILES = {"syn": "synthetic_table1.json", "oracle": "oracle_synthetic_decision.json",
@@ -121,13 +122,10 @@ def _is_num(v: Any) -> bool:
 
 def _read_json(path: Path) -> Any:
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ResultsError(f"{path}: cannot read: {exc}") from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ResultsError(f"{path}: not valid JSON: {exc}") from None
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as exc:
+        kind = "not valid JSON" if isinstance(exc, json.JSONDecodeError) else "cannot read"
+        raise ResultsError(f"{path}: {kind}: {exc}") from None
 
 
 def _check_row(path: Path, row: Any, where: str) -> None:
@@ -178,12 +176,11 @@ def check_bench(path: Path, data: Any, required: tuple[str, ...] = BENCH_REQUIRE
             raise ResultsError(f"{path}: missing key {key!r}")
 
     def leaves(val: Any, where: str) -> None:
-        if isinstance(val, dict):
-            for sub, v in val.items():
-                leaves(v, f"{where}.{sub}")
-        elif isinstance(val, list):
-            for i, v in enumerate(val):
-                leaves(v, f"{where}[{i}]")
+        items = (val.items() if isinstance(val, dict) else
+                 enumerate(val) if isinstance(val, list) else None)
+        if items is not None:
+            for sub, v in items:
+                leaves(v, f"{where}.{sub}" if isinstance(val, dict) else f"{where}[{sub}]")
         elif not (_is_num(val) or isinstance(val, (str, bool)) or val is None):
             raise ResultsError(f"{path}: {where} is not a number, string or object")
 
@@ -246,8 +243,7 @@ LATEST = DEFAULT_CHANGES[-1][0]
 #: only all cases are shown. Files listed with no rows are left out.
 EARLIER = {"transfer_synthetic.json": ("CVM", "Oracle", "ASNSC", "CASNSC-3"),
            "synthetic_calibration.json": ("CVM", "ASNSC", "CASNSC-3"),
-           "synthetic_calibration_table1.json": (),
-           "synthetic_bcasnsc3_marginal_source_table1.json": ()}
+           "synthetic_calibration_table1.json": ()}
 EARLIER.update({f"prior_mean_{rec}_sliding.json": () for rec in RECORDINGS})
 #: The SinD transfer files: their ``B-CASNSC-3`` row was rerun with today's defaults, their
 #: variants without a stamp were measured after the first change.
@@ -413,8 +409,8 @@ class Files(View):
 # tables
 
 
-#: Column codes of :func:`table`: (header, key, decimals, stratum); a trailing ``*`` in a code
-#: adds the 95% interval, ``d`` before a key is its paired difference against CVM.
+#: Column codes of :func:`table`: (header, key, decimals, stratum); a trailing ``*`` adds the
+#: 95% interval, a leading ``d`` / ``B``: the paired difference against CVM / the base rates.
 COLUMNS = {"acc": ("Accuracy (%)", "accuracy_pct", 1, None),
            "straight": ("straight (%)", "accuracy_pct", 1, "straight"),
            "turning": ("turning (%)", "accuracy_pct", 1, "turning"),
@@ -426,14 +422,24 @@ COLUMNS = {"acc": ("Accuracy (%)", "accuracy_pct", 1, None),
            "time": ("Time (ms)", "time_s", 1, None), "fit": ("fit (s)", "fit_time_s", 0, None),
            "dacc": ("Δ acc. vs CVM", "accuracy_pct", 1, None),
            "dturning": ("Δ turning vs CVM", "accuracy_pct", 1, "turning"),
-           "dfde": ("Δ FDE vs CVM (m)", "fde_m", 3, None)}
+           "dfde": ("Δ FDE vs CVM (m)", "fde_m", 3, None),
+           **{code: (head, key, 3, None) for code, head, key in (
+               ("ils", "Intent log score", "intent_log_score"),
+               ("ibr", "Intent Brier", "intent_brier"), ("iece", "Intent ECE", "intent_ece"),
+               ("cov80", "Cover. 80%", "coverage_80"), ("cov95", "Cover. 95%", "coverage_95"),
+               ("es", "Energy score (m)", "energy_score"), ("ecem", "ECE merged", "ece_merged"),
+               ("dils", "Δ intent log score vs CVM", "intent_log_score"),
+               ("dibr", "Δ intent Brier vs CVM", "intent_brier"),
+               ("des", "Δ energy score vs CVM (m)", "energy_score"),
+               ("Bils", "Δ intent log score vs base rates", "intent_log_score"),
+               ("Bibr", "Δ intent Brier vs base rates", "intent_brier"))}}
 
 
 def _column(row: dict, code: str) -> str:
     ci = code.endswith("*")
     header, key, nd, stratum = COLUMNS[code.rstrip("*")]
-    if code.startswith("d"):
-        p = row.get("paired") or {}
+    if code.startswith(("d", "B")):
+        p = row.get("paired" if code.startswith("d") else "paired_base_rates") or {}
         p = (p.get("strata") or {}).get(stratum) if stratum else p
         return paired(p[key], nd) if p and p.get(key) else "–"
     src = row.get("strata", {}).get(stratum) if stratum else row
@@ -445,10 +451,12 @@ def _column(row: dict, code: str) -> str:
 
 
 def table(t: Any, codes: str, methods: Any = None) -> str:
-    """The rows of Table I file ``t`` (a :class:`TableView`) with the columns ``codes``."""
+    """The rows of Table I file ``t`` (a :class:`TableView`) with the columns ``codes`` (all
+    rows but ``Base rates`` unless ``methods`` names the rows)."""
     data = unwrap(t)
     cols = codes.split()
-    rows = [r for r in data["rows"] if methods is None or r["method"] in methods]
+    rows = [r for r in data["rows"] if (r["method"] != "Base rates" if methods is None
+                                        else r["method"] in methods)]
     body = [[r["method"]] + [_column(r, c) for c in cols] for r in rows]
     return md_table(["Method"] + [COLUMNS[c.rstrip("*")][0] for c in cols], body)
 
@@ -661,7 +669,9 @@ def context(inp: dict) -> dict:
     variants = [k for k in tabs if k.startswith("abl_") or k in ("cq2cc", "cc2cq")]
     left_out = sorted({r["method"] for k in variants for r in inp["tables"][FILES[k]]["rows"]}
                       - {r["method"] for k in variants for r in tabs[k].value["rows"]})
-    return {"T": files, "left_out": left_out, "note": note, "SCRIPT": SCRIPT,
+    intent = [k for k in ("cq", "cc") if k in tabs and "intent_mean_proba" in next(
+        (r for r in tabs[k].value["rows"] if r["method"] == "B-CASNSC-3"), {})]
+    return {"T": files, "left_out": left_out, "note": note, "SCRIPT": SCRIPT, "intent": intent,
             "bench": context_bench(bench),
             "overview": lambda: overview(files), "files_table": lambda: files_table(inp),
             "turning_table": lambda: turning_table(note("turning_hypotheses.json")),
@@ -774,11 +784,8 @@ def main(argv: list[str] | None = None) -> int:
                                         str(args.out), "regenerated", lineterm="", n=1)
             print(f"make_readme.py: {args.out} is out of date with the result files; run "
                   f"`python {SCRIPT}` to regenerate it.", file=sys.stderr)
-            for i, line in enumerate(diff):
-                if i >= 40:
-                    print("...", file=sys.stderr)
-                    break
-                print(line, file=sys.stderr)
+            lines = list(diff)
+            print("\n".join(lines[:40] + ["..."] * (len(lines) > 40)), file=sys.stderr)
             return 1
         return 0
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -1,6 +1,7 @@
 """The estimator protocol of CASNSC and ConstantVelocity: parameters, repr, clone, modes,
 fitted state through save/load."""
 
+import dataclasses
 import inspect
 
 import numpy as np
@@ -10,6 +11,7 @@ from helpers import decision_windows
 
 from bayes_casnsc import CASNSC, ConstantVelocity, NotFittedError, ParameterError
 from bayes_casnsc.base import clone, fitted_attributes
+from bayes_casnsc.casnsc.estimator import STATE_ATTRIBUTES
 from bayes_casnsc.transitions import TransitionModelConfig
 
 
@@ -91,8 +93,15 @@ def _same(a, b, where):
             _same(x, y, f"{where}[{i}]")
     elif hasattr(a, "to_state"):
         _same(a.to_state(), b.to_state(), where)
+    elif dataclasses.is_dataclass(a) and not isinstance(a, type):
+        assert type(a) is type(b), where
+        for f in dataclasses.fields(a):
+            if f.name != "cache":  # what prediction builds on demand (GP banks)
+                _same(getattr(a, f.name), getattr(b, f.name), f"{where}.{f.name}")
     elif hasattr(a, "to_dict"):
         assert a.to_dict() == b.to_dict(), where
+    elif isinstance(a, float) and np.isnan(a):
+        assert isinstance(b, float) and np.isnan(b), where
     else:
         assert a == b, where
 
@@ -103,9 +112,12 @@ def test_every_fitted_attribute_survives_save_and_load(fixture, request, tmp_pat
     loaded = CASNSC.load(m.save(tmp_path / "m.pt"))
     assert loaded.get_params() == m.get_params()
     fa, fb = fitted_attributes(m), fitted_attributes(loaded)
-    assert set(fa) == set(fb)
+    assert set(fa) == set(fb) == {"state_"}  # what fit learns is one value
     for k in fa:
         _same(fa[k], fb[k], k)
+    for k in STATE_ATTRIBUTES:  # and its parts read as the attributes they were
+        _same(getattr(m, k), getattr(loaded, k), k)
+    _same(m.cv_results_, loaded.cv_results_, "cv_results_")
 
 
 def test_auto_n_atoms_rule_and_short_tracks_left_out_with_a_count():

@@ -168,19 +168,20 @@ def _from_state(cls, state: dict[str, Any]):
     rule = RolloutRule(state.get("rollout_speed", plan.rules[0].speed),
                        state.get("speed_spread", plan.rules[0].spread))
     prior_mean = state.get("prior_mean", plan.prior_means[0])
+    tempering = Tempering(
+        float(state.get("temperature", 1.0)),
+        {float(k): v for k, v in state.get("temperature_scores", {}).items()},
+        float(state.get("std_scale", 1.0)),
+        {float(k): v for k, v in state.get("std_scale_scores", {}).items()})
     model.state_ = FittedState(
         grid=GridSpec(**state["grid"]), atoms=state["atoms"], codes=state["codes"],
         labels=[x.numpy() for x in state["labels"]], transitions=transitions, ends=ends,
-        gps=gps, prior=prior, prior_mean=prior_mean, rule=rule,
-        tempering=Tempering(
-            float(state.get("temperature", 1.0)),
-            {float(k): v for k, v in state.get("temperature_scores", {}).items()},
-            float(state.get("std_scale", 1.0)),
-            {float(k): v for k, v in state.get("std_scale_scores", {}).items()}),
+        gps=gps, prior=prior, prior_mean=prior_mean, rule=rule, tempering=tempering,
         speed_std=None if sp is None else np.asarray(sp, dtype=np.float64),
         behaviour_model=None if bm is None else BehaviourModel.from_state(bm),
         novelty=None if nov is None else Novelty.from_dict(nov),
-        selection=SelectionResult(prior_mean, rule, prior_scores=state.get("selection_scores", {}),
+        selection=SelectionResult(prior_mean, rule, tempering,
+                                  prior_scores=state.get("selection_scores", {}),
                                   rule_scores=state.get("speed_scores", {})),
         provenance=state.get("provenance", {}),  # older files: nothing to check against
         n_train_tracks=state["n_train_tracks"], fit_time_s=state["fit_time_s"])

@@ -11,7 +11,10 @@ cases (``paired``: :data:`PAIRED_KEYS`, track-clustered bootstrap interval,
 :func:`~bayes_casnsc.evaluation.metrics.paired_difference`), and against the training data's
 class frequencies (``Base rates``, :data:`BASE_RATES`) in ``paired_base_rates``, of the same
 shape. The intent's top-class ECE (``intent_ece``) pools the cases' ``(probability, hit)``
-pairs as ``ece`` does, and ``coverage_curve`` is the mean coverage of each level per step.
+pairs as ``ece`` does, ``intent_reliability`` holds its reliability diagram's bins,
+``intent_mean_proba`` the mean predicted probability of each class beside the classes'
+``intent_frequency`` among the true futures, and
+``coverage_curve`` is the mean coverage of each level per step.
 """
 
 from __future__ import annotations
@@ -70,15 +73,15 @@ def summarize_records(records: Sequence[dict], method: str, stratum: str | None 
                       fit_times: Sequence[float] = ()) -> dict[str, Any]:
     """The summary row of one method over its records (see the module docstring).
 
-    Metrics without any record are None, as is ``ece`` when a case has no candidate pairs;
+    Metrics that some records lack are None, as is ``ece`` when a case has no candidate pairs;
     ``fit_time_s`` is the mean of ``fit_times`` (None when empty).
     """
     rows = method_records(records, method, stratum)
     out: dict[str, Any] = {"method": method, "n_cases": len(rows)}
     ci = {}
     for key in METRIC_KEYS:
-        vals = np.array([r[key] for r in rows], dtype=np.float64)
-        if vals.size == 0:
+        vals = np.array([r[key] for r in rows if r.get(key) is not None], dtype=np.float64)
+        if vals.size == 0 or vals.size < len(rows):  # a metric some records do not have
             out[key] = None
             continue
         s = M.summarize(vals, n_boot=n_boot, seed=seed)
@@ -91,6 +94,12 @@ def summarize_records(records: Sequence[dict], method: str, stratum: str | None 
             out[name], ci[name] = pooled_ece(pairs, n_boot, seed)
         else:
             out[name] = None
+    if rows and all("intent_proba" in r for r in rows):
+        out["intent_reliability"] = _reliability(rows)
+        # the mean predicted probability of each class beside its frequency among the truths
+        out["intent_mean_proba"] = np.mean([r["intent_proba"] for r in rows], axis=0).tolist()
+        out["intent_frequency"] = (np.bincount([r["intent_true"] for r in rows], minlength=4)
+                                   / len(rows)).tolist()
     curves = [r["coverage_curve"] for r in rows if r.get("coverage_curve")]
     if curves and all(c["t_s"] == curves[0]["t_s"] for c in curves):
         out["coverage_curve"] = {k: (curves[0][k] if k == "t_s" else
@@ -99,6 +108,18 @@ def summarize_records(records: Sequence[dict], method: str, stratum: str | None 
     out["ci95"] = ci
     out["fit_time_s"] = float(np.mean(fit_times)) if len(fit_times) else None
     return out
+
+
+def _reliability(rows: Sequence[dict], n_bins: int = 10) -> dict[str, list]:
+    """The intent's reliability-diagram bins over the records ``rows``
+    (:func:`~bayes_casnsc.evaluation.intent.intent_reliability` of the top class): per bin the
+    mean confidence, the accuracy and the count (empty bins: NaN written as None)."""
+    from .intent import intent_reliability
+
+    bins = intent_reliability(np.array([r["intent_proba"] for r in rows]),
+                              np.array([r["intent_true"] for r in rows]), n_bins)
+    return {k: [None if not np.isfinite(v) else float(v) for v in getattr(bins, k)]
+            for k in ("confidence", "accuracy", "count")}
 
 
 def paired_summary(records: Sequence[dict], method: str, reference: str = REFERENCE,
