@@ -177,9 +177,8 @@ def test_auto_rollout_choices_hold_out_once(small_dataset, monkeypatch):
     tracks out themselves: one inner split, whatever the number of options."""
     from conftest import TEST_FIT
 
-    from bayes_casnsc.transitions import TransitionModelConfig
-
     from bayes_casnsc.casnsc import stages
+    from bayes_casnsc.transitions import TransitionModelConfig
 
     calls = []
     original = stages.StageFitter.state
