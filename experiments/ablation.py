@@ -1,6 +1,7 @@
 """Ablation of the project's model: each component of B-CASNSC-3 off in turn, beside CVM.
 
-Rows: ``CVM``; the paper's ``ASNSC`` and ``CASNSC-3`` (count weights, zero prior mean);
+Rows: ``CVM``; ``Base rates`` (the training folds' intent class frequencies on CVM's path);
+the paper's ``ASNSC`` and ``CASNSC-3`` (count weights, zero prior mean);
 ``ASNSC-CV`` (no map: ASNSC + constant-velocity prior mean + keep-going); ``B-CASNSC-3`` (the
 project's model with its defaults: Bayesian transitions, keep-going and waiting as
 categories, the prior mean, the rollout speed and the speed spread chosen on held-out
@@ -29,7 +30,11 @@ the speed chosen between the two on the inner split's held-out cases (``rollout_
 labelled with a correct behaviour before any pattern candidate
 (``behaviour_labels="behaviours first"``); ``merged duplicates``: every prediction set's
 candidates that no step tells apart at the 95 % level merged into one, with their summed
-weight and moments (``merge_duplicates=0.95``, :mod:`bayes_casnsc.reduction`). Every row
+weight and moments (``merge_duplicates=0.95``, :mod:`bayes_casnsc.reduction`);
+``calibrated intent``: the sets' intent probabilities corrected by a temperature and class
+offsets fitted on the held-out training windows (``calibrate_intent=True``,
+:mod:`bayes_casnsc.casnsc.intent_calibration`); ``+turns calibrated intent``: that with the
+turn behaviours (SinD only). Every row
 fits with the estimator's
 defaults otherwise (``n_atoms="auto"``) and the same folds and seed. On the synthetic
 intersection, whose fits are 3-4 times slower, only ``CVM``, ``Oracle`` (the simulator's
@@ -60,6 +65,7 @@ import sys
 from pathlib import Path
 
 from bayes_casnsc import CASNSC, ConstantVelocity
+from bayes_casnsc.baselines import BaseRates
 from bayes_casnsc.data.spec import load_data_spec
 from bayes_casnsc.data.synthetic import RouteOracle
 from bayes_casnsc.evaluation import cross_validate, table_markdown
@@ -88,6 +94,7 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
     cv = dict(b3, prior_mean="constant_velocity")
     rows = {
         "CVM": ConstantVelocity,
+        "Base rates": BaseRates,
         "ASNSC": lambda: CASNSC(**kw),
         "ASNSC-CV": lambda: CASNSC(prior_mean="constant_velocity", behaviours=("keep",), **kw),
         "CASNSC-3": lambda: CASNSC(feature_set="casnsc3", **kw),
@@ -118,10 +125,13 @@ def methods(seed: int = 0, synthetic_tracks=None) -> dict:
         "B-CASNSC-3 behaviours first": lambda: CASNSC(behaviour_labels="behaviours first",
                                                       **b3),
         "B-CASNSC-3 merged duplicates": lambda: CASNSC(merge_duplicates=0.95, **b3),
+        "B-CASNSC-3 calibrated intent": lambda: CASNSC(calibrate_intent=True, **b3),
+        "B-CASNSC-3 +turns calibrated intent": lambda: CASNSC(
+            behaviours=("keep", "wait", "left", "right"), calibrate_intent=True, **b3),
     }
     if SMOKE or synthetic_tracks is not None:  # 3-4x slower fits: the headline rows only
-        keep = ("CVM", "B-CASNSC-3") if SMOKE else (
-            "CVM", "ASNSC-CV", "B-CASNSC-3", "B-CASNSC-3 mean speed", "B-CASNSC-3 CV mean",
+        keep = ("CVM", "Base rates", "B-CASNSC-3") if SMOKE else (
+            "CVM", "Base rates", "ASNSC-CV", "B-CASNSC-3", "B-CASNSC-3 mean speed", "B-CASNSC-3 CV mean",
             "B-CASNSC-3 corner frame", "B-CASNSC-3 +turns", "B-CASNSC-3 corner behaviour context",
             "B-CASNSC-3 curb transitions", "B-CASNSC-3 patterns only", "B-CASNSC-3 -prior-mean",
             "B-CASNSC-3 behaviours first",
@@ -153,7 +163,7 @@ def _run(name: str, tracks, scene, protocol: str, out: Path, only=None) -> str:
     rows = methods(synthetic_tracks=tracks if name == "synthetic" else None)
     order = list(rows)
     if only is not None:  # the named rows this data set has
-        rows = {k: v for k, v in rows.items() if k == "CVM" or k in only}
+        rows = {k: v for k, v in rows.items() if k in ("CVM", "Base rates") or k in only}
     res = cross_validate(rows, tracks, scene,
                          protocol=protocol, folds=2 if SMOKE else 5, seed=0, dataset=name,
                          progress=not SMOKE, max_cases_per_fold=10 if SMOKE else None,

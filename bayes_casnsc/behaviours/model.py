@@ -31,7 +31,7 @@ from ..exceptions import DataError
 from ..kinematics import chord_velocity
 from ..scene.scene import Scene
 from ..transitions import BayesianTransitionModel, TransitionModelConfig
-from ..validation import check_choice, check_instance, check_number
+from ..validation import check_bool, check_choice, check_instance, check_number
 from .features import feature_names, window_features
 from .labels import LABEL_RULES, PATTERN, behaviour_labels, check_behaviours, training_windows
 from .rollouts import (
@@ -44,7 +44,7 @@ from .rollouts import (
     turn_paths,
     wait_paths,
 )
-from .selection import CONTEXT_FOLDS, choose_context, fit_categorical, held_out_log_scores
+from .selection import CONTEXT_FOLDS, choose_context, fit_categorical, held_out_proba, log_scores
 
 __all__ = ["BEHAVIOUR_ATOMS", "BehaviourPrediction", "BehaviourModel", "PatternPaths"]
 
@@ -112,6 +112,10 @@ class BehaviourModel(Estimator):
         :mod:`.selection`) instead of always reading ``context``
     label_rule : how a label window is labelled against the held-out pattern candidates,
         ``"closest"`` (default) or ``"behaviours first"`` (:data:`~.labels.LABEL_RULES`)
+    cross_fit : bool, keep the cross-fitted probabilities of every held-out window in
+        ``held_out_proba_`` (the folds of ``select_context``, fitted once more when it does
+        not run), for a correction fitted on held-out windows
+        (:mod:`~bayes_casnsc.casnsc.intent_calibration`)
 
     Attributes (after :meth:`fit`)
     ------------------------------
@@ -133,14 +137,20 @@ class BehaviourModel(Estimator):
     n_windows_ : int, labelled windows the categorical was fitted on
     n_unlabelled_ : int, label windows left out (no candidate correct)
     label_source_ : ``"held-out patterns"`` or ``"behaviours only"``
+    held_out_proba_ : (N, C) array or None, with ``cross_fit`` and ``held_out``: the
+        cross-fitted ``p(category | c)`` of every window of ``held_out.tracks``
+        (:func:`~.labels.training_windows` order, unlabelled ones included;
+        :func:`~.selection.held_out_proba`); None otherwise, and after loading (it is not
+        saved)
     """
 
     def __init__(self, behaviours: Sequence[str] = ("keep", "wait"),
                  context: Sequence[str] = (), config: TransitionModelConfig | None = None,
                  dt: float = DEFAULT_DT, obs_s: float = DEFAULT_OBS_S,
                  horizon_s: float = DEFAULT_FUTURE_S, select_context: bool = False,
-                 seed: int = 0, label_rule: str = "closest"):
+                 seed: int = 0, label_rule: str = "closest", cross_fit: bool = False):
         self.behaviours = behaviours
+        self.cross_fit = cross_fit
         self.label_rule = label_rule
         self.select_context = select_context
         self.seed = seed
@@ -181,6 +191,7 @@ class BehaviourModel(Estimator):
             check_number(name, getattr(self, name))
         check_instance("config", self.config, TransitionModelConfig, allow_none=True)
         check_choice("label_rule", self.label_rule, LABEL_RULES)
+        check_bool("cross_fit", self.cross_fit)
         context = tuple(self.context)
         if context and scene is None:
             raise DataError(f"the behaviour context {context} needs a scene; pass one or "
@@ -227,20 +238,35 @@ class BehaviourModel(Estimator):
         self.n_unlabelled_ = int((~use).sum())
         if not use.any():
             raise DataError("no labelled window: no candidate is correct on any label window")
+        track_all = np.unique([str(c.track_id) for c in lab_cases], return_inverse=True)[1]
+        xy_all, t_all = xy, t_now
         lab_cases = [c for c, u in zip(lab_cases, use) if u]
-        labels, xy, t_now = labels[use], xy[use], t_now[use]
+        labels, xy, t_now, track = labels[use], xy[use], t_now[use], track_all[use]
         signed = _turns(behaviours)
-        track = np.unique([str(c.track_id) for c in lab_cases], return_inverse=True)[1]
+        cross_fit = self.cross_fit and held_out is not None
+
+        def held(o: tuple) -> tuple[np.ndarray, np.ndarray]:
+            X_all = window_features(xy_all, t_all, self.dt, scene, o, signed)
+            p_lab, p_other = held_out_proba(
+                X_all[use], labels, track, feature_names(o, signed), len(cats), self.config,
+                CONTEXT_FOLDS, self.seed, X_all[~use], track_all[~use])
+            p = np.empty((len(use), len(cats)))
+            p[use], p[~use] = p_lab, p_other
+            return X_all[use], p
+
         self.context_scores_ = {}
+        self.held_out_proba_ = None
         if self.select_context and context:
             options = [(), context]
-            feats = [window_features(xy, t_now, self.dt, scene, o, signed) for o in options]
-            held = [held_out_log_scores(X, labels, track, feature_names(o, signed), len(cats),
-                                        self.config, CONTEXT_FOLDS, self.seed)
-                    for o, X in zip(options, feats)]
-            choice = choose_context(options, held, track)
+            fits = [held(o) for o in options]
+            scores = [log_scores(p[use], labels) for _, p in fits]
+            choice = choose_context(options, scores, track)
             context, self.context_scores_ = choice.chosen, choice.scores
-            X = feats[options.index(context)]
+            X, p = fits[options.index(context)]
+            if cross_fit:
+                self.held_out_proba_ = p
+        elif cross_fit:
+            X, self.held_out_proba_ = held(context)
         else:
             X = window_features(xy, t_now, self.dt, scene, context, signed)
         self.context_ = context
@@ -380,4 +406,5 @@ class BehaviourModel(Estimator):
         model.n_windows_ = int(state["n_windows"])
         model.n_unlabelled_ = int(state["n_unlabelled"])
         model.label_source_ = str(state["label_source"])
+        model.held_out_proba_ = None
         return model

@@ -32,7 +32,8 @@ import numpy as np
 from ..evaluation.protocols import kfold_split
 from ..transitions import BayesianTransitionModel, TransitionData, TransitionModelConfig
 
-__all__ = ["ContextChoice", "fit_categorical", "held_out_log_scores", "choose_context",
+__all__ = ["ContextChoice", "fit_categorical", "held_out_proba", "held_out_log_scores",
+           "log_scores", "choose_context",
            "CONTEXT_FOLDS", "MIN_SCALE"]
 
 #: Folds (by track) of the cross-fitted log scores.
@@ -80,28 +81,63 @@ class ContextChoice:
     scores: dict = field(default_factory=dict)
 
 
-def held_out_log_scores(X: np.ndarray, labels: np.ndarray, tracks: np.ndarray,
-                        names: Sequence[str], n_categories: int,
-                        config: TransitionModelConfig | None, folds: int, seed: int
-                        ) -> np.ndarray:
-    """Cross-fitted ``log p(y_n | c_n)`` of every window: ``(N,)``.
+def held_out_proba(X: np.ndarray, labels: np.ndarray, tracks: np.ndarray,
+                   names: Sequence[str], n_categories: int,
+                   config: TransitionModelConfig | None, folds: int, seed: int,
+                   X_other: np.ndarray | None = None, tracks_other: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Cross-fitted ``p(. | c_n)`` of every labelled window, and of other windows.
+
+    The folds are K folds (``folds``, ``seed``) of the labelled windows' tracks; each fold's
+    categorical is fitted on the labelled windows of the other folds' tracks and predicts the
+    windows of its own tracks. An other window (unlabelled, ``X_other``) is predicted by the
+    fold of its track, or by the first fold's categorical when its track has no labelled
+    window (no fold saw it).
 
     Parameters
     ----------
     X : (N, p) unstandardised features; labels : (N,) ints in ``[0, n_categories)``;
     tracks : (N,) track of each window; names : p feature names;
     config : the categorical's inference settings; folds, seed : the split by track
+    X_other : (M, p) features of other windows, optional; tracks_other : (M,) their tracks
+
+    Returns
+    -------
+    proba : (N, C) array; proba_other : (M, C) array (``(0, C)`` without ``X_other``)
     """
     ids = list(np.unique(tracks))
-    out = np.full(len(labels), np.nan)
-    for train_ids, test_ids in kfold_split(ids, min(int(folds), len(ids)), seed):
+    out = np.full((len(labels), n_categories), np.nan)
+    X_other = np.zeros((0, X.shape[1])) if X_other is None else np.asarray(X_other)
+    tracks_other = (np.zeros(0, dtype=tracks.dtype) if tracks_other is None
+                    else np.asarray(tracks_other))
+    other = np.full((len(X_other), n_categories), np.nan)
+    for f, (train_ids, test_ids) in enumerate(kfold_split(ids, min(int(folds), len(ids)),
+                                                          seed)):
         tr, te = np.isin(tracks, train_ids), np.isin(tracks, test_ids)
         cat, mean, scale = fit_categorical(X[tr], labels[tr],
                                            np.unique(tracks[tr], return_inverse=True)[1],
                                            names, n_categories, config)
-        p = cat.predict_proba(0, (X[te] - mean) / scale)  # (n_te, C)
-        out[te] = np.log(np.maximum(p[np.arange(int(te.sum())), labels[te]], 1e-300))
-    return out
+        out[te] = cat.predict_proba(0, (X[te] - mean) / scale)  # (n_te, C)
+        mine = np.isin(tracks_other, test_ids) | (
+            (f == 0) & ~np.isin(tracks_other, ids))
+        if mine.any():
+            other[mine] = cat.predict_proba(0, (X_other[mine] - mean) / scale)
+    return out, other
+
+
+def held_out_log_scores(X: np.ndarray, labels: np.ndarray, tracks: np.ndarray,
+                        names: Sequence[str], n_categories: int,
+                        config: TransitionModelConfig | None, folds: int, seed: int
+                        ) -> np.ndarray:
+    """Cross-fitted ``log p(y_n | c_n)`` of every window: ``(N,)`` (the parameters of
+    :func:`held_out_proba`)."""
+    p = held_out_proba(X, labels, tracks, names, n_categories, config, folds, seed)[0]
+    return log_scores(p, labels)
+
+
+def log_scores(proba: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """``log p(y_n | c_n)`` ``(N,)`` of probabilities ``(N, C)`` (floored at 1e-300)."""
+    return np.log(np.maximum(proba[np.arange(len(labels)), labels], 1e-300))
 
 
 def choose_context(options: Sequence[tuple[str, ...]], scores: Sequence[np.ndarray],

@@ -8,13 +8,15 @@
 3. the candidate rows (:mod:`.candidates`) and :func:`candidate_log_likelihoods`,
    ``log P(t' | GP_{k j})`` in the entry layout of the GP bank;
 4. the rollouts (:func:`~.rollout.rollout_entries`);
-5. :func:`assemble`: back to padded ``(P, J)`` tensors, ``w = softmax(beta ll + log prior)``.
+5. :func:`assemble`: back to padded ``(P, J)`` tensors, ``w = softmax(beta ll + log prior)``;
+6. :func:`with_behaviours`, then :func:`with_intent_calibration`, when the model has them.
 
 The estimator's :meth:`~bayes_casnsc.casnsc.CASNSC.predict_batch` calls them in this order.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from collections.abc import Sequence
@@ -24,6 +26,7 @@ import numpy as np
 import torch
 
 from ..data.tracks import Track
+from ..evaluation.intent import intent_class
 from ..exceptions import DataError, DataWarning, ParameterError
 from ..features import FeatureSet
 from ..kinematics import rollout_speed, start_direction, unit_velocity
@@ -31,10 +34,11 @@ from ..patterns.bank import GPEntries
 from ..patterns.data import velocity_targets
 from ..prediction import BatchPrediction
 from .candidates import CandidateRows
+from .intent_calibration import IntentCalibration, candidate_ratio
 
 __all__ = ["Observation", "observation_window", "min_observed_samples", "likelihood_mask",
            "observe", "source_log_likelihoods", "candidate_log_likelihoods", "assemble",
-           "with_behaviours", "MIN_OBSERVED_FRACTION", "MIN_OBSERVED_SAMPLES", "MAX_T_NOW_GAP_S"]
+           "with_behaviours", "with_intent_calibration", "MIN_OBSERVED_FRACTION", "MIN_OBSERVED_SAMPLES", "MAX_T_NOW_GAP_S"]
 
 #: An observation must hold, in its last ``obs_s`` seconds and before any resampling, at
 #: least this share of the ``round(obs_s / dt)`` steps of the window at ``dt``
@@ -329,3 +333,32 @@ def with_behaviours(pred: BatchPrediction, behaviour, temperature: float) -> Bat
         source_atom=pred.source_atom, source_log_likelihoods=pred.source_log_likelihoods,
         p0=pred.p0, t_now=pred.t_now, t=pred.t, timing=pred.timing,
         pace_change=pred.pace_change)
+
+
+def with_intent_calibration(pred: BatchPrediction, calibration: IntentCalibration,
+                            observed_xy: np.ndarray, dt: float) -> BatchPrediction:
+    r"""Stage 7 (with an intent correction): every candidate's weight scaled by
+    :math:`q_{c_j} / p_{c_j}` of its class (:mod:`.intent_calibration`), the class of its mean
+    path after the observation (:func:`~bayes_casnsc.evaluation.intent.intent_class`).
+
+    The stored log prior gains :math:`\log(q_{c_j} / p_{c_j})`, so that ``weights =
+    softmax(beta ll + log prior)`` still holds.
+
+    Parameters
+    ----------
+    pred : BatchPrediction of ``P`` pedestrians
+    calibration : IntentCalibration
+    observed_xy : (P, n, 2) array, the observations the candidates follow
+    dt : float, the step (s)
+    """
+    dev = pred.paths.device
+    classes = torch.as_tensor(intent_class(observed_xy, pred.paths.cpu().numpy(), dt),
+                              device=dev)  # (P, J)
+    ratio = candidate_ratio(pred.weights, classes, calibration)  # (P, J)
+    keep = pred.mask & (ratio > 0)
+    weights = pred.weights * ratio
+    weights = weights / weights.sum(1, keepdim=True)
+    lp = torch.where(keep, pred.log_prior + torch.log(torch.where(keep, ratio,
+                                                                  torch.ones_like(ratio))),
+                     torch.where(pred.mask, torch.full_like(ratio, -torch.inf), pred.log_prior))
+    return dataclasses.replace(pred, weights=weights, log_prior=lp)

@@ -66,7 +66,7 @@ STATE_ATTRIBUTES = {
     "std_scale_scores_": lambda s: s.tempering.std_scale_scores,
     "speed_std_": lambda s: s.speed_std, "n_train_tracks_": lambda s: s.n_train_tracks,
     "fit_time_s_": lambda s: s.fit_time_s, "provenance_": lambda s: s.provenance,
-    "novelty_": lambda s: s.novelty,
+    "novelty_": lambda s: s.novelty, "intent_calibration_": lambda s: s.intent_calibration,
 }
 
 
@@ -136,6 +136,13 @@ class CASNSC(Estimator):
         held-out patterns' candidates (:mod:`~bayes_casnsc.behaviours.labels`): ``"closest"``
         (default: the closest correct candidate, as the evaluation's correct candidate) or
         ``"behaviours first"`` (a correct behaviour before any pattern)
+    calibrate_intent : bool, with behaviours: correct each prediction set's intent
+        probabilities (its weights summed per class of its candidates' mean paths:
+        straight, left, right, stop) by a temperature and class offsets fitted on the
+        held-out training windows, every candidate of a class scaled alike
+        (:mod:`~bayes_casnsc.casnsc.intent_calibration`; default False: it reweights
+        the candidates a set holds, and the default behaviours hold no turn, so it pays
+        with ``behaviours=("keep", "wait", "left", "right")``)
     held_out_folds : int, how the training tracks are held out for B-CASNSC's tempering and
         the behaviour labels: ``1`` (default) one model fitted on 80 % of them predicts the
         other 20 %; ``K >= 2`` K models cross-fitted so that every training track is
@@ -161,7 +168,7 @@ class CASNSC(Estimator):
     ``speed_spread_``, ``selection_scores_``, ``speed_scores_``, ``transition_model_``,
     ``behaviour_model_``, ``temperature_``, ``temperature_scores_``, ``std_scale_``,
     ``std_scale_scores_``, ``speed_std_``, ``n_train_tracks_``, ``fit_time_s_``,
-    ``provenance_`` and ``novelty_`` (see :class:`~bayes_casnsc.casnsc.state.FittedState`).
+    ``provenance_``, ``novelty_`` and ``intent_calibration_`` (see :class:`~bayes_casnsc.casnsc.state.FittedState`).
     """
     def __init__(self, feature_set: str = "asnsc", n_atoms: int | str = "auto", lam: float = 0.1,
                  cell_size: float = 2.0, frame: str = "world", activeness: float = 1.0,
@@ -175,7 +182,8 @@ class CASNSC(Estimator):
                  rollout_speed: str = "auto", speed_spread: str = "auto",
                  behaviours: Any = "auto", behaviour_context: Any = "auto",
                  held_out_folds: int = 1, seed: int = 0, progress: bool = False,
-                 behaviour_labels: str = "closest", merge_duplicates: float | None = None):
+                 behaviour_labels: str = "closest", merge_duplicates: float | None = None,
+                 calibrate_intent: bool = False):
         self.feature_set = feature_set
         self.n_atoms = n_atoms
         self.lam = lam
@@ -203,6 +211,7 @@ class CASNSC(Estimator):
         self.behaviour_context = behaviour_context
         self.behaviour_labels = behaviour_labels
         self.merge_duplicates = merge_duplicates
+        self.calibrate_intent = calibrate_intent
         self.held_out_folds = held_out_folds
         self.seed = seed
         self.progress = progress
@@ -286,12 +295,13 @@ class CASNSC(Estimator):
         state = stages.state(stage, scene, selection.prior_mean, selection.rule,
                              progress=self.progress)
         held_out = selection.held_out
-        behaviours = None
+        behaviours = intent = None
         if plan.behaviours:
-            behaviours = fit_behaviours(self.get_params(), plan, stage.tracks, scene,
-                                        held_out)
+            behaviours, intent = fit_behaviours(self.get_params(), plan, stage.tracks, scene,
+                                                held_out, selection.tempering)
         state = dataclasses.replace(
             state, tempering=selection.tempering, behaviour_model=behaviours,
+            intent_calibration=intent,
             selection=dataclasses.replace(selection, held_out=()),
             provenance=model_provenance(self, stage.tracks, scene))
         novelty = fit_model_novelty(self.predictor(state), stage.tracks, scene, held_out)

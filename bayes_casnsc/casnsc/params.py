@@ -37,7 +37,7 @@ BEHAVIOUR_CONTEXT = ("signals", "curbs")
 BEHAVIOUR_CONTEXT_CHOICES = ("auto", "select")
 #: Parameters read only by the behaviour categorical: idle without behaviours, and not read
 #: by the inner models (which fit none).
-BEHAVIOURS_ONLY = ("behaviour_context", "behaviour_labels")
+BEHAVIOURS_ONLY = ("behaviour_context", "behaviour_labels", "calibrate_intent")
 
 
 def _is_auto(value: Any) -> bool:
@@ -111,7 +111,7 @@ def check_params(est) -> None:
     check_number("seed", p["seed"], -1, integer=True, strict=True)
     check_number("held_out_folds", p["held_out_folds"], 1, integer=True, strict=False)
     check_merge_level(p["merge_duplicates"])
-    for name in ("count_prior", "temper", "progress"):
+    for name in ("count_prior", "temper", "progress", "calibrate_intent"):
         check_bool(name, p[name])
     check_choice("transition_model", p["transition_model"], ("counts", "bayes"))
     check_choice("prior_mean", p["prior_mean"], PRIOR_MEANS)

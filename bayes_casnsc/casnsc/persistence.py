@@ -20,6 +20,7 @@ from ..dictionary.grid import GridSpec
 from ..exceptions import DataError
 from ..patterns.gp import GPPosterior
 from ..transitions import BayesianTransitionModel, TransitionModelConfig
+from .intent_calibration import IntentCalibration
 from .novelty import Novelty
 from .params import fit_plan
 from .priors import BayesPrior
@@ -89,6 +90,8 @@ def model_state(model) -> dict[str, Any]:
         "transition_model": None if st.prior.model is None else st.prior.model.to_state(),
         "behaviour_model": (None if st.behaviour_model is None
                             else st.behaviour_model.to_state()),
+        "intent_calibration": (None if st.intent_calibration is None
+                               else st.intent_calibration.to_state()),
         "prior_mean": st.prior_mean,
         "provenance": st.provenance,
         "novelty": None if st.novelty is None else st.novelty.to_dict(),
@@ -179,6 +182,8 @@ def _from_state(cls, state: dict[str, Any]):
         gps=gps, prior=prior, prior_mean=prior_mean, rule=rule, tempering=tempering,
         speed_std=None if sp is None else np.asarray(sp, dtype=np.float64),
         behaviour_model=None if bm is None else BehaviourModel.from_state(bm),
+        intent_calibration=(None if state.get("intent_calibration") is None  # older files
+                            else IntentCalibration.from_state(state["intent_calibration"])),
         novelty=None if nov is None else Novelty.from_dict(nov),
         selection=SelectionResult(prior_mean, rule, tempering,
                                   prior_scores=state.get("selection_scores", {}),

@@ -176,6 +176,9 @@ class Predictor:
             pred = B.with_behaviours(pred, s.behaviour_model.predict(obs.xy, obs.t_now, scene),
                                      s.tempering.temperature)
             lap("behaviours_s")
+        if s.intent_calibration is not None and not s.intent_calibration.is_identity:
+            pred = B.with_intent_calibration(pred, s.intent_calibration, obs.xy, cfg.dt)
+            lap("intent_s")
         if cfg.merge_duplicates is not None:
             check_merge_level(cfg.merge_duplicates)  # may be set after the fit
             pred = merge_candidates(pred, cfg.merge_duplicates)

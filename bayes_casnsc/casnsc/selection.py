@@ -288,8 +288,10 @@ def cv_results(state) -> dict[str, list]:
     accuracy and mixture NLL), then the tempering's grids (``"temperature"`` by mean Brier
     score, ``"std scale"`` by mean mixture NLL) and the behaviour categorical's context
     (``"behaviour context"``, by cross-fitted log score, :mod:`~bayes_casnsc.behaviours.
-    selection`), with ``brier`` and ``log_score`` columns; a figure a stage does not score
-    is NaN.
+    selection`) and the intent correction (``"intent calibration"``, ``"none"`` and
+    ``"fitted"`` by the intent log score and Brier score of the held-out windows it was
+    fitted on, :mod:`~.intent_calibration`), with ``brier`` and ``log_score`` columns; a
+    figure a stage does not score is NaN.
 
     Parameters
     ----------
@@ -303,7 +305,7 @@ def cv_results(state) -> dict[str, list]:
     table["brier"] = [nan] * len(table["stage"])
     table["log_score"] = [nan] * len(table["stage"])
     t = state.tempering
-    bm = state.behaviour_model
+    bm, ic = state.behaviour_model, state.intent_calibration
     rows = ([("temperature", str(k), {"brier": v}, k == t.temperature)
              for k, v in t.temperature_scores.items()]
             + [("std scale", str(k), {"nll": v}, k == t.std_scale)
@@ -311,7 +313,11 @@ def cv_results(state) -> dict[str, list]:
             + ([("behaviour context", k, {"log_score": v["log_score"],
                                           "accuracy_se": v["se"], "n_cases": v["n_windows"]},
                  k == ("+".join(bm.context_) or "motion"))
-                for k, v in bm.context_scores_.items()] if bm is not None else []))
+                for k, v in bm.context_scores_.items()] if bm is not None else [])
+            + ([("intent calibration", k, {"log_score": v["log_score"], "brier": v["brier"],
+                                           "n_cases": v["n_windows"]},
+                 k == ("none" if ic.is_identity else "fitted"))
+                for k, v in ic.scores.items()] if ic is not None else []))
     for stage, option, figs, chosen in rows:
         table["stage"].append(stage)
         table["option"].append(option)

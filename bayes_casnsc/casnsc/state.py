@@ -75,6 +75,8 @@ class FittedState:
     tempering : Tempering, ``beta`` and the std factor (and their grids' scores)
     speed_std : (H,) array or None, the training speed spread (``speed_spread="training"``)
     behaviour_model : BehaviourModel or None
+    intent_calibration : IntentCalibration or None, the correction of the sets' intent
+        probabilities fitted on held-out training windows (:mod:`.intent_calibration`)
     novelty : Novelty or None
     selection : SelectionResult or None, the figures of the held-out choice
         (:class:`~.selection.HeldOutSelector`)
@@ -96,6 +98,7 @@ class FittedState:
     tempering: Tempering = Tempering()
     speed_std: np.ndarray | None = None
     behaviour_model: Any = None
+    intent_calibration: Any = None
     novelty: Any = None
     selection: Any = None
     provenance: dict = field(default_factory=dict)

@@ -32,7 +32,7 @@ from ..exceptions import DataError, ParameterError
 from ..scene.scene import Scene
 from ..validation import check_choice, check_number
 
-__all__ = ["Case", "STRATA", "PROTOCOLS", "STOP_SPEED", "case_stratum", "future_mean_speed", "decision_cases", "sliding_cases",
+__all__ = ["Case", "STRATA", "PROTOCOLS", "STOP_SPEED", "MOVING_SPEED", "case_stratum", "future_mean_speed", "decision_cases", "sliding_cases",
            "make_cases", "cases_by_track", "kfold_split"]
 
 PROTOCOLS = ("decision", "sliding")
@@ -40,6 +40,9 @@ STRATA = ("straight", "turning", "stopping")
 
 #: A future slower than this on average (m/s) is ``stopping``.
 STOP_SPEED = 0.3
+#: The ``sliding`` protocol's moving pedestrians: an observed chord speed (whole observation's
+#: displacement over its duration) of at least this (m/s).
+MOVING_SPEED = 0.3
 
 
 @dataclass(frozen=True)
@@ -129,7 +132,7 @@ def decision_cases(tracks: TrackSet, scene: Scene, obs_s: float = DEFAULT_OBS_S,
 
 def sliding_cases(tracks: TrackSet, obs_s: float = DEFAULT_OBS_S,
                   future_s: float = DEFAULT_FUTURE_S, dt: float = DEFAULT_DT,
-                  step_s: float = 1.0, min_speed: float = 0.3,
+                  step_s: float = 1.0, min_speed: float = MOVING_SPEED,
                   turn_deg: float = 30.0) -> list[Case]:
     """Cases of the ``sliding`` protocol: a window every ``step_s`` s of moving pedestrians."""
     _check_window(obs_s, future_s, dt, turn_deg)
