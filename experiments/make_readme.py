@@ -515,21 +515,6 @@ def files_table(inp: dict) -> str:
                                                sorted(groups.items())])
 
 
-def turning_table(fig: View) -> str:
-    hyps = [h for h in need(fig)["hypotheses"] if h != "keep"]
-    body = []
-    for ds in need(fig)["datasets"]:
-        for stratum in ("turning", "straight"):
-            st = ds["strata"].get(stratum)
-            if st is not None:
-                body.append([f"`{ds['name']}`", stratum, f"{st['windows']} ({st['tracks']})",
-                             str(st["keep_right"])] + [
-                    f"{st[h]['offered']}, +{st[h]['right_keep_wrong']} / "
-                    f"-{st[h]['wrong_keep_right']}" for h in hyps])
-    return md_table(["data", "stratum", "windows (tracks)", "CVM right"]
-                    + [f"`{h}`: offered, +gain / -cost" for h in hyps], body)
-
-
 def sharpness_table(fig: View) -> str:
     rows = need(fig)["rows"]
     strata = sorted({k for r in rows for k in r["strata"]})
@@ -611,13 +596,6 @@ def _sub_key(s: str) -> tuple:
     return (0, int(m.group()), s) if m else (1, 0, s)
 
 
-def engine_table(bench: View) -> str:
-    eng = need(bench).get("rollout_engine_ms") or {}
-    body = [[r, num(eng[r]["numpy"], 2), num(eng[r]["torch"], 2),
-             num(eng[r]["torch"] / eng[r]["numpy"], 2)] for r in sorted(eng, key=_sub_key)]
-    return md_table(["rows", "numpy ms", "torch ms", "torch / numpy"], body)
-
-
 def posterior_section(md: str | None, heading: str) -> str:
     """The body of one ``## heading`` section of ``figures/transition_posterior.md``."""
     if md is None:
@@ -674,13 +652,11 @@ def context(inp: dict) -> dict:
     return {"T": files, "left_out": left_out, "note": note, "SCRIPT": SCRIPT, "intent": intent,
             "bench": context_bench(bench),
             "overview": lambda: overview(files), "files_table": lambda: files_table(inp),
-            "turning_table": lambda: turning_table(note("turning_hypotheses.json")),
             "sharpness_table": lambda: sharpness_table(note("sharpness.json")),
             "route_gap_table": lambda: route_gap_table(note("synthetic_calibration.json")),
             "calibration_table": lambda *m: calibration_table(files, list(m)),
             "bench_targets": lambda: bench_targets(context_bench(bench)),
             "stages_table": lambda: stages_table(context_bench(bench)),
-            "engine_table": lambda: engine_table(context_bench(bench)),
             "posterior": lambda h: posterior_section(inp["posterior_md"], h),
             "figure": lambda name, alt: figure(inp, name, alt)}
 
