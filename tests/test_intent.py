@@ -257,3 +257,18 @@ def test_score_inputs_are_checked():
         I.intent_log_score(good, [0], floor=0.0)
     with pytest.raises(ValueError, match="n_bins"):
         I.intent_reliability(good, [0], n_bins=0)
+
+
+def test_probabilities_of_one_class_stay_in_the_unit_interval():
+    """Seven weights whose normalised sum rounds a few ulps above 1 (found by a seeded search):
+    the scores' check that probabilities lie in [0, 1] must accept the set."""
+    from bayes_casnsc.evaluation.intent import intent_log_score, intent_probabilities
+
+    obs = np.stack([np.arange(25) * 0.12, np.zeros(25)], 1)
+    t = np.arange(1, 51) * 0.1
+    paths = np.stack([obs[-1] + np.stack([1.2 * t, 0 * t], 1)] * 7)
+    w = [0.450339366649287, 0.7963242702872942, 0.23064220899374743, 0.05202130106440961,
+         0.4045518398215282, 0.19851304450925533, 0.0907530456191219]
+    p = intent_probabilities(obs, paths, w, 0.1)
+    assert p.max() <= 1.0 and p[0] == 1.0
+    assert intent_log_score(p, 0) == 0.0

@@ -162,4 +162,4 @@ def held_out_intent(bm: BehaviourModel, patterns: HeldOutPatterns, tempering: Te
         weights = np.concatenate([cat[:B], cat[B] * s[1]])
         proba.append(intent_probabilities(xy[n], paths, weights, bm.dt))
         truth.append(intent_class(xy[n], cases[n].window.future.xy, bm.dt))
-    return np.clip(np.array(proba).reshape(-1, 4), 0.0, 1.0), np.array(truth, dtype=np.int64)
+    return np.array(proba).reshape(-1, 4), np.array(truth, dtype=np.int64)

@@ -212,7 +212,9 @@ def intent_probabilities(observed_xy: Any, paths: Any, weights: Any, dt: float,
     w = _normalised_weights(w)
     cls = intent_class(obs, p, dt, **rule)  # (..., J)
     onehot = cls[..., None] == np.arange(len(INTENTS))  # (..., J, 4)
-    return np.sum(w[..., None] * onehot, axis=-2)
+    # a class holding every candidate sums the normalised weights to 1 within rounding,
+    # which can land a few ulps above it: clipped, so that the scores' [0, 1] check holds
+    return np.clip(np.sum(w[..., None] * onehot, axis=-2), 0.0, 1.0)
 
 
 def _check_proba(proba: Any) -> np.ndarray:
