@@ -6,6 +6,17 @@ import pytest
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    # The suite runs on two pytest-xdist workers (``-n 2`` in pyproject.toml), one per core of
+    # a 2-core machine: each worker computes on one torch thread, and the environment makes
+    # the subprocesses it starts (notebook kernels, experiment scripts, CLI runs) and its own
+    # BLAS do the same, so that two workers do not oversubscribe the cores.
+    for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        os.environ[_var] = "1"
+    import torch
+
+    torch.set_num_threads(1)
+
 #: CASNSC sizes of the shared fitted fixtures (fitted once per session). Not
 #: ``bayes_casnsc.methods.QUICK`` on purpose: the thresholds of the tests that use these
 #: fixtures were set with exactly these sizes.
@@ -79,3 +90,60 @@ def serial_and_jobs2_cv(small_dataset, cv_methods):
         mp.undo()
         torch.set_num_threads(before)
     return serial, par
+
+
+# ------------------------------------------------------------------- pytest-xdist groups
+#: Session fixtures that fit models or run cross-validations. The files whose tests use them
+#: (joined when a file uses two of them) form one xdist group each, run by one worker, so
+#: that each is computed once (``--dist loadgroup`` in pyproject.toml; without the groups
+#: every worker would compute its own copy) and so are those files' module fixtures.
+SHARED_FIXTURES = ("fitted_asnsc", "fitted_casnsc3", "fitted_bcasnsc3", "serial_and_jobs2_cv")
+#: Files whose tests are scheduled one by one: each is an end-to-end run in a subprocess or
+#: a kernel (an experiment script, a notebook) that shares no fixture with the others.
+UNGROUPED_FILES = ("test_experiments.py", "test_notebooks.py")
+
+
+def _xdist_groups(items) -> list[str | None]:
+    """The group of each test: its file, or the files joined by :data:`SHARED_FIXTURES`
+    (named by those fixtures), or None in :data:`UNGROUPED_FILES`."""
+    parent: dict[str, str] = {}
+
+    def find(x):
+        while parent.setdefault(x, x) != x:
+            x = parent[x]
+        return x
+
+    files = [item.nodeid.split("::", 1)[0] for item in items]
+    for item, f in zip(items, files):
+        for name in set(getattr(item, "fixturenames", ())).intersection(SHARED_FIXTURES):
+            parent[find(f)] = find(name)
+    names = {}
+    for x in list(parent):
+        if x in SHARED_FIXTURES:
+            names.setdefault(find(x), []).append(x)
+    return [None if item.path.name in UNGROUPED_FILES
+            else "+".join(sorted(names[find(f)])) if find(f) in names else f
+            for item, f in zip(items, files)]
+
+
+def pytest_collection_modifyitems(config, items):
+    """On an xdist worker, mark each test with its group (:func:`_xdist_groups`) and order the
+    groups so that the long ones start first and the tail of the run is short tests: the
+    shared-fixture groups, then the groups and tests with a ``slow`` test, then the rest; a
+    group's tests keep their order."""
+    if not os.environ.get("PYTEST_XDIST_WORKER"):
+        return
+    groups = _xdist_groups(items)
+    keys = []
+    for item, group in zip(items, groups):
+        if group is not None:
+            item.add_marker(pytest.mark.xdist_group(group))
+        keys.append(group or item.nodeid)
+    rank, first = {}, {}
+    for i, (item, key) in enumerate(zip(items, keys)):
+        first.setdefault(key, i)
+        r = 0 if any(name in key.split("+") for name in SHARED_FIXTURES) else (
+            1 if item.get_closest_marker("slow") else 2)
+        rank[key] = min(rank.get(key, 2), r)
+    order = sorted(range(len(items)), key=lambda i: (rank[keys[i]], first[keys[i]], i))
+    items[:] = [items[i] for i in order]
