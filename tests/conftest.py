@@ -21,6 +21,23 @@ if os.environ.get("PYTEST_XDIST_WORKER"):
 #: ``bayes_casnsc.methods.QUICK`` on purpose: the thresholds of the tests that use these
 #: fixtures were set with exactly these sizes.
 TEST_FIT = dict(n_atoms=12, gp_iters=20, max_points_per_gp=150, dict_max_iter=80)
+#: Light CASNSC sizes (the experiment scripts' smoke sizes) of the tests whose assertions hold
+#: at any size: two fits compared with each other, parallel folds against serial ones, a
+#: command's plumbing.
+LIGHT_FIT = dict(n_atoms=6, gp_iters=5, max_points_per_gp=40, dict_max_iter=20)
+
+
+@pytest.fixture
+def light_quick(monkeypatch):
+    """The table rows of a quick run (``standard_methods(quick=True)``: ``--quick``, the quick
+    benchmark's cross-validation) fitted with :data:`LIGHT_FIT` instead of ``methods.QUICK``,
+    for the tests of a command's plumbing (what it fits on, what it writes), which holds at
+    any size."""
+    from types import MappingProxyType
+
+    import bayes_casnsc.methods
+
+    monkeypatch.setattr(bayes_casnsc.methods, "QUICK", MappingProxyType(LIGHT_FIT))
 
 
 @pytest.fixture(scope="session")
@@ -64,8 +81,7 @@ def cv_methods():
     from bayes_casnsc import CASNSC, ConstantVelocity
 
     return {"CVM": ConstantVelocity,
-            "ASNSC": lambda: CASNSC(feature_set="asnsc", seed=0, n_atoms=6, gp_iters=5,
-                                    max_points_per_gp=40, dict_max_iter=20)}
+            "ASNSC": lambda: CASNSC(feature_set="asnsc", seed=0, **LIGHT_FIT)}
 
 
 @pytest.fixture(scope="session")

@@ -10,6 +10,7 @@ from bayes_casnsc.cli import main
 
 
 @pytest.mark.slow
+@pytest.mark.usefixtures("light_quick")  # its cross-validation's rows: any size will do
 def test_bench_quick_reports_all_figures(tmp_path, capsys):
     path = tmp_path / "bench.json"
     assert main(["bench", "--quick", "--no-progress", "--json", str(path)]) == 0

@@ -42,6 +42,7 @@ def test_standard_methods_without_a_scene_skip_the_context_rows():
 
 
 @pytest.mark.slow
+@pytest.mark.usefixtures("light_quick")
 def test_reproduce_writes_the_results_contract(tmp_path, capsys):
     out = tmp_path / "out"
     rc = main(["reproduce", "--data", SMALL, "--quick", "--folds", "2", "--out", str(out),
@@ -71,13 +72,13 @@ def test_reproduce_writes_the_results_contract(tmp_path, capsys):
 
 @pytest.fixture(scope="module")
 def csv_model(tmp_path_factory):
-    """``simulate`` (30 + 5 tracks) and ``fit --n-atoms 8`` on its CSV, once for the tests
-    that read the model: ``(tracks.csv, m.pt)``."""
+    """``simulate`` (30 + 5 tracks) and ``fit --quick --n-atoms 8`` on its CSV, once for the
+    tests that read the model: ``(tracks.csv, m.pt)``."""
     folder = tmp_path_factory.mktemp("csv_model")
     assert main(["simulate", "--out", str(folder), "--n-train", "30", "--n-test", "5"]) == 0
     csv, model = folder / "tracks.csv", folder / "m.pt"
-    assert main(["fit", "--data", f"csv:{csv}", "--n-atoms", "8", "--model-out", str(model),
-                 "--no-progress"]) == 0
+    assert main(["fit", "--data", f"csv:{csv}", "--quick", "--n-atoms", "8", "--model-out",
+                 str(model), "--no-progress"]) == 0
     return csv, model
 
 
@@ -207,9 +208,11 @@ def test_predictions_csv_adds_the_per_prediction_fields_it_finds():
 
 
 @pytest.mark.slow
+@pytest.mark.usefixtures("light_quick")
 def test_transfer_fits_on_one_data_set_and_tests_on_another(tmp_path, capsys):
-    out = tmp_path / "t"
-    rc = main(["transfer", "--train", SMALL, "--test", "synthetic:seed=5,n_train=20,n_test=5",
+    out = tmp_path / "t"  # few target tracks: each sliding case is predicted and scored
+    rc = main(["transfer", "--train", "synthetic:seed=2,n_train=20,n_test=5", "--test",
+               "synthetic:seed=5,n_train=4,n_test=2",
                "--quick", "--methods", "CVM,CASNSC-3", "--out", str(out), "--no-progress"])
     assert rc == 0
     table = json.loads((out / "table1.json").read_text())
@@ -223,11 +226,14 @@ def test_transfer_fits_on_one_data_set_and_tests_on_another(tmp_path, capsys):
 
 
 @pytest.mark.slow
+@pytest.mark.usefixtures("light_quick")
 def test_transfer_pools_several_training_sets_and_leaves_one_out(tmp_path):
-    small, other = "synthetic:seed=2,n_train=16,n_test=4", "synthetic:seed=3,n_train=16,n_test=4"
+    # few tracks: each sliding case of a test set (with --leave-one-out, each training set)
+    # is predicted and scored
+    small, other = "synthetic:seed=2,n_train=6,n_test=1", "synthetic:seed=3,n_train=6,n_test=1"
     out = tmp_path / "pooled"
     assert main(["transfer", "--train", small, "--train", other, "--test",
-                 "synthetic:seed=5,n_train=8,n_test=2", "--quick", "--methods",
+                 "synthetic:seed=5,n_train=3,n_test=1", "--quick", "--methods",
                  "CVM,CASNSC-3", "--out", str(out), "--no-progress"]) == 0
     table = json.loads((out / "table1.json").read_text())
     assert table["train"] == "synthetic:seed=2,quick + synthetic:seed=3,quick"
