@@ -425,19 +425,20 @@ def test_removed_pattern_inputs_are_refused_by_name():
     assert back.feature_names_ == bm.feature_names_
 
 
-def test_the_estimator_passes_its_label_rule_on(small_dataset, fitted_bcasnsc3):
+def test_the_estimator_passes_its_label_rule_on(small_dataset):
     """``behaviour_labels`` reaches the behaviour categorical; "behaviours first" can only move
-    labels from ``pattern`` to a behaviour (the same windows, the same held-out candidates)."""
-    from conftest import TEST_FIT
+    labels from ``pattern`` to a behaviour (the same windows, the same held-out candidates).
+    Light fits: the two rules are compared with each other."""
+    from conftest import LIGHT_FIT
 
     from bayes_casnsc import CASNSC
-    from bayes_casnsc.transitions import TransitionModelConfig
 
-    first = CASNSC(feature_set="casnsc3", transition_model="bayes", **TEST_FIT,
-                   transition_config=TransitionModelConfig(svi_steps=400, num_samples=200),
-                   behaviour_labels="behaviours first").fit(small_dataset.train,
-                                                            small_dataset.scene)
-    a, b = fitted_bcasnsc3.behaviour_model_, first.behaviour_model_
+    kw = dict(feature_set="casnsc3", transition_model="bayes", **LIGHT_FIT,
+              transition_config=TransitionModelConfig(svi_steps=60, num_samples=40))
+    default = CASNSC(**kw).fit(small_dataset.train, small_dataset.scene)
+    first = CASNSC(**kw, behaviour_labels="behaviours first").fit(small_dataset.train,
+                                                                   small_dataset.scene)
+    a, b = default.behaviour_model_, first.behaviour_model_
     assert (a.label_rule, b.label_rule) == ("closest", "behaviours first")
     assert b.n_windows_ == a.n_windows_ and b.label_counts_ != a.label_counts_
     assert b.label_counts_["pattern"] < a.label_counts_["pattern"]

@@ -136,15 +136,15 @@ def test_auto_rollout_speed_is_the_model_fitted_with_its_choice(small_dataset, t
     """``rollout_speed="auto"`` with ``speed_spread="auto"`` scores every (speed, spread)
     pair on the inner split's held-out cases (no model refitted) and is the model fitted
     with the pair it chose: same prior mean, tempering and predictions; saved and loaded
-    with its choice."""
-    from conftest import TEST_FIT
+    with its choice. Light fits: the two are compared with each other."""
+    from conftest import LIGHT_FIT
     from helpers import decision_windows
 
     from bayes_casnsc.transitions import TransitionModelConfig
 
     kw = dict(feature_set="casnsc3", transition_model="bayes", behaviours=("keep",),
-              transition_config=TransitionModelConfig(svi_steps=150, num_samples=50),
-              **TEST_FIT)
+              transition_config=TransitionModelConfig(svi_steps=60, num_samples=40),
+              **LIGHT_FIT)
     auto = CASNSC(**kw).fit(small_dataset.train[:60], small_dataset.scene)
     assert (auto.rollout_speed, auto.speed_spread) == ("auto", "auto")  # the defaults
     assert auto.rollout_speed_ in ("mean", "chord")
