@@ -206,7 +206,7 @@ def main(argv: list[str]) -> int:
                 rec = load_recording(root / rec_path)
                 md.append(_run(f"sind:{rec.name}", rec.tracks, rec.scene, "sliding", out,
                                only))
-    data = load_data_spec("synthetic:n_train=40,n_test=10" if SMOKE else "synthetic")
+    data = load_data_spec("synthetic:n_train=24,n_test=6" if SMOKE else "synthetic")
     md.append(_run("synthetic", data.tracks, data.scene, "decision", out, only))
     text = "\n\n".join(md)
     (out / "ablation.md").write_text(text)

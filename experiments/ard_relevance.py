@@ -18,5 +18,5 @@ if __name__ == "__main__":
     out = sys.argv[1] if len(sys.argv) > 1 else "out/ard"
     args = ["ard", "--out", out, "--no-progress"]
     if SMOKE:
-        args += ["--data", "synthetic:n_train=40,n_test=5", "--quick"]
+        args += ["--data", "synthetic:n_train=20,n_test=5", "--quick"]
     sys.exit(main(args))

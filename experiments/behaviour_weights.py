@@ -21,7 +21,7 @@ where pedestrians turn) and what the behaviours cost or gain against the pattern
 
 Writes ``OUT_DIR/behaviour_weights.json`` (copy it to ``experiments/figures/``;
 `make_readme.py` renders it). SinD from ``$BAYES_CASNSC_SIND`` or ``../shared/data/sind``
-beside the repository (skipped, and said so, without it). ``CI=1``: 40 synthetic tracks only,
+beside the repository (skipped, and said so, without it). ``CI=1``: 24 synthetic tracks only,
 light fits, 2 folds, 6 cases per fold.
 """
 
@@ -119,7 +119,7 @@ def main(argv: list[str]) -> int:
     out = Path(argv[0]) if argv else REPO / "out" / "behaviour_weights"
     out.mkdir(parents=True, exist_ok=True)
     result = {"max_angle_deg": MAX_ANGLE, "method": "B-CASNSC-3", "datasets": []}
-    for name, protocol, tracks, scene in datasets(smoke_tracks=40, smoke_sind=False):
+    for name, protocol, tracks, scene in datasets(smoke_tracks=24, smoke_sind=False):
         entry = run(name, tracks, scene, protocol)
         result["datasets"].append(entry)
         for stratum, s in entry["strata"].items():

@@ -110,7 +110,7 @@ def main(out: Path, data_spec: str = "synthetic", folds: int = 5, seed: int = 0)
     data = load_data_spec(data_spec, quick=SMOKE)
     tracks = data.tracks
     if SMOKE:
-        tracks = tracks.subset(tracks.ids[:40])
+        tracks = tracks.subset(tracks.ids[:24])
         folds = 2
     geometry = DEFAULT_GEOMETRY if data_spec.startswith("synthetic") else None
     methods, _ = standard_methods(quick=SMOKE, seed=seed)

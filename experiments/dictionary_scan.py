@@ -18,8 +18,12 @@ from bayes_casnsc.kinematics import unit_velocity
 
 SMOKE = "CI" in os.environ
 GRID = [(16, 1.0), (24, 1.0), (24, 0.3), (24, 0.1), (32, 0.1), (24, 3.0)]
+#: Dictionary-learning options beside (K, lambda): the estimator's defaults, and in the smoke
+#: run (``CI``), which checks that the scan runs, not its numbers, 20 outer iterations.
+LEARN = {}
 if SMOKE:
     GRID = [(8, 0.1), (8, 1.0)]
+    LEARN = dict(dict_max_iter=20)
 
 
 def scan(tracks, scene, grid=GRID):
@@ -28,7 +32,7 @@ def scan(tracks, scene, grid=GRID):
     truth = [tr.labels for tr in tracks]
     for K, lam in grid:
         t0 = time.perf_counter()
-        seg = CASNSC(n_atoms=K, lam=lam).learn_dictionary(tracks, scene).segmentation
+        seg = CASNSC(n_atoms=K, lam=lam, **LEARN).learn_dictionary(tracks, scene).segmentation
         runs = sum(len(s) for s in seg.sequences()) / len(tracks)
         rows.append((K, lam, purity(seg.labels, truth, mask), runs, time.perf_counter() - t0))
     return rows

@@ -26,7 +26,7 @@ from pathlib import Path
 
 from bayes_casnsc import CASNSC, ConstantVelocity
 from bayes_casnsc.evaluation import cross_validate, table_markdown
-from bayes_casnsc.methods import quick_transitions
+from bayes_casnsc.transitions import TransitionModelConfig
 
 SMOKE = "CI" in os.environ
 REPO = Path(__file__).resolve().parents[1]
@@ -35,14 +35,15 @@ RECORDINGS = ("Chongqing/6_22_NR_1", "Changchun/changchun_pudong_507_009")
 JOBS = int(os.environ.get("BAYES_CASNSC_JOBS", "1" if SMOKE else "2"))
 
 
-#: The smoke run's light fits (it checks the plumbing, not the numbers).
-SMOKE_FIT = dict(n_atoms=4, gp_iters=5, max_points_per_gp=30, dict_max_iter=20)
+#: The smoke run's light fits (it checks the plumbing, not the numbers), with few SVI steps
+#: and draws for the Pyro models (the transition model and the behaviour categoricals).
+SMOKE_FIT = dict(n_atoms=4, gp_iters=5, max_points_per_gp=30, dict_max_iter=20,
+                 transition_config=TransitionModelConfig(svi_steps=60, num_samples=40))
 
 
 def methods(seed: int = 0) -> dict:
     kw = dict(SMOKE_FIT, seed=seed) if SMOKE else dict(seed=seed)
-    b3 = dict(feature_set="casnsc3", transition_model="bayes", **kw,
-              **(dict(transition_config=quick_transitions()) if SMOKE else {}))
+    b3 = dict(feature_set="casnsc3", transition_model="bayes", **kw)
     rows = {"CVM": ConstantVelocity,
             "B-CASNSC-3": lambda: CASNSC(**b3),
             "B-CASNSC-3 corner frame": lambda: CASNSC(frame="corner", **b3)}

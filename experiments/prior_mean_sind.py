@@ -12,7 +12,7 @@ the same pair with the Bayesian transition model and its tempering (``B-CASNSC-3
 Writes ``OUT_DIR/prior_mean_<recording>_sliding.json`` (the Table I contract) and a Markdown
 summary. Data root: ``$BAYES_CASNSC_SIND`` or ``../shared/data/sind`` beside the repository;
 the script says so and exits 0 when the data or lanelet2 is missing. ``CI=1``: one
-recording, light fits, two folds, a few cases per fold.
+recording (its first 24 tracks), light fits, two folds, a few cases per fold.
 """
 
 import json
@@ -27,6 +27,8 @@ SMOKE = "CI" in os.environ
 #: Fit sizes of the smoke run (``CI``), lighter than the quick ones: it checks that the script
 #: runs end to end, not its numbers.
 SMOKE_FIT = dict(n_atoms=6, gp_iters=5, max_points_per_gp=40, dict_max_iter=20)
+#: Tracks of the first recording in the smoke run.
+SMOKE_TRACKS = 24
 REPO = Path(__file__).resolve().parents[1]
 RECORDINGS = ("Chongqing/6_22_NR_1", "Changchun/changchun_pudong_507_009")
 
@@ -61,7 +63,8 @@ def main(argv: list[str]) -> int:
     md = []
     for rec_path in RECORDINGS[:1] if SMOKE else RECORDINGS:
         rec = load_recording(root / rec_path)
-        res = cross_validate(methods(), rec.tracks, rec.scene, protocol="sliding",
+        tracks = rec.tracks.subset(rec.tracks.ids[:SMOKE_TRACKS]) if SMOKE else rec.tracks
+        res = cross_validate(methods(), tracks, rec.scene, protocol="sliding",
                              folds=2 if SMOKE else 5, seed=0, dataset=f"sind:{rec.name}",
                              progress=not SMOKE, max_cases_per_fold=20 if SMOKE else None)
         table = res.table()

@@ -19,7 +19,7 @@ chosen from it, and ``gamma`` is not a parameter of the model.
     python experiments/sharpness.py [OUT_DIR]
 
 Writes ``OUT_DIR/sharpness.json`` (copy it to ``experiments/figures/``; `make_readme.py`
-renders it). ``CI=1``: 40 synthetic tracks, light fits, 2 folds, 6 cases per fold.
+renders it). ``CI=1``: 24 synthetic tracks, light fits, 2 folds, 6 cases per fold.
 """
 
 from __future__ import annotations
@@ -83,7 +83,7 @@ def main(argv: list[str]) -> int:
     out = Path(argv[0]) if argv else REPO / "out" / "sharpness"
     out.mkdir(parents=True, exist_ok=True)
     data = load_data_spec("synthetic")
-    tracks = data.tracks.subset(data.tracks.ids[:40]) if SMOKE else data.tracks
+    tracks = data.tracks.subset(data.tracks.ids[:24]) if SMOKE else data.tracks
     kw = dict(SMOKE_FIT, seed=0) if SMOKE else dict(seed=0)
     cases: list[dict] = []
 

@@ -11,7 +11,7 @@ another intersection only its keep-going and its prior mean carry over).
 
 Data root: ``$BAYES_CASNSC_SIND`` or ``../shared/data/sind`` beside the repository; the
 script says so and exits 0 when the data or lanelet2 is missing. ``CI=1``: one direction,
-light fits.
+24 training and 12 target tracks, light fits.
 """
 
 import functools
@@ -81,7 +81,11 @@ def main(argv: list[str]) -> int:
     md = []
     for a, b in pairs:
         src, dst = recs[a], recs[b]
-        res = evaluate_transfer(methods, src.tracks, src.scene, dst.tracks, dst.scene,
+        src_tracks, dst_tracks = src.tracks, dst.tracks
+        if SMOKE:
+            src_tracks = src_tracks.subset(src_tracks.ids[:24])
+            dst_tracks = dst_tracks.subset(dst_tracks.ids[:12])
+        res = evaluate_transfer(methods, src_tracks, src.scene, dst_tracks, dst.scene,
                                 protocol=protocol, dataset=f"SinD {src.name} -> {dst.name}")
         table = res.table()
         (out / f"transfer_{src.name}_to_{dst.name}_{protocol}.json").write_text(
