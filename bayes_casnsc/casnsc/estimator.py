@@ -136,13 +136,9 @@ class CASNSC(Estimator):
         held-out patterns' candidates (:mod:`~bayes_casnsc.behaviours.labels`): ``"closest"``
         (default: the closest correct candidate, as the evaluation's correct candidate) or
         ``"behaviours first"`` (a correct behaviour before any pattern)
-    calibrate_intent : bool, with behaviours: correct each prediction set's intent
-        probabilities (its weights summed per class of its candidates' mean paths:
-        straight, left, right, stop) by a temperature and class offsets fitted on the
-        held-out training windows, every candidate of a class scaled alike
-        (:mod:`~bayes_casnsc.casnsc.intent_calibration`; default False: it reweights
-        the candidates a set holds, and the default behaviours hold no turn, so it pays
-        with ``behaviours=("keep", "wait", "left", "right")``)
+    calibrate_intent : bool (default False), with behaviours: a temperature and class offsets
+        on each set's intent probabilities, fitted on the held-out training windows
+        (:mod:`~bayes_casnsc.casnsc.intent_calibration`; it pays with the turn behaviours)
     held_out_folds : int, how the training tracks are held out for B-CASNSC's tempering and
         the behaviour labels: ``1`` (default) one model fitted on 80 % of them predicts the
         other 20 %; ``K >= 2`` K models cross-fitted so that every training track is
@@ -168,7 +164,8 @@ class CASNSC(Estimator):
     ``speed_spread_``, ``selection_scores_``, ``speed_scores_``, ``transition_model_``,
     ``behaviour_model_``, ``temperature_``, ``temperature_scores_``, ``std_scale_``,
     ``std_scale_scores_``, ``speed_std_``, ``n_train_tracks_``, ``fit_time_s_``,
-    ``provenance_``, ``novelty_`` and ``intent_calibration_`` (see :class:`~bayes_casnsc.casnsc.state.FittedState`).
+    ``provenance_``, ``novelty_`` and ``intent_calibration_`` (see
+    :class:`~bayes_casnsc.casnsc.state.FittedState`).
     """
     def __init__(self, feature_set: str = "asnsc", n_atoms: int | str = "auto", lam: float = 0.1,
                  cell_size: float = 2.0, frame: str = "world", activeness: float = 1.0,
@@ -328,29 +325,25 @@ class CASNSC(Estimator):
 
     @property
     def rollout_rule(self) -> str:
-        """The rollout speed rule predictions use: ``rollout_speed``, or with ``"auto"`` the
-        fitted choice (so ``set_params(rollout_speed=...)`` switches a fitted model's)."""
+        """``rollout_speed``, or with ``"auto"`` the fitted choice: the speed predictions use."""
         return (self.rollout_speed if self.rollout_speed != "auto"
                 else self.predictor().config.rule.speed)
 
     @property
     def spread_rule(self) -> str:
-        """The speed spread predictions use: ``speed_spread``, or with ``"auto"`` the fitted
-        choice (switchable as :attr:`rollout_rule`)."""
+        """``speed_spread``, or with ``"auto"`` the fitted choice: the spread predictions use."""
         return (self.speed_spread if self.speed_spread != "auto"
                 else self.predictor().config.rule.spread)
 
     @property
     def cv_results_(self) -> dict[str, list]:
-        """Every option the held-out selection scored, as one table
-        (:func:`~.selection.cv_results`)."""
+        """Every option the held-out selection scored (:func:`~.selection.cv_results`)."""
         self._check_fitted()
         return cv_results(self.state_)
 
     def learn_dictionary(self, tracks: Any, scene: Scene | None = None) -> DictionaryStage:
-        """The first stage of :meth:`fit`: grid, dictionary and segmentation, no GPs (to choose
-        ``n_atoms`` and ``lam`` cheaply); sets no attributes. Returns a
-        :class:`~bayes_casnsc.casnsc.fitting.DictionaryStage`."""
+        """:meth:`fit`'s first stage, no GPs (to choose ``n_atoms`` and ``lam`` cheaply); sets
+        no attributes. Returns a :class:`~bayes_casnsc.casnsc.fitting.DictionaryStage`."""
         self._validate_params()
         return self._stages(self._plan).dictionary(tracks, scene)
 
@@ -361,8 +354,7 @@ class CASNSC(Estimator):
         return self.state_.n_atoms
 
     def candidates(self, k_hat: int) -> list[int]:
-        """Next atoms considered from source atom ``k_hat``
-        (:func:`~bayes_casnsc.transitions.counts.candidate_set` over the fitted patterns)."""
+        """Next atoms considered from source atom ``k_hat`` (:meth:`.Predictor.candidates`)."""
         self._check_fitted()
         return self.predictor().candidates(k_hat)
 

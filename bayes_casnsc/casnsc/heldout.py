@@ -21,7 +21,7 @@ from ..behaviours import BehaviourModel
 from ..behaviours.labels import training_windows
 from ..data.tracks import TrackSet
 from ..evaluation.intent import intent_class, intent_probabilities
-from ..evaluation.protocols import MOVING_SPEED
+from ..evaluation.protocols import MOVING_SPEED, observed_speed
 from ..exceptions import DataError, DataWarning
 from ..features import get_feature_set
 from ..scene.scene import Scene
@@ -150,9 +150,8 @@ def held_out_intent(bm: BehaviourModel, patterns: HeldOutPatterns, tempering: Te
     t_now = np.array([c.window.t_now for c in cases])
     rolled = bm.predict(xy, t_now, scene).paths  # (N, B, H, 2)
     B = rolled.shape[1]
-    duration = (xy.shape[1] - 1) * bm.dt
-    moving = np.flatnonzero(np.linalg.norm(xy[:, -1] - xy[:, 0], axis=-1) / duration
-                            >= MOVING_SPEED)
+    duration = np.array([c.window.observed.duration for c in cases])
+    moving = np.flatnonzero(observed_speed(xy, duration) >= MOVING_SPEED)
     proba, truth = [], []
     for n, s in zip(moving, patterns.sets([cases[n] for n in moving], tempering)):
         if s is None:

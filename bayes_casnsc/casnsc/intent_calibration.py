@@ -49,6 +49,12 @@ BIAS_SD = 2.0
 MIN_WINDOWS = 20
 
 
+def _log_present(p: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """``log p`` where ``p > 0`` (0 elsewhere) and the presence mask ``m = [p > 0]``."""
+    present = p > 0
+    return torch.log(torch.where(present, p, torch.ones_like(p))), present
+
+
 def _calibrated(logp: torch.Tensor, present: torch.Tensor, slope, bias) -> torch.Tensor:
     """``q (..., 4)`` of the module docstring from ``log p`` and the presence mask."""
     eta = torch.where(present, slope * logp + bias, torch.full_like(logp, -torch.inf))
@@ -81,9 +87,7 @@ class IntentCalibration:
     def class_proba(self, proba) -> np.ndarray:
         """``q (..., 4)`` of class probabilities ``proba (..., 4)`` (rows summing to 1)."""
         p = torch.as_tensor(np.asarray(proba, dtype=np.float64))
-        present = p > 0
-        logp = torch.log(torch.where(present, p, torch.ones_like(p)))
-        return _calibrated(logp, present, self.slope,
+        return _calibrated(*_log_present(p), self.slope,
                            torch.tensor(self.bias, dtype=torch.float64)).numpy()
 
     def to_state(self) -> dict:
@@ -114,11 +118,10 @@ def candidate_ratio(weights: torch.Tensor, classes: torch.Tensor,
     """
     onehot = torch.nn.functional.one_hot(classes, len(INTENTS)).to(weights.dtype)  # (P, J, 4)
     p = torch.einsum("pj,pjk->pk", weights, onehot)  # (P, 4)
-    present = p > 0
-    safe = torch.where(present, p, torch.ones_like(p))
-    q = _calibrated(torch.log(safe), present, calibration.slope,
+    logp, present = _log_present(p)
+    q = _calibrated(logp, present, calibration.slope,
                     torch.tensor(calibration.bias, dtype=weights.dtype, device=weights.device))
-    ratio = torch.where(present, q / safe, torch.zeros_like(p))  # (P, 4)
+    ratio = torch.where(present, q * torch.exp(-logp), torch.zeros_like(p))  # (P, 4)
     return torch.gather(ratio, 1, classes)
 
 
@@ -148,8 +151,7 @@ def fit_intent_calibration(proba, truth) -> IntentCalibration:
     if len(p) < MIN_WINDOWS:
         return IntentCalibration()
     P = torch.as_tensor(p)
-    present = P > 0
-    logp = torch.log(torch.where(present, P, torch.ones_like(P)))
+    logp, present = _log_present(P)
     use = present[torch.arange(len(y)), torch.as_tensor(y)]
     logp, present, Y = logp[use], present[use], torch.as_tensor(y)[use]
 

@@ -32,7 +32,7 @@ from ..exceptions import DataError, ParameterError
 from ..scene.scene import Scene
 from ..validation import check_choice, check_number
 
-__all__ = ["Case", "STRATA", "PROTOCOLS", "STOP_SPEED", "MOVING_SPEED", "case_stratum", "future_mean_speed", "decision_cases", "sliding_cases",
+__all__ = ["Case", "STRATA", "PROTOCOLS", "STOP_SPEED", "MOVING_SPEED", "observed_speed", "case_stratum", "future_mean_speed", "decision_cases", "sliding_cases",
            "make_cases", "cases_by_track", "kfold_split"]
 
 PROTOCOLS = ("decision", "sliding")
@@ -130,6 +130,14 @@ def decision_cases(tracks: TrackSet, scene: Scene, obs_s: float = DEFAULT_OBS_S,
     return cases
 
 
+def observed_speed(xy, duration):
+    """The observed chord speed ``|o_n - o_1| / duration`` of ``xy (..., n, 2)`` (``duration``
+    in seconds, scalar or ``(...)``): the speed the ``sliding`` protocol compares with
+    ``min_speed``."""
+    xy = np.asarray(xy, dtype=np.float64)
+    return np.linalg.norm(xy[..., -1, :] - xy[..., 0, :], axis=-1) / np.maximum(duration, 1e-9)
+
+
 def sliding_cases(tracks: TrackSet, obs_s: float = DEFAULT_OBS_S,
                   future_s: float = DEFAULT_FUTURE_S, dt: float = DEFAULT_DT,
                   step_s: float = 1.0, min_speed: float = MOVING_SPEED,
@@ -145,8 +153,7 @@ def sliding_cases(tracks: TrackSet, obs_s: float = DEFAULT_OBS_S,
         while t_now + future_s <= tr.t[-1] + 1e-6:
             win = tr.window(t_now, obs_s, future_s, dt)
             obs = win.observed
-            speed = np.linalg.norm(obs.xy[-1] - obs.xy[0]) / max(obs.duration, 1e-9)
-            if speed >= min_speed:
+            if observed_speed(obs.xy, obs.duration) >= min_speed:
                 cases.append(Case(f"{tr.track_id}@{win.t_now:.1f}", tr.track_id, win,
                                   case_stratum(win, turn_deg)))
             t_now += step_s
